@@ -1,0 +1,98 @@
+# IWIP HOSM firmware - one entry point.
+#   make demo                     main job: MIL run of paper_sine + its figures
+#   make mil SCENARIO=name TRACE=file.csv
+#   make figures SCENARIO=name    PNGs from that scenario's trace
+#   make test                     Check suites (plain and ASan+UBSan) + pytest
+#   make bench                    MIL steps/s and callgrind instructions per step
+# Every target that needs packages first runs tools/install-deps.sh, which
+# installs only what is missing (apt-get as root, pip for Python packages).
+
+SHELL      := /bin/bash
+CC         ?= cc
+PYTHON     ?= python3
+BUILD      ?= build
+SCENARIO   ?= paper_sine
+SCN_NAME    = $(basename $(notdir $(SCENARIO)))
+TRACE      ?= $(BUILD)/traces/$(SCN_NAME).csv
+FIGDIR     ?= $(BUILD)/figures/$(SCN_NAME)
+
+WARN       := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+              -Wdouble-promotion
+CSTD       := -std=c99 -D_DEFAULT_SOURCE
+OPT        ?= -O2 -g
+CFLAGS_ALL  = $(CSTD) $(WARN) $(OPT) -Ifirmware/core
+SAN        := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+LIBS       := -linih -lm
+CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
+
+CORE_SRC   := $(wildcard firmware/core/*.c)
+HOST_SRC   := host_sim/plant.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
+              host_sim/metrics.c
+TEST_SRC   := $(wildcard tests/c/*.c)
+HDRS       := $(wildcard firmware/core/*.h host_sim/*.h tests/c/*.h)
+
+.PHONY: all deps demo mil figures test test-c test-py bench clean help
+
+all: $(BUILD)/mil
+
+help:
+	@sed -n 's/^#   //p' Makefile
+
+deps:
+	@tools/install-deps.sh
+
+# --- host programs ---------------------------------------------------------
+$(BUILD)/mil: host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(LIBS) -o $@
+
+$(BUILD)/asan/mil: host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(LIBS) -o $@
+
+$(BUILD)/check_all: $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
+	  $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+
+$(BUILD)/asan/check_all: $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(SAN) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
+	  $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+
+$(BUILD)/bench_step: tests/bench/bench_step.c $(CORE_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) tests/bench/bench_step.c $(CORE_SRC) -lm -o $@
+
+$(BUILD):
+	@mkdir -p $@ $@/traces $@/figures
+
+# --- the main job and its parts ---------------------------------------------
+mil: deps $(BUILD)/mil
+	@mkdir -p $(dir $(TRACE))
+	$(BUILD)/mil $(SCENARIO) --trace $(TRACE) --json $(TRACE:.csv=.json)
+
+figures: deps
+	@test -f $(TRACE) || $(MAKE) --no-print-directory mil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+	PYTHONPATH=tools $(PYTHON) -m iwip_tools.figures $(TRACE) --out $(FIGDIR) \
+	  --scenario scenarios/$(SCN_NAME).ini
+
+demo: deps
+	$(MAKE) --no-print-directory mil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+	$(MAKE) --no-print-directory figures SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+
+# --- tests ------------------------------------------------------------------
+test: deps
+	$(MAKE) --no-print-directory test-c
+	$(MAKE) --no-print-directory test-py
+
+test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
+	$(BUILD)/check_all
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $(BUILD)/asan/check_all
+
+test-py: $(BUILD)/mil $(BUILD)/asan/mil
+	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m pytest -q tests/py
+
+# --- benchmarks (figures, not pass/fail) --------------------------------------
+bench: deps $(BUILD)/mil $(BUILD)/bench_step
+	@tools/bench.sh $(BUILD)
+
+clean:
+	rm -rf $(BUILD)

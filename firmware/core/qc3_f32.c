@@ -1,0 +1,60 @@
+/* qc3_f32.c - quasi-continuous 3-sliding controller (float build). */
+#include "qc3_f32.h"
+
+#include <math.h>
+
+#include "fmath_f32.h"
+#include "iwip_err.h"
+
+float qc3_f32_psi(float s0, float s1, float s2)
+{
+    if (!isfinite(s0) || !isfinite(s1) || !isfinite(s2)) {
+        return 0.0f;
+    }
+    const float p0 = fm_pow23(s0);
+    const float n1 = fabsf(s1) + p0;
+    const float phi1 = s1 + ((s0 < 0.0f) ? -p0 : p0);
+    const float psi1 = (n1 > 0.0f) ? phi1 / n1 : 0.0f;
+    const float w = 2.0f * sqrtf(n1);
+    const float den = fabsf(s2) + w;
+    if (!(den > 0.0f) || !isfinite(den)) {
+        return 0.0f;
+    }
+    return fm_clampf((s2 + w * psi1) / den, -1.0f, 1.0f);
+}
+
+int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
+{
+    if (!isfinite(cfg->dt) || !(cfg->dt > 0.0f) || !isfinite(cfg->alpha) ||
+        !isfinite(cfg->t0) || cfg->t0 < 0.0f || !isfinite(cfg->u_max) || cfg->u_max < 0.0f) {
+        return IWIP_EINVAL;
+    }
+    c->cfg = *cfg;
+    qc3_f32_reset(c);
+    return IWIP_OK;
+}
+
+void qc3_f32_reset(qc3_f32_t *c)
+{
+    c->k = 0u;
+    c->u = 0.0f;
+    c->psi = 0.0f;
+}
+
+float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2)
+{
+    if (c->k < UINT32_MAX) {
+        c->k++;
+    }
+    c->psi = qc3_f32_psi(s0, s1, s2);
+    if ((float)c->k * c->cfg.dt <= c->cfg.t0) {
+        c->u = 0.0f;
+        return 0.0f;
+    }
+    float u = c->u - c->cfg.dt * c->cfg.alpha * c->psi;
+    if (c->cfg.u_max > 0.0f) {
+        u = fm_clampf(u, -c->cfg.u_max, c->cfg.u_max);
+    }
+    c->u = u;
+    return u;
+}

@@ -1,0 +1,100 @@
+/* red_f32.h - Levant's second-order robust exact differentiator (float build).
+ *
+ * Recursive form of Levant (2003), as corrected in shared/design/PAPER.md,
+ * with e = z0 - y:
+ *
+ *   v0  = -lambda2 L^(1/3) |e|^(2/3)       sg(e)       + z1      z0' = v0
+ *   v1  = -lambda1 L^(1/2) |z1 - v0|^(1/2) sg(z1 - v0) + Z2      z1' = v1 (+ b)
+ *   z2' = -lambda0 L sg(Z2 - v1)
+ *
+ * sg(t) = t / (|t| + eps) (the paper's smoothing; eps = 0 gives the exact sign).
+ *
+ * Two modes, same recursion:
+ *  - RED_MODE_PLAIN: the paper's pure differentiator.  z2 estimates y'', Z2 = z2,
+ *    b = 0, and L must bound |y'''|.
+ *  - RED_MODE_OBSERVER: the known model term b = a*sin(y) + u of eq. (2) is fed
+ *    into z1', so z2 estimates only the unknown zeta = C1/I (paper §III-C made the
+ *    observer) and Z2 = z2 + a*sin(z0) + u estimates y''.  L then only has to
+ *    bound |zeta'|, which is why a much smaller L - and far less noise
+ *    amplification - works.  Inside the recursion b uses the measurement y, not
+ *    z0: with z0 the error dynamics gain the unstable term +a*(z0 - theta1)
+ *    (a = mlg/I = 77.6 s^-2 for set A) that a small L cannot dominate; the output
+ *    Z2 uses the smoother z0 (README "Differentiator").
+ *
+ * Filtering variant (filter = 1): the Levant & Livne (2019) filtering
+ * differentiator of order n = 2 with filtering order nf = 1, non-recursive form,
+ * homogeneity weights in quarters, w the integral of the output error:
+ *
+ *   w'  = -k3 L^(1/4) |w|^(3/4) sg(w) + z0 - y
+ *   z0' = -k2 L^(1/2) |w|^(1/2) sg(w) + z1
+ *   z1' = -k1 L^(3/4) |w|^(1/4) sg(w) + Z2      (+ b in observer mode)
+ *   z2' = -k0 L sg(w)
+ *
+ * with k = (1.1, 3.06, 4.16, 3), Levant's third-order gains.  The measurement
+ * enters only through the integrator w, so zero-mean noise is averaged instead
+ * of differentiated; all powers are square roots.
+ *
+ * Discretisation (documented in README "Discretisation"): explicit Euler over
+ * `substeps` equal sub-steps of dt/substeps, the measurement held, plus, when
+ * `taylor` is set, the Livne-Levant (2014) second-order Taylor term
+ * z0 += tau^2/2 * Z2.
+ *
+ * Caller-allocated state; init validates the config, reset restarts from a
+ * measurement, step runs in constant time and never fails. */
+#ifndef RED_F32_H
+#define RED_F32_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+enum red_mode { RED_MODE_PLAIN = 0, RED_MODE_OBSERVER = 1 };
+
+typedef struct {
+    float dt;          /* sampling period [s], > 0 */
+    float L;           /* Lipschitz constant: bound of |y'''| (plain) or |zeta'| (observer) */
+    float lambda0;     /* 1.1 (Levant) */
+    float lambda1;     /* 1.5 */
+    float lambda2;     /* 2.0 */
+    float eps;         /* sign smoothing, >= 0; the paper uses 1e-4 */
+    uint16_t substeps; /* >= 1 Euler sub-steps per dt */
+    bool taylor;       /* add the Livne-Levant tau^2/2 term to z0 */
+    enum red_mode mode;
+    float model_a;     /* mlg/I [1/s^2], observer mode only */
+    uint8_t filter;    /* filtering order nf: 0 (Levant 2003) or 1 (Levant-Livne 2019) */
+    float k[4];        /* filter = 1: gains k0..k3, default (1.1, 3.06, 4.16, 3) */
+} red_f32_cfg_t;
+
+typedef struct {
+    red_f32_cfg_t cfg;
+    float l13, l12, l1; /* L^(1/3)*lambda2, L^(1/2)*lambda1, L*lambda0, precomputed */
+    float g[4];         /* filter = 1: k_i L^((4-i)/4) ... precomputed, g[0] = k0 L */
+    float tau;          /* dt / substeps */
+    float z[3];         /* z0 ~ y, z1 ~ y', z2 ~ y'' (plain) or zeta (observer) */
+    float w;            /* filter = 1: integral of the output error */
+} red_f32_t;
+
+/* Fill the paper's values: lambda = (1.1, 1.5, 2), L = 100, eps = 1e-4,
+ * one plain Euler step per period. */
+void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt);
+
+/* @retval IWIP_OK
+ * @retval IWIP_EINVAL a value is non-finite or out of range (dt, L, lambdas,
+ *         eps < 0, substeps == 0, unknown mode). The state is left untouched. */
+int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg);
+
+/* Restart the estimate at z = (y0, y1, y2). */
+void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);
+
+/* Advance one period with measurement y and known input u (observer mode; ignored
+ * in plain mode).  A non-finite y is treated as a missing sample: the estimate
+ * is propagated with zero innovation. */
+void red_f32_step(red_f32_t *d, float y, float u);
+
+/* Estimate of y'' : z2 in plain mode, z2 + a*sin(z0) + u in observer mode. */
+float red_f32_accel(const red_f32_t *d, float u);
+
+/* Estimate of the perturbation zeta = C1/I (paper §III-C):
+ * observer mode: z2; plain mode: z2 - a*sin(z0) - u. */
+float red_f32_zeta(const red_f32_t *d, float u);
+
+#endif /* RED_F32_H */

@@ -1,0 +1,94 @@
+/* metrics.c - run summary. */
+#include "metrics.h"
+
+#include <math.h>
+#include <string.h>
+
+void metrics_init(metrics_t *m, double amplitude)
+{
+    memset(m, 0, sizeof(*m));
+    m->amplitude = amplitude;
+    m->fall_time = NAN;
+}
+
+void metrics_add(metrics_t *m, double t, double theta1, double ref, double wheel, double u)
+{
+    if (t >= METRICS_SETTLE_S - 1e-9) {
+        const double e = theta1 - ref;
+        m->sum_e2 += e * e;
+        m->n_err++;
+        if (fabs(e) > m->max_err) {
+            m->max_err = fabs(e);
+        }
+    }
+    if (!m->fell && fabs(theta1) > METRICS_FALL_RAD) {
+        m->fell = 1;
+        m->fall_time = t;
+    }
+    if (fabs(wheel) > m->max_wheel) {
+        m->max_wheel = fabs(wheel);
+    }
+    if (m->have_u) {
+        m->tv_u += fabs(u - m->u_prev);
+    }
+    m->u_prev = u;
+    m->have_u = 1;
+    m->t_last = t;
+    m->steps++;
+}
+
+void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s)
+{
+    s->rms_err = m->n_err ? sqrt(m->sum_e2 / (double)m->n_err) : NAN;
+    s->max_err = m->n_err ? m->max_err : NAN;
+    s->rms_pct = m->amplitude > 0 ? 100.0 * s->rms_err / m->amplitude : NAN;
+    s->max_pct = m->amplitude > 0 ? 100.0 * s->max_err / m->amplitude : NAN;
+    s->fell = m->fell;
+    s->fall_time = m->fall_time;
+    s->max_wheel = m->max_wheel;
+    s->tv_u_per_s = duration > 0 ? m->tv_u / duration : NAN;
+    s->duration = duration;
+    s->steps = m->steps;
+}
+
+void metrics_print(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s)
+{
+    fprintf(f, "scenario          %s (seed %llu, %.3f s, %lu steps)\n", name, seed, s->duration,
+            s->steps);
+    fprintf(f, "rms error t>=%.0fs  %.6g rad  (%.3f %% of amplitude)\n", METRICS_SETTLE_S,
+            s->rms_err, s->rms_pct);
+    fprintf(f, "max error t>=%.0fs  %.6g rad  (%.3f %% of amplitude)\n", METRICS_SETTLE_S,
+            s->max_err, s->max_pct);
+    if (s->fell) {
+        fprintf(f, "fell              YES, |theta1| > 30 deg at t = %.3f s\n", s->fall_time);
+    } else {
+        fprintf(f, "fell              no\n");
+    }
+    fprintf(f, "max |wheel speed| %.6g rad/s\n", s->max_wheel);
+    fprintf(f, "TV(u) per second  %.6g rad/s^2/s\n", s->tv_u_per_s);
+}
+
+static void jnum(FILE *f, const char *k, double v, int last)
+{
+    if (isfinite(v)) {
+        fprintf(f, "  \"%s\": %.17g%s\n", k, v, last ? "" : ",");
+    } else {
+        fprintf(f, "  \"%s\": null%s\n", k, last ? "" : ",");
+    }
+}
+
+void metrics_json(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s)
+{
+    fprintf(f, "{\n  \"scenario\": \"%s\",\n  \"seed\": %llu,\n  \"steps\": %lu,\n", name, seed,
+            s->steps);
+    fprintf(f, "  \"fell\": %s,\n", s->fell ? "true" : "false");
+    jnum(f, "duration_s", s->duration, 0);
+    jnum(f, "rms_err_rad", s->rms_err, 0);
+    jnum(f, "rms_err_pct", s->rms_pct, 0);
+    jnum(f, "max_err_rad", s->max_err, 0);
+    jnum(f, "max_err_pct", s->max_pct, 0);
+    jnum(f, "fall_time_s", s->fall_time, 0);
+    jnum(f, "max_wheel_speed_rad_s", s->max_wheel, 0);
+    jnum(f, "u_tv_per_s", s->tv_u_per_s, 1);
+    fprintf(f, "}\n");
+}

@@ -1,0 +1,44 @@
+/* metrics.h - the run summary shared by MIL, SIL and the tests: tracking error
+ * after a settling time, fall detection, wheel speed, control activity. */
+#ifndef METRICS_H
+#define METRICS_H
+
+#include <stdio.h>
+
+#define METRICS_SETTLE_S 3.0          /* errors are measured for t >= this */
+#define METRICS_FALL_RAD (30.0 * 3.14159265358979323846 / 180.0)
+
+typedef struct {
+    double amplitude;   /* reference amplitude [rad], for the % figures */
+    double sum_e2;
+    unsigned long n_err;
+    double max_err;
+    int fell;
+    double fall_time;
+    double max_wheel;
+    double tv_u;        /* sum |u_k - u_{k-1}| */
+    double u_prev;
+    int have_u;
+    double t_last;
+    unsigned long steps;
+} metrics_t;
+
+void metrics_init(metrics_t *m, double amplitude);
+void metrics_add(metrics_t *m, double t, double theta1, double ref, double wheel, double u);
+
+typedef struct {
+    double rms_err, max_err;          /* [rad] */
+    double rms_pct, max_pct;          /* % of amplitude (NaN if amplitude is 0) */
+    int fell;
+    double fall_time;                 /* [s], NaN if it did not fall */
+    double max_wheel;                 /* [rad/s] */
+    double tv_u_per_s;                /* [rad/s^2 per s] */
+    double duration;
+    unsigned long steps;
+} metrics_summary_t;
+
+void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s);
+void metrics_print(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s);
+void metrics_json(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s);
+
+#endif /* METRICS_H */

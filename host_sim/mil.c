@@ -1,0 +1,171 @@
+/* mil.c - model-in-the-loop runner: the firmware control law and the plant in
+ * one process, stepped in lockstep every control period. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../firmware/core/ctrl_f32.h"
+#include "metrics.h"
+#include "plant.h"
+#include "rng.h"
+#include "scenario.h"
+#include "trace.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: mil [options] SCENARIO\n"
+            "\n"
+            "Run one scenario model-in-the-loop (firmware control law + IWIP plant in one\n"
+            "process) and print the run summary. SCENARIO is a path to an .ini file or a\n"
+            "name looked up in the scenario directory (e.g. paper_sine).\n"
+            "\n"
+            "options:\n"
+            "  -o, --trace FILE       write the per-step trace CSV to FILE\n"
+            "  -s, --seed N           override [noise] seed\n"
+            "  -d, --duration S       override [run] duration_s\n"
+            "  -S, --set SEC.KEY=VAL  override any scenario key (repeatable)\n"
+            "  -j, --json FILE        also write the summary as JSON ('-' = stdout)\n"
+            "  -D, --scenario-dir DIR where names are looked up (default: $IWIP_SCENARIO_DIR\n"
+            "                         or ./scenarios)\n"
+            "  -q, --quiet            no summary on stdout\n"
+            "  -h, --help             this help\n"
+            "\n"
+            "exit status: 0 ran (whether or not the pendulum fell; see the summary),\n"
+            "             2 bad arguments or scenario, 3 I/O error.\n");
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"trace", required_argument, NULL, 'o'},   {"seed", required_argument, NULL, 's'},
+        {"duration", required_argument, NULL, 'd'}, {"set", required_argument, NULL, 'S'},
+        {"json", required_argument, NULL, 'j'},    {"scenario-dir", required_argument, NULL, 'D'},
+        {"quiet", no_argument, NULL, 'q'},         {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+    const char *trace_path = NULL, *json_path = NULL, *seed_arg = NULL, *dur_arg = NULL;
+    const char *dir = getenv("IWIP_SCENARIO_DIR");
+    const char *sets[64];
+    int nsets = 0, quiet = 0, c;
+    if (dir == NULL || dir[0] == '\0') {
+        dir = "scenarios";
+    }
+    while ((c = getopt_long(argc, argv, "o:s:d:S:j:D:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': trace_path = optarg; break;
+        case 's': seed_arg = optarg; break;
+        case 'd': dur_arg = optarg; break;
+        case 'S':
+            if (nsets == 64) {
+                fprintf(stderr, "mil: too many --set options (max 64)\n");
+                return 2;
+            }
+            sets[nsets++] = optarg;
+            break;
+        case 'j': json_path = optarg; break;
+        case 'D': dir = optarg; break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(stdout); return 0;
+        default: usage(stderr); return 2;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "mil: expected exactly one SCENARIO (try --help)\n");
+        return 2;
+    }
+
+    char path[4096], err[SCENARIO_ERR_LEN];
+    static char seed_set[300], dur_set[300];
+    if (scenario_resolve(argv[optind], dir, path, sizeof path) != 0) {
+        fprintf(stderr, "mil: %s: no such scenario file (nor %s/%s.ini)\n", argv[optind], dir,
+                argv[optind]);
+        return 2;
+    }
+    scenario_t sc;
+    if (scenario_load(&sc, path, err) != 0) {
+        fprintf(stderr, "mil: %s\n", err);
+        return 2;
+    }
+    if (seed_arg != NULL) {
+        snprintf(seed_set, sizeof seed_set, "noise.seed=%s", seed_arg);
+        sets[nsets < 64 ? nsets++ : 63] = seed_set;
+    }
+    if (dur_arg != NULL) {
+        snprintf(dur_set, sizeof dur_set, "run.duration_s=%s", dur_arg);
+        sets[nsets < 64 ? nsets++ : 63] = dur_set;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (scenario_set(&sc, sets[i], err) != 0) {
+            fprintf(stderr, "mil: %s\n", err);
+            return 2;
+        }
+    }
+
+    ctrl_f32_cfg_t cc;
+    scenario_ctrl_cfg(&sc, &cc);
+    static ctrl_f32_t ctl;
+    if (ctrl_f32_init(&ctl, &cc) != 0) {
+        fprintf(stderr, "mil: %s: controller configuration rejected (EINVAL)\n", path);
+        return 2;
+    }
+
+    trace_t tr;
+    if (trace_open(&tr, trace_path) != 0) {
+        fprintf(stderr, "mil: %s: cannot create trace: %s\n", trace_path, strerror(errno));
+        return 3;
+    }
+
+    rng_t rng;
+    rng_seed(&rng, sc.seed);
+    plant_state_t x = {sc.th1_0, sc.th1d_0, 0.0, sc.th2d_0};
+    const unsigned long n = (unsigned long)llround(sc.duration / sc.te);
+    metrics_t m;
+    metrics_init(&m, sc.ref_amplitude);
+
+    for (unsigned long k = 0; k < n; k++) {
+        const double t = (double)k * sc.te;
+        const double y = x.th1 + (sc.noise_std > 0.0 ? sc.noise_std * rng_normal(&rng) : 0.0);
+        if (k == 0) {
+            ctrl_f32_reset(&ctl, (float)y);
+        }
+        const double c2 = ctrl_f32_step(&ctl, (float)y);
+        const ctrl_f32_tlm_t *tl = ctrl_f32_telemetry(&ctl);
+        const double c1 = pert_eval(&sc.pert, t);
+        trace_row_t row = {
+            .t = t, .theta1 = x.th1, .theta1_dot = x.th1d, .theta2_dot = x.th2d,
+            .ref = tl->ref[0], .ref_dot = tl->ref[1], .y = tl->y,
+            .z = {tl->z[0], tl->z[1], tl->z[2]},
+            .sigma = {tl->sigma[0], tl->sigma[1], tl->sigma[2]},
+            .psi = tl->psi, .u = tl->u, .zeta = c1 / sc.plant.inertia, .zeta_hat = tl->zeta_hat,
+            .c1 = c1, .c2 = c2};
+        trace_write(&tr, &row);
+        metrics_add(&m, t, x.th1, tl->ref[0], x.th2d, tl->u);
+        plant_step(&sc.plant, &x, t, sc.te, sc.substeps, &sc.pert, 0.0, c2);
+    }
+
+    if (trace_close(&tr, 1) != 0) {
+        fprintf(stderr, "mil: %s: write failed\n", trace_path);
+        return 3;
+    }
+    metrics_summary_t s;
+    metrics_summary(&m, (double)n * sc.te, &s);
+    if (!quiet) {
+        metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
+    }
+    if (json_path != NULL) {
+        FILE *jf = strcmp(json_path, "-") == 0 ? stdout : fopen(json_path, "w");
+        if (jf == NULL) {
+            fprintf(stderr, "mil: %s: %s\n", json_path, strerror(errno));
+            return 3;
+        }
+        metrics_json(jf, path, (unsigned long long)sc.seed, &s);
+        if (jf != stdout && fclose(jf) != 0) {
+            fprintf(stderr, "mil: %s: write failed\n", json_path);
+            return 3;
+        }
+    }
+    return 0;
+}

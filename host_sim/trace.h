@@ -1,0 +1,43 @@
+/* trace.h - the trace CSV written by MIL and SIL: header row, SI units, one row
+ * per control period. Written to "<path>.part" and renamed on close, so a run
+ * that dies never leaves a file that looks complete. */
+#ifndef TRACE_H
+#define TRACE_H
+
+#include <stdio.h>
+
+typedef struct {
+    double t;          /* [s] */
+    double theta1;     /* [rad] */
+    double theta1_dot; /* [rad/s] */
+    double theta2_dot; /* wheel speed [rad/s] */
+    double ref, ref_dot;
+    double y;          /* measurement [rad] */
+    double z[3];       /* estimates of theta1, theta1', theta1'' */
+    double sigma[3];
+    double psi;
+    double u;          /* [rad/s^2] */
+    double zeta;       /* true C1/I [rad/s^2] */
+    double zeta_hat;
+    double c1, c2;     /* [N m] */
+} trace_row_t;
+
+typedef struct {
+    FILE *f;
+    char path[4096];
+    char part[4200];
+    unsigned long rows;
+} trace_t;
+
+/* The header line (no newline), for tools that check it. */
+extern const char *const trace_header;
+
+/* @retval 0 ok; -1 with errno set if the file cannot be created. path NULL or
+ * "" disables tracing (all calls become no-ops). */
+int trace_open(trace_t *tr, const char *path);
+void trace_write(trace_t *tr, const trace_row_t *r);
+/* Flush, close, and on ok != 0 rename into place; otherwise remove the part.
+ * @retval 0 ok; -1 on a write error (the part is removed). */
+int trace_close(trace_t *tr, int ok);
+
+#endif /* TRACE_H */

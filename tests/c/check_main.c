@@ -1,0 +1,17 @@
+/* check_main.c - runs every Check suite; exit status is the failure count. */
+#include <stdlib.h>
+
+#include "suites.h"
+
+int main(void)
+{
+    SRunner *sr = srunner_create(red_suite());
+    srunner_add_suite(sr, qc3_suite());
+    srunner_add_suite(sr, ctrl_suite());
+    srunner_add_suite(sr, plant_suite());
+    srunner_add_suite(sr, scenario_suite());
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}

@@ -1,0 +1,10 @@
+/* suites.h - the Check suites of the host test runner. */
+#ifndef SUITES_H
+#define SUITES_H
+#include <check.h>
+Suite *red_suite(void);
+Suite *qc3_suite(void);
+Suite *ctrl_suite(void);
+Suite *plant_suite(void);
+Suite *scenario_suite(void);
+#endif

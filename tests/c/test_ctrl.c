@@ -1,0 +1,92 @@
+/* test_ctrl.c - the composite control step: config checks, warm-up, NaN input,
+ * bounded output, reference generator. */
+#include <math.h>
+
+#include "../../firmware/core/ctrl_f32.h"
+#include "../../firmware/core/iwip_err.h"
+#include "suites.h"
+
+static void cfg_paperlike(ctrl_f32_cfg_t *c)
+{
+    ctrl_f32_cfg_default(c, 0.005f);
+    c->inertia = 4.572e-3f;
+    c->model_a = 77.6f;
+    c->c2_max = 0.05f;
+    c->diff.mode = RED_MODE_OBSERVER;
+    c->diff.L = 20.0f;
+    c->qc.alpha = 800.0f;
+    c->qc.t0 = 0.05f;
+    c->ref.amplitude = 0.0873f;
+    c->ref.freq = 1.0f / 3.0f;
+}
+
+START_TEST(test_init_rejects_bad_config)
+{
+    ctrl_f32_cfg_t c;
+    ctrl_f32_t k;
+    cfg_paperlike(&c);
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_OK);
+    c.inertia = 0.0f;
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
+    cfg_paperlike(&c);
+    c.c2_max = -1.0f;
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
+    cfg_paperlike(&c);
+    c.ref.amplitude = -1.0f;
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
+    cfg_paperlike(&c);
+    c.diff.L = NAN;
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
+}
+END_TEST
+
+START_TEST(test_warmup_then_runs_and_saturates)
+{
+    ctrl_f32_cfg_t c;
+    static ctrl_f32_t k;
+    cfg_paperlike(&c);
+    ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_OK);
+    ctrl_f32_reset(&k, 0.2f);
+    for (int i = 0; i < 9; i++) { /* steps k = 0..8: (k+1) dt <= 0.05 s */
+        ck_assert_float_eq(ctrl_f32_step(&k, 0.2f), 0.0f);
+        ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 0);
+    }
+    float c2 = 0.0f;
+    for (int i = 0; i < 400; i++) {
+        c2 = ctrl_f32_step(&k, (i % 7 == 3) ? NAN : 0.2f);
+        ck_assert(isfinite(c2) && fabsf(c2) <= 0.05f);
+    }
+    ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 1);
+    /* a large positive error held for 2 s: torque pinned at +c2_max (u = -C2/I < 0) */
+    ck_assert_float_eq(c2, 0.05f);
+}
+END_TEST
+
+START_TEST(test_reference)
+{
+    refgen_f32_cfg_t c = {.offset = 0.1f, .amplitude = 0.5f, .freq = 0.5f, .phase = 0.0f,
+                          .step_time = 1.0f, .step = 0.2f};
+    refgen_f32_t r;
+    float o[3];
+    ck_assert_int_eq(refgen_f32_init(&r, &c), IWIP_OK);
+    refgen_f32_eval(&r, 0.5f, o); /* sin(pi/2) = 1 */
+    ck_assert_float_eq_tol(o[0], 0.6f, 1e-6f);
+    ck_assert_float_eq_tol(o[1], 0.0f, 1e-6f);
+    ck_assert_float_eq_tol(o[2], -0.5f * (float)(M_PI * M_PI), 1e-5f);
+    refgen_f32_eval(&r, 1.5f, o); /* sin(1.5 pi) = -1, step active */
+    ck_assert_float_eq_tol(o[0], 0.1f - 0.5f + 0.2f, 1e-6f);
+    c.freq = -1.0f;
+    ck_assert_int_eq(refgen_f32_init(&r, &c), IWIP_EINVAL);
+}
+END_TEST
+
+Suite *ctrl_suite(void)
+{
+    Suite *s = suite_create("ctrl_f32");
+    TCase *tc = tcase_create("core");
+    tcase_add_test(tc, test_init_rejects_bad_config);
+    tcase_add_test(tc, test_warmup_then_runs_and_saturates);
+    tcase_add_test(tc, test_reference);
+    suite_add_tcase(s, tc);
+    return s;
+}

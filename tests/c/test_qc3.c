@@ -1,0 +1,113 @@
+/* test_qc3.c - quasi-continuous 3-sliding controller: bound, singular point,
+ * homogeneity of degree 0, sign, warm-up and clamping. */
+#include <math.h>
+#include <stdlib.h>
+
+#include "../../firmware/core/iwip_err.h"
+#include "../../firmware/core/qc3_f32.h"
+#include "suites.h"
+
+static double urand(unsigned *st, double lo, double hi)
+{
+    *st = *st * 1103515245u + 12345u;
+    return lo + (hi - lo) * (double)((*st >> 8) & 0xFFFFFFu) / (double)0xFFFFFF;
+}
+
+/* log-uniform magnitude, random sign: covers tiny and huge inputs */
+static float lrand(unsigned *st)
+{
+    const double m = pow(10.0, urand(st, -12.0, 12.0));
+    return (float)(urand(st, -1.0, 1.0) < 0 ? -m : m);
+}
+
+START_TEST(test_psi_bounded_random)
+{
+    unsigned st = 12345u;
+    for (int i = 0; i < 200000; i++) {
+        const float p = qc3_f32_psi(lrand(&st), lrand(&st), lrand(&st));
+        ck_assert_msg(isfinite(p) && fabsf(p) <= 1.0f, "psi = %g", (double)p);
+    }
+}
+END_TEST
+
+START_TEST(test_psi_origin_and_axes)
+{
+    ck_assert_float_eq(qc3_f32_psi(0.0f, 0.0f, 0.0f), 0.0f);
+    ck_assert(isfinite(qc3_f32_psi(0.0f, 0.0f, 1e-30f)));
+    ck_assert_float_eq(qc3_f32_psi(0.0f, 0.0f, 2.0f), 1.0f);  /* only s2: sign(s2) */
+    ck_assert_float_eq(qc3_f32_psi(1e-30f, 0.0f, 0.0f), 1.0f);
+    ck_assert_float_eq(qc3_f32_psi(NAN, 0.0f, 0.0f), 0.0f);
+    ck_assert_float_eq(qc3_f32_psi(INFINITY, 1.0f, 0.0f), 0.0f);
+    ck_assert_float_eq(qc3_f32_psi(3.4e38f, 3.4e38f, 3.4e38f), qc3_f32_psi(3.4e38f, 3.4e38f, 3.4e38f));
+}
+END_TEST
+
+/* Psi(k^3 s0, k^2 s1, k s2) == Psi(s0, s1, s2) */
+START_TEST(test_psi_homogeneous_degree0)
+{
+    unsigned st = 777u;
+    for (int i = 0; i < 20000; i++) {
+        const float s0 = (float)urand(&st, -1, 1), s1 = (float)urand(&st, -1, 1),
+                    s2 = (float)urand(&st, -1, 1);
+        const float k = (float)pow(10.0, urand(&st, -2.0, 2.0));
+        const float a = qc3_f32_psi(s0, s1, s2);
+        const float b = qc3_f32_psi(k * k * k * s0, k * k * s1, k * s2);
+        ck_assert_msg(fabsf(a - b) < 2e-5f, "k=%g: %g vs %g", (double)k, (double)a, (double)b);
+    }
+}
+END_TEST
+
+/* A positive sigma (at rest) drives u' negative, a negative one positive. */
+START_TEST(test_sign)
+{
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f, .u_max = 0.0f};
+    qc3_f32_t q;
+    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
+    ck_assert(qc3_f32_psi(0.01f, 0.0f, 0.0f) > 0.0f);
+    ck_assert(qc3_f32_step(&q, 0.01f, 0.0f, 0.0f) < 0.0f);
+    qc3_f32_reset(&q);
+    ck_assert(qc3_f32_step(&q, -0.01f, 0.0f, 0.0f) > 0.0f);
+    /* the integral: n steps of Psi = 1 give u = -n dt alpha */
+    qc3_f32_reset(&q);
+    float u = 0.0f;
+    for (int i = 0; i < 10; i++) {
+        u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f);
+    }
+    ck_assert_float_eq_tol(u, -10 * 0.005f * 10.0f, 1e-5f);
+}
+END_TEST
+
+START_TEST(test_warmup_and_clamp)
+{
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f, .u_max = 2.0f};
+    qc3_f32_t q;
+    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
+    int k;
+    for (k = 1; k <= 19; k++) { /* t = k dt <= t0 */
+        ck_assert_float_eq(qc3_f32_step(&q, 1.0f, 0.0f, 0.0f), 0.0f);
+    }
+    for (; k < 200; k++) {
+        const float u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f);
+        ck_assert(u >= -2.0f && u <= 2.0f);
+    }
+    ck_assert_float_eq(q.u, -2.0f);
+    c.t0 = -1.0f;
+    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_EINVAL);
+    c.t0 = 0.0f;
+    c.dt = 0.0f;
+    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_EINVAL);
+}
+END_TEST
+
+Suite *qc3_suite(void)
+{
+    Suite *s = suite_create("qc3_f32");
+    TCase *tc = tcase_create("core");
+    tcase_add_test(tc, test_psi_bounded_random);
+    tcase_add_test(tc, test_psi_origin_and_axes);
+    tcase_add_test(tc, test_psi_homogeneous_degree0);
+    tcase_add_test(tc, test_sign);
+    tcase_add_test(tc, test_warmup_and_clamp);
+    suite_add_tcase(s, tc);
+    return s;
+}

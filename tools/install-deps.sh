@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# install-deps.sh - install what this project needs and is missing; fast no-op
+# when everything is there. Debian packages via apt-get (needs root), Python
+# packages via pip from tools/requirements.txt.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-python3}
+
+# Debian package -> a file or command that proves it is installed
+declare -A probe=(
+  [build-essential]=/usr/bin/make
+  [gcc]=/usr/bin/gcc
+  [pkg-config]=/usr/bin/pkg-config
+  [check]=/usr/include/check.h
+  [libinih-dev]=/usr/include/ini.h
+  [valgrind]=/usr/bin/valgrind
+)
+missing=()
+for pkg in "${!probe[@]}"; do
+  [ -e "${probe[$pkg]}" ] || missing+=("$pkg")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "install-deps: missing Debian packages: ${missing[*]}" >&2
+    echo "install-deps: run as root, or: sudo apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+  echo "install-deps: apt-get install ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+if ! "$PYTHON" -c 'import numpy, matplotlib, pytest' 2>/dev/null; then
+  echo "install-deps: pip install -r tools/requirements.txt"
+  "$PYTHON" -m pip install -q --disable-pip-version-check -r tools/requirements.txt
+fi

@@ -1,0 +1,1 @@
+"""Host-side tools for the IWIP HOSM firmware: figures, and (later) CAN tools."""

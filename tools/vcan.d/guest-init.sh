@@ -1,0 +1,100 @@
+#!/bin/busybox sh
+# PID 1 of the throwaway tools/vcan guest.  Packed into the initramfs by
+# `tools/vcan`; it is not meant to be run on the host.
+#
+# Protocol with the host (all files live in the job directory JOB, a temp dir
+# on the host that the guest sees at the same path through the 9p share):
+#   JOB/ifaces   in   one vcan interface name per line
+#   JOB/job.sh   in   executable script: sets the caller's env, cd's, execs CMD
+#   JOB/booted   out  created as soon as the host filesystem is mounted
+#   JOB/stdout   out  CMD's standard output
+#   JOB/stderr   out  CMD's standard error (and errors of this init)
+#   JOB/rc       out  CMD's exit status, written last (atomically via rename)
+# The serial console (kernel messages, this script's log) goes to a file the
+# host keeps out of the caller's output.
+
+PATH=/bin
+export PATH
+/bin/busybox mkdir -p /bin /proc /sys /dev /mnt /tmp
+/bin/busybox --install -s /bin
+
+mount -t proc proc /proc
+mount -t sysfs sysfs /sys
+mount -t devtmpfs devtmpfs /dev
+[ -c /dev/console ] && exec </dev/console >/dev/console 2>&1
+
+log() { echo "vcan-guest: $*"; }
+
+off() {
+    sync
+    poweroff -f
+    sleep 5
+    echo o >/proc/sysrq-trigger
+    sleep 60
+}
+
+JOB=
+NINEP_OPTS=
+for a in $(cat /proc/cmdline); do
+    case $a in
+        vcan.job=*) JOB=${a#vcan.job=} ;;
+        vcan.9p=*) NINEP_OPTS=${a#vcan.9p=} ;;
+    esac
+done
+
+# Report a fatal error to the host (if the share is up) and power off.
+die() {
+    log "FATAL: $*"
+    if [ -n "$JOB" ] && [ -d "/mnt$JOB" ]; then
+        echo "vcan (guest): $*" >>"/mnt$JOB/stderr"
+        echo 125 >"/mnt$JOB/rc.tmp" && mv "/mnt$JOB/rc.tmp" "/mnt$JOB/rc"
+    fi
+    off
+}
+
+[ -n "$JOB" ] || die "no vcan.job= on the kernel command line"
+
+# Modules, in dependency order (computed on the host when the cache was built).
+while read -r m; do
+    [ -n "$m" ] || continue
+    insmod "/lib/modules/$m.ko" || log "insmod $m failed"
+done </modules.order
+
+opts=trans=virtio,version=9p2000.L,msize=262144
+[ -n "$NINEP_OPTS" ] && opts="$opts,$NINEP_OPTS"
+mount -t 9p -o "$opts" hostroot /mnt || die "cannot mount the host filesystem over 9p"
+[ -d "/mnt$JOB" ] || die "job directory $JOB not visible through 9p"
+: >"/mnt$JOB/booted"
+
+mount -t proc proc /mnt/proc || die "mount /proc in chroot failed"
+mount -t sysfs sysfs /mnt/sys || die "mount /sys in chroot failed"
+mount -t devtmpfs devtmpfs /mnt/dev || die "mount /dev in chroot failed"
+mkdir -p /mnt/dev/pts /mnt/dev/shm
+mount -t devpts -o gid=5,mode=620,ptmxmode=666 devpts /mnt/dev/pts
+mount -t tmpfs -o mode=1777 tmpfs /mnt/dev/shm
+ln -sf /proc/self/fd /mnt/dev/fd
+ln -sf /proc/self/fd/0 /mnt/dev/stdin
+ln -sf /proc/self/fd/1 /mnt/dev/stdout
+ln -sf /proc/self/fd/2 /mnt/dev/stderr
+
+hostname vcan-guest
+ip link set lo up
+
+# Bring up the requested interfaces (busybox ip, falling back to the host's
+# iproute2 inside the chroot).
+while read -r i; do
+    [ -n "$i" ] || continue
+    if ! ip link add dev "$i" type vcan 2>/dev/null; then
+        chroot /mnt ip link add dev "$i" type vcan ||
+            die "cannot create $i (type vcan)"
+    fi
+    ip link set "$i" up || die "cannot set $i up"
+done <"/mnt$JOB/ifaces"
+
+log "running job"
+/bin/busybox env -i /bin/busybox chroot /mnt "$JOB/job.sh" \
+    </dev/null >"/mnt$JOB/stdout" 2>"/mnt$JOB/stderr"
+rc=$?
+log "job exited with $rc"
+echo "$rc" >"/mnt$JOB/rc.tmp" && mv "/mnt$JOB/rc.tmp" "/mnt$JOB/rc"
+off
