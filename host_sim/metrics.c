@@ -8,7 +8,7 @@ void metrics_init(metrics_t *m, double amplitude)
 {
     memset(m, 0, sizeof(*m));
     m->amplitude = amplitude;
-    m->fall_time = NAN;
+    m->fall_time = (double)NAN;
 }
 
 void metrics_add(metrics_t *m, double t, double theta1, double ref, double wheel, double u)
@@ -39,14 +39,14 @@ void metrics_add(metrics_t *m, double t, double theta1, double ref, double wheel
 
 void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s)
 {
-    s->rms_err = m->n_err ? sqrt(m->sum_e2 / (double)m->n_err) : NAN;
-    s->max_err = m->n_err ? m->max_err : NAN;
-    s->rms_pct = m->amplitude > 0 ? 100.0 * s->rms_err / m->amplitude : NAN;
-    s->max_pct = m->amplitude > 0 ? 100.0 * s->max_err / m->amplitude : NAN;
+    s->rms_err = m->n_err ? sqrt(m->sum_e2 / (double)m->n_err) : (double)NAN;
+    s->max_err = m->n_err ? m->max_err : (double)NAN;
+    s->rms_pct = m->amplitude > 0 ? 100.0 * s->rms_err / m->amplitude : (double)NAN;
+    s->max_pct = m->amplitude > 0 ? 100.0 * s->max_err / m->amplitude : (double)NAN;
     s->fell = m->fell;
     s->fall_time = m->fall_time;
     s->max_wheel = m->max_wheel;
-    s->tv_u_per_s = duration > 0 ? m->tv_u / duration : NAN;
+    s->tv_u_per_s = duration > 0 ? m->tv_u / duration : (double)NAN;
     s->duration = duration;
     s->steps = m->steps;
 }

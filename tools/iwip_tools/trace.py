@@ -17,8 +17,8 @@ def load(path: str) -> np.ndarray:
         data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, invalid_raise=True)
     except OSError as e:
         raise TraceError(f"{path}: cannot read: {e.strerror or e}") from None
-    except ValueError as e:
-        raise TraceError(f"{path}: malformed trace: {e}") from None
+    except (ValueError, IndexError) as e:
+        raise TraceError(f"{path}: malformed or empty trace: {e}") from None
     if data.dtype.names is None or data.size == 0:
         raise TraceError(f"{path}: empty trace (no header or no rows)")
     missing = [c for c in REQUIRED if c not in data.dtype.names]

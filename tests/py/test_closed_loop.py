@@ -1,0 +1,63 @@
+"""Closed-loop targets of issue 2, asserted on measured MIL behaviour.
+
+| scenario       | falls   | RMS error after 3 s, % of amplitude |
+| paper_nominal  | 0       | <= 0.5 |
+| paper_noise    | 0 of 20 | <= 5   |
+| paper_constant | 0 of 20 | <= 5   |
+| paper_sine     | 0 of 20 | <= 10  |
+and the same scenarios run for 60 s do not fall.
+"""
+import pytest
+
+from conftest import run_many, run_mil
+
+SEEDS = range(1, 21)
+TARGETS = {"paper_noise": 5.0, "paper_constant": 5.0, "paper_sine": 10.0}
+
+
+def test_nominal_tracks_within_half_percent():
+    _, s = run_mil("paper_nominal")
+    assert not s["fell"]
+    assert s["rms_err_pct"] <= 0.5, s
+
+
+@pytest.mark.parametrize("scenario", sorted(TARGETS))
+def test_noisy_scenarios_20_seeds(scenario):
+    res = run_many([(scenario, "--seed", str(k)) for k in SEEDS])
+    falls = [s["seed"] for s in res if s["fell"]]
+    worst = max(res, key=lambda s: s["rms_err_pct"])
+    assert falls == [], f"{scenario}: fell with seeds {falls}"
+    assert worst["rms_err_pct"] <= TARGETS[scenario], (
+        f"{scenario}: seed {worst['seed']} RMS {worst['rms_err_pct']:.3f} % > {TARGETS[scenario]} %")
+
+
+@pytest.mark.parametrize("scenario", ["paper_nominal"] + sorted(TARGETS))
+def test_60_seconds_never_falls(scenario):
+    seeds = [1] if scenario == "paper_nominal" else SEEDS
+    res = run_many([(scenario, "--duration", "60", "--seed", str(k)) for k in seeds])
+    assert [s["seed"] for s in res if s["fell"]] == []
+    assert all(s["steps"] == 12000 for s in res)
+
+
+def test_noise_is_seeded_and_matters():
+    a = run_mil("paper_noise", "--seed", "3")[1]
+    b = run_mil("paper_noise", "--seed", "3")[1]
+    c = run_mil("paper_noise", "--seed", "4")[1]
+    assert a == b
+    assert a["rms_err_rad"] != c["rms_err_rad"]
+
+
+def test_paper_literal_falls():
+    """The paper's own gain |alpha| = 2 cannot hold set A's pendulum (README)."""
+    _, s = run_mil("paper_literal")
+    assert s["fell"] and s["fall_time_s"] < 1.0, s
+
+
+def test_perturbation_matters():
+    """Without the observer's zeta estimate the constant perturbation costs accuracy:
+    the same run with the perturbation removed tracks better."""
+    with_c1 = run_mil("paper_constant", "--set", "noise.std_rel=0")[1]
+    without = run_mil("paper_constant", "--set", "noise.std_rel=0",
+                      "--set", "perturbation.value_nm=0")[1]
+    assert not with_c1["fell"]
+    assert with_c1["max_wheel_speed_rad_s"] > without["max_wheel_speed_rad_s"] * 1.2
