@@ -4,6 +4,7 @@
 #   make figures SCENARIO=name    PNGs from that scenario's trace
 #   make test                     Check suites (plain and ASan+UBSan) + pytest
 #   make bench                    MIL steps/s and callgrind instructions per step
+#   make table [DURATION=60]      closed-loop table of the paper scenarios, 20 seeds
 # Every target that needs packages first runs tools/install-deps.sh, which
 # installs only what is missing (apt-get as root, pip for Python packages).
 
@@ -31,7 +32,7 @@ HOST_SRC   := host_sim/plant.c host_sim/rng.c host_sim/scenario.c host_sim/trace
 TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/core/*.h host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil figures test test-c test-py bench clean help
+.PHONY: all deps demo mil figures table test test-c test-py bench clean help
 
 all: $(BUILD)/mil
 
@@ -77,6 +78,9 @@ figures: deps
 demo: deps
 	$(MAKE) --no-print-directory mil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
 	$(MAKE) --no-print-directory figures SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+
+table: deps $(BUILD)/mil
+	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION))
 
 # --- tests ------------------------------------------------------------------
 test: deps

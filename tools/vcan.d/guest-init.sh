@@ -10,6 +10,7 @@
 #   JOB/stdout   out  CMD's standard output
 #   JOB/stderr   out  CMD's standard error (and errors of this init)
 #   JOB/rc       out  CMD's exit status, written last (atomically via rename)
+# The host's / is exported as mount tag "hostroot", JOB itself as "vcanjob".
 # The serial console (kernel messages, this script's log) goes to a file the
 # host keeps out of the caller's output.
 
@@ -64,6 +65,13 @@ opts=trans=virtio,version=9p2000.L,msize=262144
 [ -n "$NINEP_OPTS" ] && opts="$opts,$NINEP_OPTS"
 mount -t 9p -o "$opts" hostroot /mnt || die "cannot mount the host filesystem over 9p"
 [ -d "/mnt$JOB" ] || die "job directory $JOB not visible through 9p"
+# The job directory comes through its own uncached 9p export, so CMD's output
+# and exit status reach the host at once even if the root share is cached.
+mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 vcanjob "/mnt$JOB" ||
+    die "cannot mount the job directory over 9p"
+# With a cached root share (VCAN_9P_OPTS=cache=loose), write back within ~1 s.
+echo 100 >/proc/sys/vm/dirty_writeback_centisecs
+echo 100 >/proc/sys/vm/dirty_expire_centisecs
 : >"/mnt$JOB/booted"
 
 mount -t proc proc /mnt/proc || die "mount /proc in chroot failed"

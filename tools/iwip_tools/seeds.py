@@ -1,0 +1,51 @@
+"""Run MIL scenarios over many noise seeds and print the closed-loop table.
+
+This is the table the README quotes (issue 2's targets): falls, mean and
+worst RMS tracking error after 3 s as % of the amplitude, worst max error,
+max wheel speed and control total variation, per scenario.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+
+def run(mil: str, scenario: str, seed: int, extra: list[str]) -> dict:
+    r = subprocess.run([mil, scenario, "--quiet", "--json", "-", "--seed", str(seed), *extra],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"iwip-seeds: {scenario}: {r.stderr.strip()}")
+    return json.loads(r.stdout)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="iwip-seeds", description=__doc__.splitlines()[0])
+    p.add_argument("scenarios", nargs="*",
+                   default=["paper_nominal", "paper_noise", "paper_constant", "paper_sine"])
+    p.add_argument("--seeds", type=int, default=20, help="seeds 1..N (default 20)")
+    p.add_argument("--duration", help="override duration_s (e.g. 60)")
+    p.add_argument("--mil", default=os.path.join(os.environ.get("IWIP_BUILD", "build"), "mil"))
+    a = p.parse_args(argv)
+    if a.seeds < 1:
+        p.error("--seeds must be >= 1")
+    extra = ["--duration", a.duration] if a.duration else []
+    print(f"{'scenario':16} {'runs':>4} {'falls':>5} {'RMS% mean':>9} {'RMS% max':>8} "
+          f"{'max% max':>8} {'wheel max':>9} {'TV(u)/s':>8}")
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as ex:
+        for scn in a.scenarios:
+            res = list(ex.map(lambda s: run(a.mil, scn, s, extra), range(1, a.seeds + 1)))
+            rms = [r["rms_err_pct"] for r in res]
+            print(f"{scn:16} {len(res):4d} {sum(r['fell'] for r in res):5d} "
+                  f"{sum(rms) / len(rms):9.3f} {max(rms):8.3f} "
+                  f"{max(r['max_err_pct'] for r in res):8.2f} "
+                  f"{max(r['max_wheel_speed_rad_s'] for r in res):9.0f} "
+                  f"{sum(r['u_tv_per_s'] for r in res) / len(res):8.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
