@@ -53,11 +53,11 @@ def test_paper_literal_falls():
     assert s["fell"] and s["fall_time_s"] < 1.0, s
 
 
-def test_perturbation_matters():
-    """Without the observer's zeta estimate the constant perturbation costs accuracy:
-    the same run with the perturbation removed tracks better."""
+def test_perturbation_is_applied_and_rejected():
+    """The constant C1 really acts: rejecting it spins the wheel up far more than the
+    same run without it, and the pendulum still tracks."""
     with_c1 = run_mil("paper_constant", "--set", "noise.std_rel=0")[1]
     without = run_mil("paper_constant", "--set", "noise.std_rel=0",
                       "--set", "perturbation.value_nm=0")[1]
-    assert not with_c1["fell"]
+    assert not with_c1["fell"] and with_c1["rms_err_pct"] <= 1.0
     assert with_c1["max_wheel_speed_rad_s"] > without["max_wheel_speed_rad_s"] * 1.2

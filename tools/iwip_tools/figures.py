@@ -10,7 +10,6 @@ Writes five PNGs into --out:
 from __future__ import annotations
 
 import argparse
-import configparser
 import os
 import sys
 
@@ -39,20 +38,28 @@ def _save(fig, out: str, name: str) -> str:
     return path
 
 
+def _tracking(ax, d):
+    ax.plot(d["t"], d["theta1_ref"] * DEG, **REF_STYLE)
+    ax.plot(d["t"], d["theta1"] * DEG, **ACT_STYLE)
+    ax.set_ylabel(r"$\theta_1$ [deg]")
+    ax.legend(loc="upper right")
+
+
+def _wheel(ax, d):
+    ax.plot(d["t"], d["theta2_dot"], color="tab:green", lw=1.0)
+    ax.set_ylabel(r"wheel $\dot\theta_2$ [rad/s]")
+    ax.set_xlabel("t [s]")
+
+
 def fig_states(d, out, name):
     fig, ax = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
-    ax[0].plot(d["t"], d["theta1_ref"] * DEG, **REF_STYLE)
-    ax[0].plot(d["t"], d["theta1"] * DEG, **ACT_STYLE)
-    ax[0].set_ylabel(r"$\theta_1$ [deg]")
-    ax[0].legend(loc="upper right")
+    _tracking(ax[0], d)
     ax[0].set_title(_title(name, "states against the reference (cf. Fig. 3)"))
     if "theta1_ref_dot" in d.dtype.names:
         ax[1].plot(d["t"], d["theta1_ref_dot"], **REF_STYLE)
     ax[1].plot(d["t"], d["theta1_dot"], **ACT_STYLE)
     ax[1].set_ylabel(r"$\dot\theta_1$ [rad/s]")
-    ax[2].plot(d["t"], d["theta2_dot"], color="tab:green", lw=1.0)
-    ax[2].set_ylabel(r"wheel $\dot\theta_2$ [rad/s]")
-    ax[2].set_xlabel("t [s]")
+    _wheel(ax[2], d)
     for a in ax:
         a.grid(alpha=0.3)
     return _save(fig, out, "states.png")
@@ -101,13 +108,8 @@ def fig_perturbation(d, out, name):
     h2, l2 = a2.get_legend_handles_labels()
     ax[0].legend(h1 + h2, l1 + l2, loc="upper right")
     ax[0].set_title(_title(name, "perturbation and noisy measurement (cf. Figs. 6-7)"))
-    ax[1].plot(d["t"], d["theta1_ref"] * DEG, **REF_STYLE)
-    ax[1].plot(d["t"], d["theta1"] * DEG, **ACT_STYLE)
-    ax[1].set_ylabel(r"$\theta_1$ [deg]")
-    ax[1].legend(loc="upper right")
-    ax[2].plot(d["t"], d["theta2_dot"], color="tab:green", lw=1.0)
-    ax[2].set_ylabel(r"wheel $\dot\theta_2$ [rad/s]")
-    ax[2].set_xlabel("t [s]")
+    _tracking(ax[1], d)
+    _wheel(ax[2], d)
     for a in ax:
         a.grid(alpha=0.3)
     return _save(fig, out, "perturbation.png")
@@ -145,7 +147,7 @@ def main(argv=None) -> int:
                     "with the noisy measurement, wheel speed, estimates) from a MIL/SIL trace CSV.")
     p.add_argument("trace", help="trace CSV written by 'make mil' or 'make sil'")
     p.add_argument("--out", required=True, help="directory for the PNGs (created)")
-    p.add_argument("--scenario", help="scenario .ini, only for the figure titles")
+    p.add_argument("--scenario", help="scenario file; its name titles the figures")
     a = p.parse_args(argv)
     try:
         d = load(a.trace)
@@ -153,13 +155,8 @@ def main(argv=None) -> int:
         print(f"iwip-figures: {e}", file=sys.stderr)
         return 2
     name = os.path.splitext(os.path.basename(a.trace))[0]
-    if a.scenario and os.path.exists(a.scenario):
+    if a.scenario:
         name = os.path.splitext(os.path.basename(a.scenario))[0]
-        cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
-        try:
-            cp.read(a.scenario)
-        except configparser.Error:
-            pass
     os.makedirs(a.out, exist_ok=True)
     for f in FIGURES:
         print(f(d, a.out, name))
