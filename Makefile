@@ -27,14 +27,20 @@ LIBS       := -linih -lm
 CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
 
 CORE_SRC   := $(wildcard firmware/core/*.c)
+PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c
+APP_SRC    := firmware/app/app.c firmware/port/loopback/can_loopback.c
+FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC)
 HOST_SRC   := host_sim/plant.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
-              host_sim/metrics.c
+              host_sim/metrics.c host_sim/simnode.c
 TEST_SRC   := $(wildcard tests/c/*.c)
-HDRS       := $(wildcard firmware/core/*.h host_sim/*.h tests/c/*.h)
+HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
+              host_sim/*.h tests/c/*.h)
 
 .PHONY: all deps demo mil figures table test test-c test-py bench clean help
 
-all: $(BUILD)/mil
+SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
+
+all: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -43,21 +49,27 @@ deps:
 	@tools/install-deps.sh
 
 # --- host programs ---------------------------------------------------------
-$(BUILD)/mil: host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(LIBS) -o $@
+$(BUILD)/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
 
-$(BUILD)/asan/mil: host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
+
+$(BUILD)/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
+
+$(BUILD)/asan/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/mil.c $(CORE_SRC) $(HOST_SRC) $(LIBS) -o $@
+	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
 
-$(BUILD)/check_all: $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	$(CC) $(CFLAGS_ALL) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
 
-$(BUILD)/asan/check_all: $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/asan/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(SAN) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(CORE_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
 
 $(BUILD)/bench_step: tests/bench/bench_step.c $(CORE_SRC) $(HDRS) | $(BUILD)
 	$(CC) $(CFLAGS_ALL) tests/bench/bench_step.c $(CORE_SRC) -lm -o $@

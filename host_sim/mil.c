@@ -1,5 +1,7 @@
 /* mil.c - model-in-the-loop runner: the firmware control law and the plant in
- * one process, stepped in lockstep every control period. */
+ * one process, stepped in lockstep every control period. The two nodes talk
+ * through the in-memory loopback port with the same frames and codec as SIL,
+ * so MIL and a lockstep SIL run see exactly the same quantised values. */
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -7,10 +9,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../firmware/core/ctrl_f32.h"
+#include "../firmware/app/app.h"
+#include "../firmware/port/loopback/can_loopback.h"
 #include "metrics.h"
 #include "plant.h"
-#include "rng.h"
+#include "simnode.h"
 #include "scenario.h"
 #include "trace.h"
 
@@ -104,10 +107,15 @@ int main(int argc, char **argv)
         }
     }
 
-    ctrl_f32_cfg_t cc;
-    scenario_ctrl_cfg(&sc, &cc);
-    static ctrl_f32_t ctl;
-    if (ctrl_f32_init(&ctl, &cc) != 0) {
+    static app_t app;
+    app_cfg_t acfg;
+    app_cfg_default(&acfg);
+    scenario_ctrl_cfg(&sc, &acfg.ctrl);
+    /* one process, two nodes, the same frames and codec as SIL */
+    static can_loopback_t bus;
+    can_loopback_init(&bus);
+    const can_port_t sim_port = can_loopback_port(&bus.a);
+    if (app_init(&app, &acfg, can_loopback_port(&bus.b)) != 0) {
         fprintf(stderr, "mil: %s: controller configuration rejected (EINVAL)\n", path);
         return 2;
     }
@@ -117,33 +125,29 @@ int main(int argc, char **argv)
         fprintf(stderr, "mil: %s: cannot create trace: %s\n", trace_path, strerror(errno));
         return 3;
     }
-
-    rng_t rng;
-    rng_seed(&rng, sc.seed);
-    plant_state_t x = {sc.th1_0, sc.th1d_0, 0.0, sc.th2d_0};
-    const unsigned long n = (unsigned long)llround(sc.duration / sc.te);
-    metrics_t m;
-    metrics_init(&m, sc.ref_amplitude);
-
-    for (unsigned long k = 0; k < n; k++) {
-        const double t = (double)k * sc.te;
-        const double y = x.th1 + (sc.noise_std > 0.0 ? sc.noise_std * rng_normal(&rng) : 0.0);
-        if (k == 0) {
-            ctrl_f32_reset(&ctl, (float)y);
+    static simnode_t sim;
+    simnode_init(&sim, &sc, &tr);
+    const uint32_t n = simnode_steps(&sim);
+    can_frame_t out[SIMNODE_MAX_OUT], f;
+    for (uint32_t k = 0; k < n; k++) {
+        const unsigned nout = simnode_publish(&sim, out);
+        for (unsigned i = 0; i < nout; i++) {
+            (void)can_port_send(&sim_port, &out[i]);
         }
-        const double c2 = ctrl_f32_step(&ctl, (float)y);
-        const ctrl_f32_tlm_t *tl = ctrl_f32_telemetry(&ctl);
-        const double c1 = pert_eval(&sc.pert, t);
-        trace_row_t row = {
-            .t = t, .theta1 = x.th1, .theta1_dot = x.th1d, .theta2_dot = x.th2d,
-            .ref = tl->ref[0], .ref_dot = tl->ref[1], .y = tl->y,
-            .z = {tl->z[0], tl->z[1], tl->z[2]},
-            .sigma = {tl->sigma[0], tl->sigma[1], tl->sigma[2]},
-            .psi = tl->psi, .u = tl->u, .zeta = c1 / sc.plant.inertia, .zeta_hat = tl->zeta_hat,
-            .c1 = c1, .c2 = c2};
-        trace_write(&tr, &row);
-        metrics_add(&m, t, x.th1, tl->ref[0], x.th2d, tl->u);
-        plant_step(&sc.plant, &x, t, sc.te, sc.substeps, &sc.pert, 0.0, c2);
+        while (can_port_recv(&app.port, &f) == 0) {
+            if (app_rx(&app, &f) == APP_RX_SYNC) {
+                app_step(&app);
+            }
+        }
+        while (can_port_recv(&sim_port, &f) == 0) {
+            simnode_rx(&sim, &f);
+        }
+        if (!simnode_step_done(&sim)) {
+            fprintf(stderr, "mil: step %u: the firmware did not answer (internal error)\n", k);
+            trace_close(&tr, 0);
+            return 3;
+        }
+        simnode_advance(&sim);
     }
 
     if (trace_close(&tr, 1) != 0) {
@@ -151,7 +155,7 @@ int main(int argc, char **argv)
         return 3;
     }
     metrics_summary_t s;
-    metrics_summary(&m, (double)n * sc.te, &s);
+    metrics_summary(&sim.m, (double)n * sc.te, &s);
     if (!quiet) {
         metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
     }

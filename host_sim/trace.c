@@ -47,9 +47,12 @@ int trace_close(trace_t *tr, int ok)
     int bad = ferror(tr->f);
     bad |= fclose(tr->f);
     tr->f = NULL;
-    if (ok && !bad && rename(tr->part, tr->path) == 0) {
+    if (!ok) {
+        return 0; /* keep the rows written so far in the .part file */
+    }
+    if (!bad && rename(tr->part, tr->path) == 0) {
         return 0;
     }
     remove(tr->part);
-    return (ok && bad) ? -1 : (ok ? -1 : 0);
+    return -1;
 }

@@ -1,6 +1,6 @@
 /* trace.h - the trace CSV written by MIL and SIL: header row, SI units, one row
- * per control period. Written to "<path>.part" and renamed on close, so a run
- * that dies never leaves a file that looks complete. */
+ * per control period. Written to "<path>.part" and renamed on success, so a run
+ * that fails never leaves a file that looks complete, and loses no row. */
 #ifndef TRACE_H
 #define TRACE_H
 
@@ -36,8 +36,9 @@ extern const char *const trace_header;
  * "" disables tracing (all calls become no-ops). */
 int trace_open(trace_t *tr, const char *path);
 void trace_write(trace_t *tr, const trace_row_t *r);
-/* Flush, close, and on ok != 0 rename into place; otherwise remove the part.
- * @retval 0 ok; -1 on a write error (the part is removed). */
+/* Flush, close, and on ok != 0 rename into place. On ok == 0 (a failed or
+ * interrupted run) the rows written so far stay in "<path>.part", which never
+ * looks like a complete trace. @retval 0 ok; -1 on a write error. */
 int trace_close(trace_t *tr, int ok);
 
 #endif /* TRACE_H */

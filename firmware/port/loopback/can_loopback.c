@@ -1,0 +1,63 @@
+/* can_loopback.c - in-memory CAN bus. */
+#include "can_loopback.h"
+
+#include <string.h>
+
+#include "../../core/iwip_err.h"
+
+static int lb_send(void *ctx, const can_frame_t *f)
+{
+    can_loopback_end_t *e = ctx;
+    can_ring_t *r = e->tx;
+    if (f->dlc > CAN_PORT_MAX_DLC || f->id > CAN_PORT_SFF_MASK) {
+        e->st.tx_dropped++;
+        return IWIP_EINVAL;
+    }
+    if (r->count == CAN_LOOPBACK_DEPTH) {
+        e->st.tx_dropped++;
+        e->peer->st.rx_dropped++;
+        return IWIP_EAGAIN;
+    }
+    r->q[(r->head + r->count) % CAN_LOOPBACK_DEPTH] = *f;
+    r->count++;
+    e->st.tx_frames++;
+    return IWIP_OK;
+}
+
+static int lb_recv(void *ctx, can_frame_t *f)
+{
+    can_loopback_end_t *e = ctx;
+    can_ring_t *r = e->rx;
+    if (r->count == 0u) {
+        return IWIP_EAGAIN;
+    }
+    *f = r->q[r->head];
+    r->head = (r->head + 1u) % CAN_LOOPBACK_DEPTH;
+    r->count--;
+    e->st.rx_frames++;
+    return IWIP_OK;
+}
+
+static void lb_stats(void *ctx, can_port_stats_t *st)
+{
+    *st = ((const can_loopback_end_t *)ctx)->st;
+}
+
+static const can_port_ops_t k_ops = {lb_send, lb_recv, NULL, lb_stats};
+
+void can_loopback_init(can_loopback_t *lb)
+{
+    memset(lb, 0, sizeof(*lb));
+    lb->a.tx = &lb->ab;
+    lb->a.rx = &lb->ba;
+    lb->a.peer = &lb->b;
+    lb->b.tx = &lb->ba;
+    lb->b.rx = &lb->ab;
+    lb->b.peer = &lb->a;
+}
+
+can_port_t can_loopback_port(can_loopback_end_t *end)
+{
+    can_port_t p = {&k_ops, end};
+    return p;
+}

@@ -1,0 +1,326 @@
+/* sim_main.c - the plant simulator as a SIL CAN node on SocketCAN.
+ *
+ * Plays pendulum, wheel, motor drive and encoder from a scenario (the same
+ * files as MIL) and writes the same trace CSV. Lockstep: publish the step's
+ * frames, SYNC last, and wait for that step's command and telemetry; real
+ * time: its own 5 ms timerfd, applying whatever command is latest. */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE
+#endif
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include "../firmware/port/linux-socketcan/can_socketcan.h"
+#include "../firmware/port/linux-socketcan/rt_stats.h"
+#include "../firmware/protocol/gen/iwip.h"
+#include "metrics.h"
+#include "scenario.h"
+#include "simnode.h"
+#include "trace.h"
+
+static volatile sig_atomic_t g_stop;
+
+static void on_signal(int sig)
+{
+    g_stop = sig;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: iwip-sim [options] SCENARIO\n"
+            "\n"
+            "The IWIP plant (pendulum, wheel, motor drive, encoder) as a SIL node on a\n"
+            "SocketCAN bus, driven by SCENARIO (as for 'mil'). Writes the same trace CSV and\n"
+            "summary as 'mil'. Applies TOOL_Disturbance frames as extra C1 on top of the\n"
+            "scenario's own; the drive zeroes torque when commands stop for 20 ms.\n"
+            "\n"
+            "options:\n"
+            "  -i, --iface IF          CAN interface (default vcan0)\n"
+            "  -m, --mode MODE         lockstep (default) or realtime\n"
+            "  -o, --trace FILE        trace CSV (rows so far are kept in FILE.part on failure)\n"
+            "  -j, --json FILE         summary as JSON ('-' = stdout)\n"
+            "  -s, --seed N            override [noise] seed\n"
+            "  -d, --duration S        override [run] duration_s\n"
+            "  -S, --set SEC.KEY=VAL   override any scenario key (repeatable)\n"
+            "  -t, --timeout MS        lockstep: wait at most MS for a step's command; realtime:\n"
+            "                          exit when no command arrives for MS (default 1000)\n"
+            "  -w, --wait-fw MS        wait at most MS for the firmware's heartbeat before\n"
+            "                          starting (default 10000)\n"
+            "  -D, --scenario-dir DIR  where names are looked up (default scenarios)\n"
+            "  -q, --quiet             no summary on stdout\n"
+            "  -h, --help\n"
+            "\n"
+            "exit status: 0 ran (see the summary for falls), 2 bad arguments or scenario,\n"
+            "3 CAN or I/O error, 4 firmware silent (no heartbeat, or a step's command missing\n"
+            "past the timeout), 130 SIGINT, 143 SIGTERM.\n");
+}
+
+static int send_all(const can_port_t *p, int fd, const can_frame_t *f, unsigned n)
+{
+    for (unsigned i = 0; i < n; i++) {
+        int tries = 0;
+        for (;;) {
+            const int r = can_port_send(p, &f[i]);
+            if (r == 0) {
+                break;
+            }
+            if (++tries > 200) {
+                return -1;
+            }
+            struct pollfd pf = {fd, POLLOUT, 0};
+            (void)poll(&pf, 1, 1); /* tx queue full: wait for room */
+        }
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option lo[] = {
+        {"iface", required_argument, NULL, 'i'}, {"mode", required_argument, NULL, 'm'},
+        {"trace", required_argument, NULL, 'o'}, {"json", required_argument, NULL, 'j'},
+        {"seed", required_argument, NULL, 's'}, {"duration", required_argument, NULL, 'd'},
+        {"set", required_argument, NULL, 'S'}, {"timeout", required_argument, NULL, 't'},
+        {"wait-fw", required_argument, NULL, 'w'}, {"scenario-dir", required_argument, NULL, 'D'},
+        {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
+    const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL, *dir = "scenarios";
+    const char *sets[64];
+    static char seed_set[300], dur_set[300];
+    int nsets = 0, realtime = 0, quiet = 0, c;
+    long timeout_ms = 1000, wait_ms = 10000;
+    char *end;
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:t:w:D:qh", lo, NULL)) != -1) {
+        switch (c) {
+        case 'i': iface = optarg; break;
+        case 'm':
+            if (strcmp(optarg, "realtime") == 0) {
+                realtime = 1;
+            } else if (strcmp(optarg, "lockstep") != 0) {
+                fprintf(stderr, "iwip-sim: --mode: '%s' is not lockstep or realtime\n", optarg);
+                return 2;
+            }
+            break;
+        case 'o': trace_path = optarg; break;
+        case 'j': json_path = optarg; break;
+        case 's':
+            snprintf(seed_set, sizeof seed_set, "noise.seed=%s", optarg);
+            if (nsets < 64) sets[nsets++] = seed_set;
+            break;
+        case 'd':
+            snprintf(dur_set, sizeof dur_set, "run.duration_s=%s", optarg);
+            if (nsets < 64) sets[nsets++] = dur_set;
+            break;
+        case 'S':
+            if (nsets == 64) {
+                fprintf(stderr, "iwip-sim: too many --set options (max 64)\n");
+                return 2;
+            }
+            sets[nsets++] = optarg;
+            break;
+        case 't':
+        case 'w': {
+            const long v = strtol(optarg, &end, 10);
+            if (*end != '\0' || v < 1) {
+                fprintf(stderr, "iwip-sim: --%s: expected milliseconds > 0\n",
+                        c == 't' ? "timeout" : "wait-fw");
+                return 2;
+            }
+            *(c == 't' ? &timeout_ms : &wait_ms) = v;
+            break;
+        }
+        case 'D': dir = optarg; break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(stdout); return 0;
+        default: usage(stderr); return 2;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "iwip-sim: expected exactly one SCENARIO (try --help)\n");
+        return 2;
+    }
+    char path[4096], err[SCENARIO_ERR_LEN];
+    if (scenario_resolve(argv[optind], dir, path, sizeof path) != 0) {
+        fprintf(stderr, "iwip-sim: %s: no such scenario file (nor %s/%s.ini)\n", argv[optind], dir,
+                argv[optind]);
+        return 2;
+    }
+    static scenario_t sc;
+    if (scenario_load(&sc, path, err) != 0) {
+        fprintf(stderr, "iwip-sim: %s\n", err);
+        return 2;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (scenario_set(&sc, sets[i], err) != 0) {
+            fprintf(stderr, "iwip-sim: %s\n", err);
+            return 2;
+        }
+    }
+    static can_socketcan_t sock;
+    if (can_socketcan_open(&sock, iface) != 0) {
+        fprintf(stderr, "iwip-sim: %s: %s\n", iface, can_socketcan_strerror(&sock));
+        return 3;
+    }
+    const can_port_t port = can_socketcan_port(&sock);
+    trace_t tr;
+    if (trace_open(&tr, trace_path) != 0) {
+        fprintf(stderr, "iwip-sim: %s: cannot create trace: %s\n", trace_path, strerror(errno));
+        return 3;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    static simnode_t sim;
+    simnode_init(&sim, &sc, &tr);
+    const uint32_t n = simnode_steps(&sim);
+    int rc = 0;
+    can_frame_t f, out[SIMNODE_MAX_OUT];
+
+    /* wait for the firmware to be on the bus */
+    {
+        const uint64_t t0 = rt_now_ns();
+        int seen = 0;
+        while (!seen && !g_stop) {
+            struct pollfd p = {sock.fd, POLLIN, 0};
+            (void)poll(&p, 1, 50);
+            while (can_port_recv(&port, &f) == 0) {
+                seen |= (f.id == IWIP_FW_HEARTBEAT_FRAME_ID);
+            }
+            if (!seen && rt_now_ns() - t0 > (uint64_t)wait_ms * 1000000ull) {
+                fprintf(stderr, "iwip-sim: no heartbeat from the firmware (id 0x701) on %s within "
+                        "%ld ms: is iwip-fw running? (status 4)\n", iface, wait_ms);
+                rc = 4;
+                break;
+            }
+        }
+    }
+
+    static rt_stats_t rt;
+    int tfd = -1;
+    if (realtime && rc == 0) {
+        tfd = timerfd_create(CLOCK_MONOTONIC, 0);
+        const long ns = (long)(sc.te * 1e9);
+        struct itimerspec its = {{0, ns}, {0, ns}};
+        if (ns >= 1000000000L) {
+            its.it_interval.tv_sec = its.it_value.tv_sec = ns / 1000000000L;
+            its.it_interval.tv_nsec = its.it_value.tv_nsec = ns % 1000000000L;
+        }
+        timerfd_settime(tfd, 0, &its, NULL);
+        rt_stats_init(&rt, sc.te);
+    }
+    uint64_t last_cmd = rt_now_ns();
+    uint32_t last_n_cmd = 0;
+    while (rc == 0 && !g_stop && sim.k < n && !sim.stop_requested) {
+        if (realtime) {
+            /* tick k: take what arrived, sample and publish, integrate the period */
+            uint64_t exp = 0;
+            struct pollfd pt = {tfd, POLLIN, 0};
+            if (poll(&pt, 1, 1000) <= 0 || read(tfd, &exp, sizeof exp) != (ssize_t)sizeof exp) {
+                continue;
+            }
+            rt_stats_wake(&rt, exp);
+            while (can_port_recv(&port, &f) == 0) {
+                simnode_rx(&sim, &f);
+            }
+            if (sim.n.cmd != last_n_cmd) {
+                last_n_cmd = sim.n.cmd;
+                last_cmd = rt_now_ns();
+            } else if (sim.k > 0 && rt_now_ns() - last_cmd > (uint64_t)timeout_ms * 1000000ull) {
+                fprintf(stderr, "iwip-sim: no torque command for %ld ms at step %u: the firmware "
+                        "stopped or died (drive torque zeroed by its watchdog); status 4\n",
+                        timeout_ms, sim.k);
+                rc = 4;
+                break;
+            }
+            const unsigned no = simnode_publish(&sim, out);
+            if (send_all(&port, sock.fd, out, no) != 0) {
+                fprintf(stderr, "iwip-sim: %s: transmit queue stuck\n", iface);
+                rc = 3;
+                break;
+            }
+            simnode_advance(&sim);
+            continue;
+        }
+        const unsigned no = simnode_publish(&sim, out);
+        if (send_all(&port, sock.fd, out, no) != 0) {
+            fprintf(stderr, "iwip-sim: %s: transmit queue stuck\n", iface);
+            rc = 3;
+            break;
+        }
+        const uint64_t deadline = rt_now_ns() + (uint64_t)timeout_ms * 1000000ull;
+        while (!simnode_step_done(&sim) && !g_stop) {
+            const uint64_t now = rt_now_ns();
+            if (now >= deadline) {
+                fprintf(stderr, "iwip-sim: step %u (t = %.3f s): no torque command from the firmware "
+                        "within %ld ms: it stopped or died; status 4\n", sim.k,
+                        (double)sim.k * sc.te, timeout_ms);
+                rc = 4;
+                break;
+            }
+            struct pollfd p = {sock.fd, POLLIN, 0};
+            (void)poll(&p, 1, (int)((deadline - now) / 1000000ull) + 1);
+            while (can_port_recv(&port, &f) == 0) {
+                simnode_rx(&sim, &f);
+            }
+        }
+        if (rc != 0 || g_stop) {
+            break;
+        }
+        simnode_advance(&sim);
+    }
+    /* tell the firmware we are done: heartbeat Stopped */
+    memset(&f, 0, sizeof f);
+    f.id = IWIP_SIM_HEARTBEAT_FRAME_ID;
+    f.dlc = 1u;
+    f.data[0] = 4u;
+    (void)send_all(&port, sock.fd, &f, 1u);
+
+    const int ok = (rc == 0 && !g_stop);
+    if (trace_close(&tr, ok) != 0 && ok) {
+        fprintf(stderr, "iwip-sim: %s: write failed\n", trace_path);
+        rc = 3;
+    } else if (!ok && trace_path != NULL) {
+        fprintf(stderr, "iwip-sim: run incomplete: the %u rows written are in %s.part\n", sim.k,
+                trace_path);
+    }
+    if (realtime && tfd >= 0) {
+        rt_stats_report(&rt, stderr, "iwip-sim");
+    }
+    fprintf(stderr,
+            "iwip-sim: rx cmd %u tlm %u disturbance %u control %u; rejected: unknown id %u, "
+            "bad dlc %u, bad crc %u, repeated %u, wrong sequence %u; stale cmd %u; watchdog "
+            "trips %u; port: dropped %u, malformed %u\n",
+            sim.n.cmd, sim.n.tlm, sim.n.disturbance, sim.n.control, sim.n.unknown, sim.n.bad_dlc,
+            sim.n.bad_crc, sim.n.repeated, sim.n.wrong_seq, sim.n.stale_cmd, sim.n.watchdog_trips,
+            sock.st.rx_dropped, sock.st.rx_malformed);
+    metrics_summary_t s;
+    metrics_summary(&sim.m, (double)sim.k * sc.te, &s);
+    if (!quiet && rc == 0) {
+        metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
+    }
+    if (json_path != NULL && rc == 0) {
+        FILE *jf = strcmp(json_path, "-") == 0 ? stdout : fopen(json_path, "w");
+        if (jf != NULL) {
+            metrics_json(jf, path, (unsigned long long)sc.seed, &s);
+            if (jf != stdout) {
+                fclose(jf);
+            }
+        }
+    }
+    can_socketcan_close(&sock);
+    if (g_stop) {
+        return 128 + (int)g_stop;
+    }
+    return rc;
+}
