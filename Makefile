@@ -1,5 +1,6 @@
 # IWIP HOSM firmware - one entry point.
 #   make demo                     main job: MIL run of paper_sine + its figures
+#   make sil SCENARIO=name [SIL_MODE=realtime]   SIL over SocketCAN (vcan guest if needed)
 #   make mil SCENARIO=name TRACE=file.csv
 #   make figures SCENARIO=name    PNGs from that scenario's trace
 #   make test                     Check suites (plain and ASan+UBSan) + pytest
@@ -16,6 +17,10 @@ SCENARIO   ?= paper_sine
 SCN_NAME    = $(basename $(notdir $(SCENARIO)))
 TRACE      ?= $(BUILD)/traces/$(SCN_NAME).csv
 FIGDIR     ?= $(BUILD)/figures/$(SCN_NAME)
+SIL_MODE   ?= lockstep
+CANLOG     ?= $(TRACE:.csv=.log)
+# the interpreter itself, not a pyenv shim: the vcan guest has no pyenv state
+PYEXE       = $(shell $(PYTHON) -c 'import sys; print(sys.executable)')
 
 WARN       := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
               -Wdouble-promotion
@@ -36,7 +41,7 @@ TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
               host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil figures table test test-c test-py bench clean help
+.PHONY: all deps demo mil sil figures table test test-c test-py bench clean help
 
 SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
 
@@ -87,9 +92,17 @@ figures: deps
 	PYTHONPATH=tools $(PYTHON) -m iwip_tools.figures $(TRACE) --out $(FIGDIR) \
 	  --scenario scenarios/$(SCN_NAME).ini
 
-demo: deps
-	$(MAKE) --no-print-directory mil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+# SIL: firmware and simulator as two processes on a real SocketCAN bus, the
+# bus logged with python-can; natively where the kernel has vcan, else in the
+# throwaway QEMU guest of tools/vcan. Figures are drawn on the host afterwards.
+sil: deps $(BUILD)/iwip-fw $(BUILD)/iwip-sim
+	@mkdir -p $(dir $(TRACE))
+	tools/vcan run -- env PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYEXE) -m iwip_tools.sil \
+	  $(SCENARIO) --mode $(SIL_MODE) --trace $(TRACE) --log $(CANLOG) --json $(TRACE:.csv=.json)
 	$(MAKE) --no-print-directory figures SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+
+demo: deps
+	$(MAKE) --no-print-directory sil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
 
 table: deps $(BUILD)/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION))

@@ -249,6 +249,21 @@ int main(int argc, char **argv)
                 rc = 3;
                 break;
             }
+            /* the command answering this sample applies to this period if it
+             * arrives within 0.9 of a period (the compute-delay budget); else the
+             * drive holds the previous one */
+            const uint64_t half = rt_now_ns() + (uint64_t)(sc.te * 0.9e9);
+            while (!simnode_step_done(&sim)) {
+                const uint64_t now = rt_now_ns();
+                if (now >= half) {
+                    break;
+                }
+                struct pollfd p = {sock.fd, POLLIN, 0};
+                (void)poll(&p, 1, (int)((half - now) / 1000000ull) + 1);
+                while (can_port_recv(&port, &f) == 0) {
+                    simnode_rx(&sim, &f);
+                }
+            }
             simnode_advance(&sim);
             continue;
         }

@@ -241,6 +241,13 @@ int main(int argc, char **argv)
             const enum app_rx_kind k = app_rx(&app, &f);
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
+                if (o.realtime && !started && k == APP_RX_SYNC) {
+                    /* phase the 5 ms clock to run just after the simulator's
+                     * samples: half a period after this first SYNC, then free-running */
+                    const long ns = (long)(sc.te * 1e9);
+                    struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
+                    timerfd_settime(tfd, 0, &its, NULL);
+                }
                 started = 1;
             }
             if (!o.realtime && k == APP_RX_SYNC) {

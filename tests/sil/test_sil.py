@@ -1,0 +1,193 @@
+"""SIL over SocketCAN: firmware and simulator as separate processes on vcan0."""
+import os
+import signal
+import struct
+import subprocess
+import time
+
+import pytest
+
+from conftest import (IFACE, ROOT, cansend, exe, load_json, mil, run_pair, start_fw,
+                      start_sim)
+
+PAPER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine"]
+
+
+@pytest.mark.parametrize("scenario", PAPER)
+def test_lockstep_trace_identical_to_mil(scenario, tmp_path):
+    sil_csv, mil_csv = tmp_path / "sil.csv", tmp_path / "mil.csv"
+    sim, fw, sim_err, fw_err = run_pair(scenario, sim_args=["--trace", str(sil_csv)])
+    assert sim.returncode == 0, sim_err
+    assert fw.returncode == 0, fw_err
+    mil(scenario, "--trace", str(mil_csv))
+    a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
+    assert len(a) == len(b) == 1401
+    diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+    assert diff == [], f"first differing row {diff[0]}:\nSIL {a[diff[0]]}\nMIL {b[diff[0]]}"
+
+
+def test_realtime_tracks_within_twice_lockstep(tmp_path):
+    """paper_nominal and paper_sine in real time (5 ms timerfds, emulated guest)."""
+    for scenario in ("paper_nominal", "paper_sine"):
+        lock = tmp_path / f"{scenario}_lock.json"
+        rt = tmp_path / f"{scenario}_rt.json"
+        sim, fw, err, _ = run_pair(scenario, sim_args=["--json", str(lock)])
+        assert sim.returncode == 0, err
+        sim, fw, err, fw_err = run_pair(scenario, sim_args=["--json", str(rt)], mode="realtime")
+        assert sim.returncode == 0, err
+        assert fw.returncode == 0, fw_err
+        a, b = load_json(lock), load_json(rt)
+        assert not b["fell"]
+        assert b["rms_err_pct"] <= 2.0 * a["rms_err_pct"], (scenario, a["rms_err_pct"],
+                                                            b["rms_err_pct"], err)
+
+
+def _candump(seconds_hint, *extra):
+    return subprocess.Popen(["candump", "-L", *extra, IFACE], stdout=subprocess.PIPE, text=True)
+
+
+def _parse_candump(text):
+    """candump -L lines: (1234.567890) vcan0 110#0102..."""
+    out = []
+    for line in text.splitlines():
+        ts, _, frame = line.split()
+        cid, data = frame.split("#")
+        out.append((float(ts.strip("()")), int(cid, 16), bytes.fromhex(data)))
+    return out
+
+
+def test_candump_sees_every_cyclic_id_at_its_rate(tmp_path):
+    import cantools
+
+    db = cantools.database.load_file(os.path.join(ROOT, "firmware/protocol/iwip.dbc"))
+    dump = _candump(0)
+    time.sleep(0.3)
+    sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--duration", "3"], mode="realtime")
+    assert sim.returncode == 0, err
+    time.sleep(0.3)
+    dump.send_signal(signal.SIGINT)
+    frames = _parse_candump(dump.communicate(timeout=10)[0])
+    by_id = {}
+    for ts, cid, _ in frames:
+        by_id.setdefault(cid, []).append(ts)
+    for m in db.messages:
+        if not m.cycle_time:
+            continue
+        ts = by_id.get(m.frame_id, [])
+        assert len(ts) > 5, f"{m.name} (0x{m.frame_id:X}) seen {len(ts)} times"
+        # the median interval: robust to start-up frames and emulator jitter
+        gaps = sorted(b - a for a, b in zip(ts, ts[1:]))
+        rate = 1.0 / gaps[len(gaps) // 2]
+        want = 1000.0 / m.cycle_time
+        assert 0.85 * want <= rate <= 1.15 * want, f"{m.name}: {rate:.1f}/s, DBC says {want:.1f}/s"
+
+
+def test_cansend_disturbance_changes_the_response(tmp_path):
+    """A TOOL_Disturbance frame of 10 mN m applied at step 600 (t = 3 s)."""
+    base, pert = tmp_path / "base.csv", tmp_path / "pert.csv"
+    sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--trace", str(base)])
+    assert sim.returncode == 0, err
+    sim = start_sim("paper_nominal", "--trace", str(pert))
+    time.sleep(0.5)  # the simulator is up, waiting for the firmware
+    c1_raw, apply_at = round(0.01 / 1e-8), 600
+    cansend("200#" + struct.pack("<iHBx", c1_raw, apply_at, 0).hex())
+    fw = start_fw("paper_nominal")
+    _, err = sim.communicate(timeout=120)
+    fw.communicate(timeout=10)
+    assert sim.returncode == 0, err
+    import numpy as np
+
+    a = np.genfromtxt(base, delimiter=",", names=True)
+    b = np.genfromtxt(pert, delimiter=",", names=True)
+    before, after = b["t"] < 3.0, b["t"] >= 3.0
+    assert np.all(b["c1"][before] == 0.0) and np.allclose(b["c1"][after], 0.01)
+    assert np.array_equal(a["theta1"][before], b["theta1"][before])
+    # rejecting 10 mN m spins the wheel up by ~ (I/i2) C1/I t = 2.2e3 rad/s over 4 s
+    assert b["theta2_dot"][-1] - a["theta2_dot"][-1] > 500.0
+    # and the pendulum still tracks
+    assert np.sqrt(np.mean((b["theta1"] - b["theta1_ref"])[after] ** 2)) < 0.05 * np.radians(5)
+
+
+def test_simulator_reports_a_killed_firmware(tmp_path):
+    trace = tmp_path / "t.csv"
+    fw = start_fw("paper_sine")
+    sim = start_sim("paper_sine", "--trace", str(trace), "--duration", "600", "--timeout", "1000")
+    time.sleep(1.5)
+    fw.kill()
+    t_kill = time.monotonic()
+    _, err = sim.communicate(timeout=20)
+    elapsed = time.monotonic() - t_kill
+    assert sim.returncode == 4, err
+    assert "no torque command from the firmware" in err
+    assert elapsed < 3.0, elapsed
+    rows = open(str(trace) + ".part").read().splitlines()
+    assert len(rows) > 10 and not os.path.exists(trace)
+
+
+def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
+    fwj = tmp_path / "fw.json"
+    dump = _candump(0)
+    fw = start_fw("paper_sine", "--idle-timeout", "1000", "--json", str(fwj), mode="realtime")
+    sim = start_sim("paper_sine", "--duration", "600", mode="realtime")
+    time.sleep(1.5)
+    sim.kill()
+    t_kill = time.monotonic()
+    _, err = fw.communicate(timeout=20)
+    elapsed = time.monotonic() - t_kill
+    dump.send_signal(signal.SIGINT)
+    frames = _parse_candump(dump.communicate(timeout=10)[0])
+    assert fw.returncode == 4, err
+    assert "no encoder sample from the simulator" in err
+    assert elapsed < 3.0, elapsed
+    j = load_json(fwj)
+    assert j["state"] == 3 and j["faults"] & 1  # FAULT, encoder stale
+    emcy = [f for f in frames if f[1] == 0x081]
+    assert len(emcy) == 1 and struct.unpack("<H", emcy[0][2][:2])[0] == 0x8100
+    # after the fault every torque command is zero with mode off
+    cmds = [f for f in frames if f[1] == 0x120]
+    t_fault = emcy[0][0]
+    after = [c for c in cmds if c[0] > t_fault]
+    assert after and all(struct.unpack("<i", c[2][:4])[0] == 0 and c[2][4] == 0 for c in after)
+
+
+def test_simulator_without_firmware_and_firmware_without_simulator():
+    t0 = time.monotonic()
+    r = subprocess.run([exe("iwip-sim"), "paper_sine", "--iface", IFACE, "--wait-fw", "800"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=20)
+    assert r.returncode == 4 and "no heartbeat from the firmware" in r.stderr
+    assert time.monotonic() - t0 < 5
+    t0 = time.monotonic()
+    r = subprocess.run([exe("iwip-fw"), "paper_sine", "--iface", IFACE, "--idle-timeout", "800"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=20)
+    assert r.returncode == 4 and "no SYNC from the simulator" in r.stderr
+    assert time.monotonic() - t0 < 5
+
+
+def test_no_such_interface_is_a_clear_error():
+    r = subprocess.run([exe("iwip-fw"), "paper_sine", "--iface", "vcan9"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=20)
+    assert r.returncode == 3 and "no such CAN interface" in r.stderr
+
+
+def test_malformed_frames_are_counted_and_ignored(tmp_path):
+    """Wrong DLC, unknown id and bad CRC during a lockstep run: counted, ignored,
+    and the trace is still exactly the MIL trace."""
+    sil_csv, mil_csv, fwj = tmp_path / "sil.csv", tmp_path / "mil.csv", tmp_path / "fw.json"
+    sim = start_sim("paper_nominal", "--trace", str(sil_csv))
+    fw = start_fw("paper_nominal", "--json", str(fwj))
+    bad = ["110#0102", "120#01", "123#DEADBEEF", "110#0011223344556677", "111#FFFFFFFFFFFFFFFF",
+           "120#0000000000000000", "080#010203", "305#00"]
+    deadline = time.monotonic() + 60
+    i = 0
+    while sim.poll() is None and time.monotonic() < deadline:
+        cansend(bad[i % len(bad)])
+        i += 1
+    _, sim_err = sim.communicate(timeout=60)
+    fw.communicate(timeout=10)
+    assert sim.returncode == 0 and fw.returncode == 0, sim_err
+    j = load_json(fwj)
+    assert i >= len(bad), "the run ended before every bad frame was sent"
+    assert j["rx_bad_dlc"] >= 1 and j["rx_bad_crc"] >= 1, j
+    assert "unknown id 0" not in sim_err and "bad dlc 0," not in sim_err, sim_err
+    mil("paper_nominal", "--trace", str(mil_csv))
+    assert open(sil_csv).read() == open(mil_csv).read()
