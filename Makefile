@@ -41,7 +41,7 @@ TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
               host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil sil figures table test test-c test-py bench clean help
+.PHONY: all deps demo mil sil figures table test test-c test-py test-sil bench clean help
 
 SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
 
@@ -111,6 +111,7 @@ table: deps $(BUILD)/mil
 test: deps
 	$(MAKE) --no-print-directory test-c
 	$(MAKE) --no-print-directory test-py
+	$(MAKE) --no-print-directory test-sil
 
 test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
 	$(BUILD)/check_all
@@ -118,6 +119,11 @@ test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
 
 test-py: $(BUILD)/mil $(BUILD)/asan/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m pytest -q tests/py
+
+# SIL tests need a real vcan0: one vcan guest boot for the whole suite
+test-sil: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim
+	tools/vcan run -- env PYTHONPATH=tools IWIP_BUILD=$(BUILD) IWIP_REQUIRE_VCAN=1 \
+	  $(PYEXE) -m pytest -q tests/sil
 
 # --- benchmarks (figures, not pass/fail) --------------------------------------
 bench: deps $(BUILD)/mil $(BUILD)/bench_step

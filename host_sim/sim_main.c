@@ -196,6 +196,7 @@ int main(int argc, char **argv)
             (void)poll(&p, 1, 50);
             while (can_port_recv(&port, &f) == 0) {
                 seen |= (f.id == IWIP_FW_HEARTBEAT_FRAME_ID);
+                simnode_rx(&sim, &f); /* e.g. a disturbance set-point sent early */
             }
             if (!seen && rt_now_ns() - t0 > (uint64_t)wait_ms * 1000000ull) {
                 fprintf(stderr, "iwip-sim: no heartbeat from the firmware (id 0x701) on %s within "

@@ -14,6 +14,10 @@ declare -A probe=(
   [check]=/usr/include/check.h
   [libinih-dev]=/usr/include/ini.h
   [valgrind]=/usr/bin/valgrind
+  [can-utils]=/usr/bin/candump
+  [qemu-system-x86]=/usr/bin/qemu-system-x86_64
+  [busybox-static]=/bin/busybox
+  [cpio]=/usr/bin/cpio
 )
 missing=()
 for pkg in "${!probe[@]}"; do
@@ -31,7 +35,11 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
-if ! "$PYTHON" -c 'import numpy, matplotlib, pytest' 2>/dev/null; then
+if ! "$PYTHON" - <<'PY' 2>/dev/null
+import numpy, matplotlib, pytest, can, cantools
+assert cantools.__version__ == "45.1.0", "pinned: the committed codec is compared"
+PY
+then
   echo "install-deps: pip install -r tools/requirements.txt"
   "$PYTHON" -m pip install -q --disable-pip-version-check -r tools/requirements.txt
 fi

@@ -7,5 +7,6 @@ Suite *qc3_suite(void);
 Suite *ctrl_suite(void);
 Suite *plant_suite(void);
 Suite *scenario_suite(void);
+Suite *app_suite(void);
 Suite *e2e_suite(void);
 #endif

@@ -42,8 +42,21 @@ def test_realtime_tracks_within_twice_lockstep(tmp_path):
                                                             b["rms_err_pct"], err)
 
 
-def _candump(seconds_hint, *extra):
-    return subprocess.Popen(["candump", "-L", *extra, IFACE], stdout=subprocess.PIPE, text=True)
+class _Candump:
+    """candump -L into a file (a pipe would fill up and make candump drop frames)."""
+
+    def __init__(self, path):
+        self.path = path
+        self.f = open(path, "w")
+        self.p = subprocess.Popen(["candump", "-L", IFACE], stdout=self.f)
+        time.sleep(0.5)  # bound before the run starts
+
+    def stop(self):
+        time.sleep(0.5)  # let it drain its socket
+        self.p.send_signal(signal.SIGINT)
+        self.p.wait(10)
+        self.f.close()
+        return _parse_candump(open(self.path).read())
 
 
 def _parse_candump(text):
@@ -60,13 +73,10 @@ def test_candump_sees_every_cyclic_id_at_its_rate(tmp_path):
     import cantools
 
     db = cantools.database.load_file(os.path.join(ROOT, "firmware/protocol/iwip.dbc"))
-    dump = _candump(0)
-    time.sleep(0.3)
+    dump = _Candump(tmp_path / "dump.log")
     sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--duration", "3"], mode="realtime")
     assert sim.returncode == 0, err
-    time.sleep(0.3)
-    dump.send_signal(signal.SIGINT)
-    frames = _parse_candump(dump.communicate(timeout=10)[0])
+    frames = dump.stop()
     by_id = {}
     for ts, cid, _ in frames:
         by_id.setdefault(cid, []).append(ts)
@@ -126,7 +136,7 @@ def test_simulator_reports_a_killed_firmware(tmp_path):
 
 def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     fwj = tmp_path / "fw.json"
-    dump = _candump(0)
+    dump = _Candump(tmp_path / "dump.log")
     fw = start_fw("paper_sine", "--idle-timeout", "1000", "--json", str(fwj), mode="realtime")
     sim = start_sim("paper_sine", "--duration", "600", mode="realtime")
     time.sleep(1.5)
@@ -134,8 +144,7 @@ def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     t_kill = time.monotonic()
     _, err = fw.communicate(timeout=20)
     elapsed = time.monotonic() - t_kill
-    dump.send_signal(signal.SIGINT)
-    frames = _parse_candump(dump.communicate(timeout=10)[0])
+    frames = dump.stop()
     assert fw.returncode == 4, err
     assert "no encoder sample from the simulator" in err
     assert elapsed < 3.0, elapsed
