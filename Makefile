@@ -126,8 +126,13 @@ test-sil: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim
 	  $(PYEXE) -m pytest -q tests/sil
 
 # --- benchmarks (figures, not pass/fail) --------------------------------------
-bench: deps $(BUILD)/mil $(BUILD)/bench_step
+$(BUILD)/vcan_pingpong: tests/bench/vcan_pingpong.c | $(BUILD)
+	$(CC) -std=c99 -O2 -Wall -Wextra -Werror $< -o $@
+
+bench: deps $(BUILD)/mil $(BUILD)/bench_step $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/vcan_pingpong
 	@tools/bench.sh $(BUILD)
+	@echo "SIL, measured inside one vcan guest run (emulated timings):"
+	@tools/vcan run -- tools/bench-sil.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD)

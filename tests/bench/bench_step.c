@@ -17,10 +17,10 @@ int main(int argc, char **argv)
     c.inertia = 4.572e-3f;
     c.model_a = 77.6f;
     c.diff.mode = RED_MODE_OBSERVER;
-    c.diff.L = 20.0f;
+    c.diff.L = 15.0f;
     c.diff.taylor = true;
     c.diff.substeps = 4;
-    c.qc.alpha = 750.0f;
+    c.qc.alpha = 900.0f;
     c.qc.t0 = 0.05f;
     c.ref.amplitude = 0.0873f;
     c.ref.freq = 1.0f / 3.0f;

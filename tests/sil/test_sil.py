@@ -27,19 +27,25 @@ def test_lockstep_trace_identical_to_mil(scenario, tmp_path):
 
 
 def test_realtime_tracks_within_twice_lockstep(tmp_path):
-    """paper_nominal and paper_sine in real time (5 ms timerfds, emulated guest)."""
+    """paper_nominal and paper_sine in real time (5 ms timerfds) track within twice
+    their lockstep RMS error. The guest's timers are emulated and noisy (p99 jitter
+    of milliseconds), so the median of three real-time runs is compared."""
     for scenario in ("paper_nominal", "paper_sine"):
         lock = tmp_path / f"{scenario}_lock.json"
-        rt = tmp_path / f"{scenario}_rt.json"
         sim, fw, err, _ = run_pair(scenario, sim_args=["--json", str(lock)])
         assert sim.returncode == 0, err
-        sim, fw, err, fw_err = run_pair(scenario, sim_args=["--json", str(rt)], mode="realtime")
-        assert sim.returncode == 0, err
-        assert fw.returncode == 0, fw_err
-        a, b = load_json(lock), load_json(rt)
-        assert not b["fell"]
-        assert b["rms_err_pct"] <= 2.0 * a["rms_err_pct"], (scenario, a["rms_err_pct"],
-                                                            b["rms_err_pct"], err)
+        rms = []
+        for i in range(3):
+            rt = tmp_path / f"{scenario}_rt{i}.json"
+            sim, fw, err, fw_err = run_pair(scenario, sim_args=["--json", str(rt)],
+                                            mode="realtime")
+            assert sim.returncode == 0, err
+            assert fw.returncode == 0, fw_err
+            b = load_json(rt)
+            assert not b["fell"], (scenario, i, err)
+            rms.append(b["rms_err_pct"])
+        a = load_json(lock)["rms_err_pct"]
+        assert sorted(rms)[1] <= 2.0 * a, (scenario, a, rms)
 
 
 class _Candump:

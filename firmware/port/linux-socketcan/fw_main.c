@@ -45,7 +45,8 @@ static void usage(FILE *f)
             "options:\n"
             "  -i, --iface IF          CAN interface (default vcan0)\n"
             "  -m, --mode MODE         lockstep (default): one step per SYNC;\n"
-            "                          realtime: one step per 5 ms timerfd tick\n"
+            "                          realtime: one step per 5 ms timerfd tick, the timer\n"
+            "                          re-phased to Te/2 after each SYNC (free-running without)\n"
             "  -f, --fifo PRIO         realtime: run under SCHED_FIFO at PRIO (needs root)\n"
             "  -t, --idle-timeout MS   exit 4 when the simulator is silent this long\n"
             "                          (no SYNC in lockstep, no encoder in realtime; default 2000)\n"
@@ -241,9 +242,10 @@ int main(int argc, char **argv)
             const enum app_rx_kind k = app_rx(&app, &f);
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
-                if (o.realtime && !started && k == APP_RX_SYNC) {
-                    /* phase the 5 ms clock to run just after the simulator's
-                     * samples: half a period after this first SYNC, then free-running */
+                if (o.realtime && k == APP_RX_SYNC) {
+                    /* the 5 ms clock is disciplined by the bus SYNC, as a CANopen
+                     * synchronous device's is: every SYNC re-arms it to fire half a
+                     * period later; without SYNCs it free-runs at Te */
                     const long ns = (long)(sc.te * 1e9);
                     struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
                     timerfd_settime(tfd, 0, &its, NULL);
