@@ -55,6 +55,9 @@ static void usage(FILE *f)
             "                          exit when no command arrives for MS (default 1000)\n"
             "  -w, --wait-fw MS        wait at most MS for the firmware's heartbeat before\n"
             "                          starting (default 10000)\n"
+            "  -I, --sync-inject       lockstep: also wait, every step, for a TOOL_Disturbance\n"
+            "                          set-point for that step (DistApplyAt = SYNC counter), as\n"
+            "                          'iwip-inject --sync' sends: deterministic injection\n"
             "  -D, --scenario-dir DIR  where names are looked up (default scenarios)\n"
             "  -q, --quiet             no summary on stdout\n"
             "  -h, --help\n"
@@ -91,14 +94,15 @@ int main(int argc, char **argv)
         {"seed", required_argument, NULL, 's'}, {"duration", required_argument, NULL, 'd'},
         {"set", required_argument, NULL, 'S'}, {"timeout", required_argument, NULL, 't'},
         {"wait-fw", required_argument, NULL, 'w'}, {"scenario-dir", required_argument, NULL, 'D'},
+        {"sync-inject", no_argument, NULL, 'I'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
     const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL, *dir = "scenarios";
     const char *sets[64];
     static char seed_set[300], dur_set[300];
-    int nsets = 0, realtime = 0, quiet = 0, c;
+    int nsets = 0, realtime = 0, quiet = 0, sync_inject = 0, c;
     long timeout_ms = 1000, wait_ms = 10000;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:t:w:D:qh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:t:w:D:Iqh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -138,6 +142,7 @@ int main(int argc, char **argv)
             break;
         }
         case 'D': dir = optarg; break;
+        case 'I': sync_inject = 1; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
@@ -183,6 +188,7 @@ int main(int argc, char **argv)
 
     static simnode_t sim;
     simnode_init(&sim, &sc, &tr);
+    sim.sync_inject = (uint8_t)(sync_inject && !realtime);
     const uint32_t n = simnode_steps(&sim);
     int rc = 0;
     can_frame_t f, out[SIMNODE_MAX_OUT];
@@ -224,48 +230,52 @@ int main(int argc, char **argv)
     uint32_t last_n_cmd = 0;
     while (rc == 0 && !g_stop && sim.k < n && !sim.stop_requested) {
         if (realtime) {
-            /* tick k: take what arrived, sample and publish, integrate the period */
+            /* tick: take what arrived, sample and publish, integrate the period.
+             * Missed ticks are caught up (one step per expiration), so simulated
+             * time stays locked to the wall clock as a real plant's does. */
             uint64_t exp = 0;
             struct pollfd pt = {tfd, POLLIN, 0};
             if (poll(&pt, 1, 1000) <= 0 || read(tfd, &exp, sizeof exp) != (ssize_t)sizeof exp) {
                 continue;
             }
             rt_stats_wake(&rt, exp);
-            while (can_port_recv(&port, &f) == 0) {
-                simnode_rx(&sim, &f);
-            }
-            if (sim.n.cmd != last_n_cmd) {
-                last_n_cmd = sim.n.cmd;
-                last_cmd = rt_now_ns();
-            } else if (sim.k > 0 && rt_now_ns() - last_cmd > (uint64_t)timeout_ms * 1000000ull) {
-                fprintf(stderr, "iwip-sim: no torque command for %ld ms at step %u: the firmware "
-                        "stopped or died (drive torque zeroed by its watchdog); status 4\n",
-                        timeout_ms, sim.k);
-                rc = 4;
-                break;
-            }
-            const unsigned no = simnode_publish(&sim, out);
-            if (send_all(&port, sock.fd, out, no) != 0) {
-                fprintf(stderr, "iwip-sim: %s: transmit queue stuck\n", iface);
-                rc = 3;
-                break;
-            }
-            /* the command answering this sample applies to this period if it
-             * arrives within 0.9 of a period (the compute-delay budget); else the
-             * drive holds the previous one */
-            const uint64_t half = rt_now_ns() + (uint64_t)(sc.te * 0.9e9);
-            while (!simnode_step_done(&sim)) {
-                const uint64_t now = rt_now_ns();
-                if (now >= half) {
-                    break;
-                }
-                struct pollfd p = {sock.fd, POLLIN, 0};
-                (void)poll(&p, 1, (int)((half - now) / 1000000ull) + 1);
+            for (uint64_t e = 0; e < exp && rc == 0 && sim.k < n; e++) {
                 while (can_port_recv(&port, &f) == 0) {
                     simnode_rx(&sim, &f);
                 }
+                if (sim.n.cmd != last_n_cmd) {
+                    last_n_cmd = sim.n.cmd;
+                    last_cmd = rt_now_ns();
+                } else if (sim.k > 0 && rt_now_ns() - last_cmd > (uint64_t)timeout_ms * 1000000ull) {
+                    fprintf(stderr, "iwip-sim: no torque command for %ld ms at step %u: the "
+                            "firmware stopped or died (drive torque zeroed by its watchdog); "
+                            "status 4\n", timeout_ms, sim.k);
+                    rc = 4;
+                    break;
+                }
+                const unsigned no = simnode_publish(&sim, out);
+                if (send_all(&port, sock.fd, out, no) != 0) {
+                    fprintf(stderr, "iwip-sim: %s: transmit queue stuck\n", iface);
+                    rc = 3;
+                    break;
+                }
+                /* the command answering this sample applies to this period if it
+                 * arrives within 0.9 of a period (the compute-delay budget); else
+                 * the drive holds the previous one. No wait while catching up. */
+                const uint64_t until = rt_now_ns() + (e + 1 == exp ? (uint64_t)(sc.te * 0.9e9) : 0u);
+                while (!simnode_step_done(&sim)) {
+                    const uint64_t now = rt_now_ns();
+                    if (now >= until) {
+                        break;
+                    }
+                    struct pollfd p = {sock.fd, POLLIN, 0};
+                    (void)poll(&p, 1, (int)((until - now) / 1000000ull) + 1);
+                    while (can_port_recv(&port, &f) == 0) {
+                        simnode_rx(&sim, &f);
+                    }
+                }
+                simnode_advance(&sim);
             }
-            simnode_advance(&sim);
             continue;
         }
         const unsigned no = simnode_publish(&sim, out);
@@ -278,9 +288,15 @@ int main(int argc, char **argv)
         while (!simnode_step_done(&sim) && !g_stop) {
             const uint64_t now = rt_now_ns();
             if (now >= deadline) {
-                fprintf(stderr, "iwip-sim: step %u (t = %.3f s): no torque command from the firmware "
-                        "within %ld ms: it stopped or died; status 4\n", sim.k,
-                        (double)sim.k * sc.te, timeout_ms);
+                if (sim.got_cmd && sim.got_state) {
+                    fprintf(stderr, "iwip-sim: step %u (t = %.3f s): no disturbance set-point "
+                            "within %ld ms (--sync-inject): the injector stopped or died; "
+                            "status 4\n", sim.k, (double)sim.k * sc.te, timeout_ms);
+                } else {
+                    fprintf(stderr, "iwip-sim: step %u (t = %.3f s): no torque command from the "
+                            "firmware within %ld ms: it stopped or died; status 4\n", sim.k,
+                            (double)sim.k * sc.te, timeout_ms);
+                }
                 rc = 4;
                 break;
             }

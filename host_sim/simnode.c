@@ -104,6 +104,7 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     }
     s->got_cmd = 0u;
     s->got_state = 0u;
+    s->got_dist = 0u;
     return n;
 }
 
@@ -197,6 +198,9 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         if (m.dist_apply_at == 0xFFFFu) {
             s->c1_bus = c1;
         } else {
+            if (m.dist_apply_at == (uint16_t)(s->k & 0xFFFFu)) {
+                s->got_dist = 1u;
+            }
             s->c1_pending = c1;
             s->c1_apply_at = m.dist_apply_at;
             s->c1_has_pending = 1u;
@@ -231,7 +235,7 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
 
 int simnode_step_done(const simnode_t *s)
 {
-    return s->got_cmd && s->got_state;
+    return s->got_cmd && s->got_state && (!s->sync_inject || s->got_dist);
 }
 
 void simnode_advance(simnode_t *s)

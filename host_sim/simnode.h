@@ -8,7 +8,8 @@
  *   simnode_publish  -> SIM_Encoder(y_k), SIM_MotorStatus, SIM_Truth, SIM_Truth2,
  *                       SIM_Heartbeat (every 20 steps), then SYNC(k) last;
  *   simnode_rx       <- FW_MotorCmd, telemetry, TOOL_Disturbance, TOOL_SimControl;
- *   simnode_step_done   true once FW_MotorCmd(k) and FW_TlmState(k) arrived;
+ *   simnode_step_done   true once FW_MotorCmd(k) and FW_TlmState(k) arrived
+ *                       (and, with sync_inject, a TOOL_Disturbance for step k);
  *   simnode_advance  -> trace row k, metrics, then the plant integrates over
  *                       [t_k, t_k+1) with the drive's torque.
  * The drive applies the last valid command; after `watchdog_steps` periods
@@ -52,6 +53,8 @@ typedef struct {
     double c1_bus, c1_pending;
     uint16_t c1_apply_at;
     uint8_t c1_has_pending;
+    uint8_t sync_inject;        /* lockstep: each step also waits for its set-point */
+    uint8_t got_dist;           /* a set-point with DistApplyAt == this step arrived */
     /* sensor fault injection */
     uint8_t sensor_fault;
     double sensor_value, stuck_value;

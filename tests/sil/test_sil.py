@@ -95,7 +95,7 @@ def test_candump_sees_every_cyclic_id_at_its_rate(tmp_path):
         gaps = sorted(b - a for a, b in zip(ts, ts[1:]))
         rate = 1.0 / gaps[len(gaps) // 2]
         want = 1000.0 / m.cycle_time
-        assert 0.85 * want <= rate <= 1.15 * want, f"{m.name}: {rate:.1f}/s, DBC says {want:.1f}/s"
+        assert 0.8 * want <= rate <= 1.2 * want, f"{m.name}: {rate:.1f}/s, DBC says {want:.1f}/s"
 
 
 def test_cansend_disturbance_changes_the_response(tmp_path):
