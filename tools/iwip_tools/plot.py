@@ -1,0 +1,50 @@
+"""iwip-plot: redraw the paper's figures from a CAN log alone.
+
+The log is decoded through the DBC (logtrace.py) into the same columns as the
+simulator's trace, then drawn by the same code as `make figures`: states
+against the reference, phase portrait, control, perturbation with the
+measurement, wheel speed, and the estimates.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+from . import figures, logtrace
+from .common import run_main
+from .report import read_messages
+
+PROG = "iwip-plot"
+
+
+def _main(argv) -> int:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+                                epilog="example: iwip-plot run.log --out figs/")
+    p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
+    p.add_argument("--out", required=True, help="directory for the PNGs (created)")
+    p.add_argument("--title", help="name in the figure titles (default: the log's name)")
+    p.add_argument("--inertia", type=float, default=4.572e-3,
+                   help="plant I [kg m^2] for zeta = C1/I in estimates.png (default set A)")
+    a = p.parse_args(argv)
+    d = logtrace.from_messages(read_messages(a.log))
+    # the figures code takes trace columns; add zeta from C1 and the given inertia
+    full = np.zeros(len(d), dtype=d.dtype.descr + [("zeta", "f8")])
+    for c in d.dtype.names:
+        full[c] = d[c]
+    full["zeta"] = d["c1"] / a.inertia
+    name = a.title or os.path.splitext(os.path.basename(a.log))[0]
+    os.makedirs(a.out, exist_ok=True)
+    for fig in figures.FIGURES:
+        print(fig(full, a.out, name))
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_main(PROG, _main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
