@@ -1,6 +1,7 @@
 """SIL tests: they need a real SocketCAN vcan0 (make test-sil runs them in the
 vcan guest of tools/vcan; natively where the kernel has vcan)."""
 import json
+import signal
 import os
 import socket
 import subprocess
@@ -89,3 +90,31 @@ def wait_for(pred, timeout, step=0.02):
             return True
         time.sleep(step)
     return False
+
+
+class Candump:
+    """candump -L into a file (a pipe would fill up and make candump drop frames)."""
+
+    def __init__(self, path):
+        self.path = path
+        self.f = open(path, "w")
+        # a big socket buffer: writing over the 9p share can stall candump
+        self.p = subprocess.Popen(["candump", "-r", str(64 << 20), "-L", IFACE], stdout=self.f)
+        time.sleep(0.5)  # bound before the run starts
+
+    def stop(self):
+        time.sleep(0.5)  # let it drain its socket
+        self.p.send_signal(signal.SIGINT)
+        self.p.wait(10)
+        self.f.close()
+        return _parse_candump(open(self.path).read())
+
+
+def _parse_candump(text):
+    """candump -L lines: (1234.567890) vcan0 110#0102..."""
+    out = []
+    for line in text.splitlines():
+        ts, _, frame = line.split()
+        cid, data = frame.split("#")
+        out.append((float(ts.strip("()")), int(cid, 16), bytes.fromhex(data)))
+    return out

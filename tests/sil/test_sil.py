@@ -7,8 +7,8 @@ import time
 
 import pytest
 
-from conftest import (IFACE, ROOT, cansend, exe, load_json, mil, run_pair, start_fw,
-                      start_sim)
+from conftest import (IFACE, ROOT, Candump, cansend, exe, load_json, mil, run_pair,
+                      start_fw, start_sim)
 
 PAPER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine"]
 
@@ -48,38 +48,11 @@ def test_realtime_tracks_within_twice_lockstep(tmp_path):
         assert sorted(rms)[1] <= 2.0 * a, (scenario, a, rms)
 
 
-class _Candump:
-    """candump -L into a file (a pipe would fill up and make candump drop frames)."""
-
-    def __init__(self, path):
-        self.path = path
-        self.f = open(path, "w")
-        self.p = subprocess.Popen(["candump", "-L", IFACE], stdout=self.f)
-        time.sleep(0.5)  # bound before the run starts
-
-    def stop(self):
-        time.sleep(0.5)  # let it drain its socket
-        self.p.send_signal(signal.SIGINT)
-        self.p.wait(10)
-        self.f.close()
-        return _parse_candump(open(self.path).read())
-
-
-def _parse_candump(text):
-    """candump -L lines: (1234.567890) vcan0 110#0102..."""
-    out = []
-    for line in text.splitlines():
-        ts, _, frame = line.split()
-        cid, data = frame.split("#")
-        out.append((float(ts.strip("()")), int(cid, 16), bytes.fromhex(data)))
-    return out
-
-
 def test_candump_sees_every_cyclic_id_at_its_rate(tmp_path):
     import cantools
 
     db = cantools.database.load_file(os.path.join(ROOT, "firmware/protocol/iwip.dbc"))
-    dump = _Candump(tmp_path / "dump.log")
+    dump = Candump(tmp_path / "dump.log")
     sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--duration", "3"], mode="realtime")
     assert sim.returncode == 0, err
     frames = dump.stop()
@@ -142,7 +115,7 @@ def test_simulator_reports_a_killed_firmware(tmp_path):
 
 def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     fwj = tmp_path / "fw.json"
-    dump = _Candump(tmp_path / "dump.log")
+    dump = Candump(tmp_path / "dump.log")
     fw = start_fw("paper_sine", "--idle-timeout", "1000", "--json", str(fwj), mode="realtime")
     sim = start_sim("paper_sine", "--duration", "600", mode="realtime")
     time.sleep(1.5)
