@@ -82,16 +82,6 @@ int main(int argc, char **argv)
 
     char path[4096], err[SCENARIO_ERR_LEN];
     static char seed_set[300], dur_set[300];
-    if (scenario_resolve(argv[optind], dir, path, sizeof path) != 0) {
-        fprintf(stderr, "mil: %s: no such scenario file (nor %s/%s.ini)\n", argv[optind], dir,
-                argv[optind]);
-        return 2;
-    }
-    scenario_t sc;
-    if (scenario_load(&sc, path, err) != 0) {
-        fprintf(stderr, "mil: %s\n", err);
-        return 2;
-    }
     if (seed_arg != NULL) {
         snprintf(seed_set, sizeof seed_set, "noise.seed=%s", seed_arg);
         sets[nsets < 64 ? nsets++ : 63] = seed_set;
@@ -100,11 +90,10 @@ int main(int argc, char **argv)
         snprintf(dur_set, sizeof dur_set, "run.duration_s=%s", dur_arg);
         sets[nsets < 64 ? nsets++ : 63] = dur_set;
     }
-    for (int i = 0; i < nsets; i++) {
-        if (scenario_set(&sc, sets[i], err) != 0) {
-            fprintf(stderr, "mil: %s\n", err);
-            return 2;
-        }
+    static scenario_t sc;
+    if (scenario_open(&sc, argv[optind], dir, sets, nsets, path, sizeof path, err) != 0) {
+        fprintf(stderr, "mil: %s\n", err);
+        return 2;
     }
 
     static app_t app;

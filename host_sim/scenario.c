@@ -463,3 +463,22 @@ void scenario_ctrl_cfg(const scenario_t *s, ctrl_f32_cfg_t *c)
     c->ref.step_time = (float)s->ref_step_time;
     c->ref.step = (float)s->ref_step;
 }
+
+int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *const *sets,
+                  int nsets, char *path, unsigned path_len, char err[SCENARIO_ERR_LEN])
+{
+    if (scenario_resolve(arg, dir, path, path_len) != 0) {
+        snprintf(err, SCENARIO_ERR_LEN, "%s: no such scenario file (nor %s/%s.ini)", arg, dir, arg);
+        return -1;
+    }
+    const int rc = scenario_load(s, path, err);
+    if (rc != 0) {
+        return rc;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (scenario_set(s, sets[i], err) != 0) {
+            return -2;
+        }
+    }
+    return 0;
+}

@@ -61,6 +61,13 @@ int scenario_check(scenario_t *s, const char *origin, char err[SCENARIO_ERR_LEN]
  * <dir>/<name>.ini. Returns 0 and writes into out, or -1. */
 int scenario_resolve(const char *arg, const char *dir, char *out, unsigned out_len);
 
+/* What every command-line program does: resolve `arg` (a path, or a name in
+ * `dir`), load it, apply the "section.key=value" overrides in order. On error
+ * err holds the one-line message. path receives the file used.
+ * @retval 0  @retval -1 no such file  @retval -2 a bad value */
+int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *const *sets,
+                  int nsets, char *path, unsigned path_len, char err[SCENARIO_ERR_LEN]);
+
 /* The firmware controller configuration this scenario asks for. */
 void scenario_ctrl_cfg(const scenario_t *s, ctrl_f32_cfg_t *c);
 

@@ -153,21 +153,10 @@ int main(int argc, char **argv)
         return 2;
     }
     char path[4096], err[SCENARIO_ERR_LEN];
-    if (scenario_resolve(argv[optind], dir, path, sizeof path) != 0) {
-        fprintf(stderr, "iwip-sim: %s: no such scenario file (nor %s/%s.ini)\n", argv[optind], dir,
-                argv[optind]);
-        return 2;
-    }
     static scenario_t sc;
-    if (scenario_load(&sc, path, err) != 0) {
+    if (scenario_open(&sc, argv[optind], dir, sets, nsets, path, sizeof path, err) != 0) {
         fprintf(stderr, "iwip-sim: %s\n", err);
         return 2;
-    }
-    for (int i = 0; i < nsets; i++) {
-        if (scenario_set(&sc, sets[i], err) != 0) {
-            fprintf(stderr, "iwip-sim: %s\n", err);
-            return 2;
-        }
     }
     static can_socketcan_t sock;
     if (can_socketcan_open(&sock, iface) != 0) {

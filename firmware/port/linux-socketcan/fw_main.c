@@ -168,12 +168,8 @@ int main(int argc, char **argv)
         return 2;
     }
     char path[4096], err[SCENARIO_ERR_LEN];
-    if (scenario_resolve(argv[optind], o.dir, path, sizeof path) != 0) {
-        fprintf(stderr, "iwip-fw: %s: no such scenario file\n", argv[optind]);
-        return 2;
-    }
     static scenario_t sc;
-    if (scenario_load(&sc, path, err) != 0) {
+    if (scenario_open(&sc, argv[optind], o.dir, NULL, 0, path, sizeof path, err) != 0) {
         fprintf(stderr, "iwip-fw: %s\n", err);
         return 2;
     }
