@@ -6,6 +6,7 @@
 #   make test                     Check suites (plain and ASan+UBSan) + pytest
 #   make bench                    MIL steps/s and callgrind instructions per step
 #   make table [DURATION=60]      closed-loop table of the paper scenarios, 20 seeds
+#   make design-figures           why the observer form and the discretisation (PNGs)
 # Every target that needs packages first runs tools/install-deps.sh, which
 # installs only what is missing (apt-get as root, pip for Python packages).
 
@@ -41,7 +42,7 @@ TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
               host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil sil figures table test test-c test-py test-sil bench clean help
+.PHONY: all deps demo mil sil figures design-figures table test test-c test-py test-sil bench clean help
 
 SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
 
@@ -103,6 +104,9 @@ sil: deps $(BUILD)/iwip-fw $(BUILD)/iwip-sim
 
 demo: deps
 	$(MAKE) --no-print-directory sil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
+
+design-figures: deps $(BUILD)/mil
+	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.design --out $(BUILD)/figures/design
 
 table: deps $(BUILD)/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION))
