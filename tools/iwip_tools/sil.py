@@ -9,64 +9,42 @@ where the kernel has none, run it through tools/vcan run (make sil does).
 from __future__ import annotations
 
 import argparse
-import collections
 import os
 import signal
 import subprocess
 import sys
-import time
+import threading
 
 BUILD = os.environ.get("IWIP_BUILD", "build")
 
 
 class BusRecorder:
-    """Log every frame of a channel to a file with can.Logger, counting per id."""
+    """Record the bus with iwip-log's recorder (can.Logger) in a thread."""
 
-    def __init__(self, channel: str, path: str | None):
-        import can  # imported here: it takes seconds under emulation
+    def __init__(self, channel: str, path: str):
+        from . import log as canlog
 
-        self.bus = can.Bus(interface="socketcan", channel=channel, receive_own_messages=False)
-        _grow_rcvbuf(self.bus)
-        self.counts: collections.Counter = collections.Counter()
-        self.last_rx = time.monotonic()
-        listeners = [self._count]
-        self.logger = can.Logger(path) if path else None
-        if self.logger is not None:
-            listeners.append(self.logger)
-        self.notifier = can.Notifier(self.bus, listeners, timeout=0.05)
+        self.stop_evt, self.ready = threading.Event(), threading.Event()
+        self.result: dict = {}
 
-    def _count(self, msg) -> None:
-        self.last_rx = time.monotonic()
-        if not msg.is_error_frame:
-            self.counts[msg.arbitration_id] += 1
+        def work():
+            try:
+                self.result["rc"] = canlog.run(["-i", "socketcan", "-c", channel, path],
+                                               stop=self.stop_evt, ready=self.ready)
+            except Exception as e:  # noqa: BLE001 - reported by the caller
+                self.result["error"] = e
+                self.ready.set()
 
-    def drain(self, quiet: float = 0.5, limit: float = 60.0) -> None:
-        """Wait until the bus has been quiet for `quiet` s: the kernel queue is empty."""
-        t0 = time.monotonic()
-        while time.monotonic() - self.last_rx < quiet and time.monotonic() - t0 < limit:
-            time.sleep(0.05)
+        self.thread = threading.Thread(target=work, name="iwip-log", daemon=True)
+        self.thread.start()
+        self.ready.wait(60)
+        if "error" in self.result:
+            raise self.result["error"]
 
-    def stop(self) -> None:
-        self.notifier.stop()
-        if self.logger is not None:
-            self.logger.stop()
-        self.bus.shutdown()
-
-
-def _grow_rcvbuf(bus) -> None:
-    """A lockstep run bursts ~20k frames/s while python reads slower under
-    emulation: let the kernel queue hold a whole run rather than drop frames."""
-    import socket
-
-    sock = getattr(bus, "socket", None)
-    if sock is None:
-        return
-    for opt in (33, socket.SO_RCVBUF):  # 33 = SO_RCVBUFFORCE (root), else capped
-        try:
-            sock.setsockopt(socket.SOL_SOCKET, opt, 256 << 20)
-            return
-        except OSError:
-            continue
+    def stop(self) -> int:
+        self.stop_evt.set()
+        self.thread.join(120)
+        return self.result.get("rc", 1)
 
 
 def _stop(proc: subprocess.Popen | None, grace: float = 3.0) -> int | None:
@@ -115,11 +93,12 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGTERM, on_signal)
     try:
-        try:
-            rec = BusRecorder(a.channel, a.log)
-        except Exception as e:  # noqa: BLE001 - python-can raises several kinds
-            print(f"iwip-sil: cannot open {a.channel}: {e}", file=sys.stderr)
-            return 3
+        if a.log:
+            try:
+                rec = BusRecorder(a.channel, a.log)
+            except Exception as e:  # noqa: BLE001 - ToolError or python-can's own
+                print(f"iwip-sil: cannot log {a.channel}: {e}", file=sys.stderr)
+                return 3
         fw_cmd = [os.path.join(BUILD, "iwip-fw"), a.scenario, "--iface", a.channel,
                   "--mode", a.mode, "--quiet"]
         if a.fw_json:
@@ -143,7 +122,6 @@ def main(argv=None) -> int:
             print("iwip-sil: firmware did not exit 5 s after the simulator; stopping it",
                   file=sys.stderr)
             fw_rc = _stop(fw)
-        rec.drain()  # let the logger catch up with the kernel queue
     except KeyboardInterrupt:
         print("iwip-sil: interrupted; stopping firmware and simulator", file=sys.stderr)
         _stop(sim)
@@ -154,10 +132,9 @@ def main(argv=None) -> int:
     finally:
         _stop(sim)
         _stop(fw)
-    rec.stop()
-    total = sum(rec.counts.values())
-    print(f"iwip-sil: bus log {a.log or '(none)'}: {total} frames; per id: " +
-          ", ".join(f"0x{k:03X} {v}" for k, v in sorted(rec.counts.items())))
+    if rec is not None and rec.stop() != 0:
+        print("iwip-sil: the bus logger failed (see above)", file=sys.stderr)
+        return 3
     if sim_rc != 0:
         print(f"iwip-sil: simulator exited {sim_rc}", file=sys.stderr)
         return sim_rc
