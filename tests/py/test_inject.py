@@ -1,0 +1,562 @@
+"""iwip-inject: the profiles' samples, one set-point per SYNC on python-can's
+virtual bus, free-running timing, sensor-fault timing, and one-line errors."""
+import math
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import can
+import pytest
+
+from iwip_tools import inject
+from iwip_tools.common import TE, load_dbc
+from iwip_tools.inject import (Chirp, Constant, Pulse, Ramp, SensorFault, Sine, Step, Sum,
+                               Table, load_csv)
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+FIXTURES = os.path.join(os.path.dirname(__file__), "fixtures")
+DB = load_dbc()
+DIST = DB.get_message_by_name("TOOL_Disturbance")
+CTL = DB.get_message_by_name("TOOL_SimControl")
+
+
+# ------------------------------------------------------------------ profiles
+
+def test_constant_and_window():
+    c = Constant(0.002, start=1.0, duration=2.0)
+    assert c(0.999) == 0.0
+    assert c(1.0) == 0.002
+    assert c(2.999) == 0.002
+    assert c(3.0) == 0.0          # [start, start + duration)
+    assert Constant(-0.001)(1e6) == -0.001  # no duration: no end
+
+
+def test_step():
+    s = Step(0.01, offset=0.001, at=0.5, start=1.0)
+    assert s(0.5) == 0.0                       # before the window
+    assert s(1.0) == pytest.approx(0.001)     # offset inside the window
+    assert s(1.499) == pytest.approx(0.001)
+    assert s(1.5) == pytest.approx(0.011)     # offset + amplitude from tau = at
+    assert s(100.0) == pytest.approx(0.011)
+    # at the exact sample t = k * Te (inexact in floating point) the step is there
+    assert Step(1.0, start=0.1)(20 * TE) == 1.0
+
+
+def test_ramp_slope_and_hold():
+    r = Ramp(0.002, offset=0.001, start=1.0)
+    for t in (1.0, 1.5, 3.0, 11.0):
+        assert r(t) == pytest.approx(0.001 + 0.002 * (t - 1.0))
+    assert (r(2.0) - r(1.5)) / 0.5 == pytest.approx(0.002)
+    h = Ramp(0.004, rise=0.5)
+    assert h(0.25) == pytest.approx(0.001)
+    assert h(0.5) == pytest.approx(0.002)
+    assert h(5.0) == pytest.approx(0.002)     # held after the rise
+
+
+def test_sine_amplitude_phase_offset():
+    A, f = 0.005, 2.0
+    s = Sine(A, f)
+    assert s(0.0) == pytest.approx(0.0, abs=1e-15)
+    assert s(1 / (4 * f)) == pytest.approx(A)       # peak a quarter period in
+    assert s(3 / (4 * f)) == pytest.approx(-A)
+    assert s(1 / f) == pytest.approx(0.0, abs=1e-15)
+    c = Sine(A, f, phase=90.0, offset=0.001)      # cosine on an offset
+    assert c(0.0) == pytest.approx(0.001 + A)
+    assert c(1 / (2 * f)) == pytest.approx(0.001 - A)
+    d = Sine(A, f, start=1.0)                     # tau = t - start: starts at 0 at t = 1
+    assert d(1.0) == pytest.approx(0.0, abs=1e-15)
+    assert d(1.0 + 1 / (4 * f)) == pytest.approx(A)
+    assert d(0.9) == 0.0
+    ts = [k * TE for k in range(400)]
+    assert max(abs(s(t)) for t in ts) == pytest.approx(A, rel=1e-3)
+
+
+def test_chirp_instantaneous_frequency():
+    f0, f1, T, A = 1.0, 5.0, 4.0, 0.003
+    c = Chirp(A, f0, f1, T, start=1.0)
+    assert c.instantaneous_frequency(1.0) == pytest.approx(f0)
+    assert c.instantaneous_frequency(3.0) == pytest.approx(3.0)
+    assert c.instantaneous_frequency(5.0) == pytest.approx(f1)
+    # the local period (between zero crossings two apart) is 1 / f_inst there
+    dt = 1e-5
+    for t_mid in (1.5, 3.0, 4.5):
+        zs, t, prev = [], t_mid, c(t_mid)
+        while len(zs) < 3:
+            t += dt
+            cur = c(t)
+            if (prev < 0) != (cur < 0):
+                zs.append(t - dt * cur / (cur - prev))  # linear interpolation of the crossing
+            prev = cur
+        period = zs[2] - zs[0]
+        assert 1.0 / period == pytest.approx(c.instantaneous_frequency(0.5 * (zs[0] + zs[2])),
+                                             rel=2e-3)
+    # and the phase is the integral of 2 pi f_inst (trapezoid over [start, t])
+    for t_end in (2.0, 3.7):
+        n = 20000
+        h = (t_end - 1.0) / n
+        integ = sum(c.instantaneous_frequency(1.0 + i * h) for i in range(1, n)) * h \
+            + 0.5 * h * (f0 + c.instantaneous_frequency(t_end))
+        assert c(t_end) == pytest.approx(A * math.sin(2 * math.pi * integ), abs=1e-9)
+    assert c(0.99) == 0.0 and c(5.0) == 0.0       # only over the sweep
+    # amplitude is preserved through the sweep
+    ts = [1.0 + k * 1e-4 for k in range(40000)]
+    assert max(abs(c(t)) for t in ts) == pytest.approx(A, rel=1e-4)
+    with pytest.raises(inject.ProfileError):
+        Chirp(A, f0, f1, None)
+
+
+def test_pulse_duty_and_edges():
+    p = Pulse(0.01, period=0.2, width=0.05, offset=0.001, start=0.5)
+    assert p.duty == pytest.approx(0.25)
+    assert p(0.4) == 0.0
+    assert p(0.5) == pytest.approx(0.011)
+    assert p(0.549) == pytest.approx(0.011)
+    assert p(0.551) == pytest.approx(0.001)
+    assert p(0.7) == pytest.approx(0.011)       # next period
+    # duty cycle over many samples at Te
+    ts = [0.5 + k * TE for k in range(4000)]    # 20 s = 100 periods, 40 samples each
+    high = sum(1 for t in ts if p(t) > 0.005)
+    assert high / len(ts) == pytest.approx(0.25, abs=1e-9)
+    for bad in (dict(period=0.0, width=0.1), dict(period=0.1, width=0.2),
+                dict(period=0.1, width=0.0)):
+        with pytest.raises(inject.ProfileError):
+            Pulse(0.01, **bad)
+
+
+def test_sum_is_sum_of_parts():
+    parts = [Sine(0.005, 1.0), Constant(0.002), Step(0.001, start=0.3),
+             Pulse(0.004, 0.1, 0.03, start=0.2, duration=0.5)]
+    s = Sum(parts)
+    for k in range(300):
+        t = k * TE
+        assert s(t) == pytest.approx(sum(p(t) for p in parts), abs=1e-15)
+    assert s.end == math.inf
+    assert Sum([Constant(1.0, duration=2.0), Step(1.0, start=1.0, duration=4.0)]).end == 5.0
+
+
+def test_table_interpolation_and_hold():
+    tab = Table([1.0, 2.0, 4.0], [0.0, 0.01, -0.01])
+    assert tab(0.5) == 0.0                          # before the first row: nothing
+    assert tab(1.0) == pytest.approx(0.0)
+    assert tab(1.5) == pytest.approx(0.005)         # linear
+    assert tab(2.0) == pytest.approx(0.01)
+    assert tab(3.0) == pytest.approx(0.0)
+    assert tab(3.5) == pytest.approx(-0.005)
+    assert tab(4.0) == pytest.approx(-0.01)
+    assert tab(100.0) == pytest.approx(-0.01)       # last value held
+    scaled = Table([0.0, 1.0], [0.0, 1.0], scale=0.01, offset=0.001, start=2.0)
+    assert scaled(2.5) == pytest.approx(0.001 + 0.005)
+    assert Table([0.0], [0.003])(7.0) == 0.003      # one row: held from its time on
+
+
+def test_csv_fixture_and_header(tmp_path):
+    times, values = load_csv(os.path.join(FIXTURES, "inject_c1.csv"))
+    assert times == [0.0, 1.0, 2.0, 2.5, 4.0]
+    assert values[1] == 0.004
+    tab = Table.from_csv(os.path.join(FIXTURES, "inject_c1.csv"))
+    assert tab(0.5) == pytest.approx(0.002)
+    assert tab(2.25) == pytest.approx(0.001)
+    assert tab(9.0) == 0.0
+    f = tmp_path / "nohdr.csv"
+    f.write_text("0, 1e-3\n\n0.5,2e-3\n")           # no header, spaces, blank line
+    assert load_csv(str(f)) == ([0.0, 0.5], [1e-3, 2e-3])
+
+
+@pytest.mark.parametrize("text,where", [
+    ("t,c1\n0,0.001\n1,abc\n", ":3: 'abc' is not a number"),
+    ("t,c1\n0,0.001\n2,0.002\n1,0.003\n", ":4: time 1 is not after"),
+    ("t,c1\n0,0.001\n0,0.002\n", ":3: time 0 is not after"),
+    ("", ": no data rows"),
+    ("t,c1\n", ": no data rows"),
+    ("0,0.001,7\n", ":1: expected 2 columns"),
+    ("0,inf\n", ":1: 'inf' is not a finite number"),
+    ("0,nan\n", ":1: 'nan' is not a finite number"),
+])
+def test_csv_validation(tmp_path, text, where):
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(inject.ProfileError) as e:
+        load_csv(str(f))
+    assert str(e.value).startswith(str(f))
+    assert where in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_parse_profile_sum_and_faults():
+    prof, faults = inject.parse_profile(
+        "sine --amplitude 0.005 --freq 1 + constant --offset -0.002 "
+        "+ sensor-fault stuck --start 3 --duration 0.5".split())
+    assert [type(t) for t in prof.terms] == [Sine, Constant]
+    assert prof(0.25) == pytest.approx(0.005 - 0.002)
+    assert len(faults) == 1 and faults[0].mode == "stuck" and faults[0].end == 3.5
+    prof, faults = inject.parse_profile(["sensor-fault", "offset", "--value", "0.01"])
+    assert prof is None and faults[0].value == 0.01
+    with pytest.raises(inject.ToolError):
+        inject.parse_profile("sensor-fault stuck --duration 2 + sensor-fault dropout "
+                             "--start 1".split())   # overlapping faults
+
+
+# ------------------------------------------------------------------ bus loops
+
+def _sync(c):
+    return can.Message(arbitration_id=0x080, data=[c & 0xFF, c >> 8], is_extended_id=False)
+
+
+def _dec(m):
+    return DIST.decode(m.data, decode_choices=False)
+
+
+class Injector:
+    """run_sync / run_free in a thread on a fresh virtual channel, plus a peer bus."""
+
+    def __init__(self, fn, *args, **kw):
+        self.chan = f"inject-{uuid.uuid4().hex}"
+        self.bus = can.Bus(interface="virtual", channel=self.chan)
+        self.peer = can.Bus(interface="virtual", channel=self.chan)
+        self.stop = threading.Event()
+        self.result = {}
+
+        def body():
+            try:
+                self.result["stats"] = fn(self.bus, *args, stop=self.stop, db=DB, **kw)
+            except Exception as e:  # noqa: BLE001 - reported by the test
+                self.result["error"] = e
+
+        self.th = threading.Thread(target=body, daemon=True)
+        self.th.start()
+
+    def recv(self, timeout=2.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            m = self.peer.recv(timeout=max(0.0, end - time.monotonic()))
+            if m is not None and m.arbitration_id in (DIST.frame_id, CTL.frame_id):
+                return m
+        return None
+
+    def finish(self, timeout=5.0):
+        self.stop.set()
+        self.th.join(timeout)
+        assert not self.th.is_alive()
+        rest = []
+        while True:
+            m = self.peer.recv(timeout=0.05)
+            if m is None:
+                break
+            rest.append(m)
+        self.bus.shutdown()
+        self.peer.shutdown()
+        if "error" in self.result:
+            raise self.result["error"]
+        return self.result["stats"], rest
+
+
+PROFILE = Sum([Sine(0.005, 3.0), Constant(0.002), Pulse(0.001, 0.02, 0.005, start=0.01)])
+
+
+def _unwrap(counters):
+    k, out = counters[0], []
+    for i, c in enumerate(counters):
+        if i:
+            k += (c - counters[i - 1]) & 0xFFFF
+        out.append(k)
+    return out
+
+
+@pytest.mark.parametrize("counters", [list(range(0, 60)),
+                                      list(range(65520, 65536)) + list(range(0, 40))],
+                         ids=["0..59", "wrap-65535-0"])
+def test_sync_one_setpoint_per_sync_lockstep(counters):
+    """Like iwip-sim --sync-inject: SYNC k, wait for the set-point of k, next."""
+    inj = Injector(inject.run_sync, PROFILE, idle=10.0)
+    got = []
+    for c in counters:
+        inj.peer.send(_sync(c))
+        m = inj.recv()
+        assert m is not None, f"no set-point for SYNC {c}"
+        got.append(m)
+    st, rest = inj.finish()
+    assert len(got) == len(counters)
+    for c, k, m in zip(counters, _unwrap(counters), got):
+        d = _dec(m)
+        assert m.arbitration_id == 0x200 and m.dlc == 8
+        assert d["DistApplyAt"] == c and d["DistMode"] == 0
+        assert d["DistC1"] == round(PROFILE(k * TE) / 1e-8) * 1e-8
+    # nothing else during the run; one final Off on stop
+    assert [_dec(m)["DistMode"] for m in rest] == [1]
+    assert _dec(rest[0])["DistApplyAt"] == 0xFFFF
+    assert st.setpoints == len(counters) and st.off_frames == 1
+    assert (st.first_k, st.last_k) == (_unwrap(counters)[0], _unwrap(counters)[-1])
+    assert st.reason == "stop requested"
+
+
+def test_sync_burst_and_duplicates():
+    """All SYNCs at once (queued): still exactly one per distinct counter, in order;
+    a repeated SYNC gets no second set-point; the run ends after --idle."""
+    counters = list(range(65500, 65536)) + list(range(0, 100))
+    inj = Injector(inject.run_sync, PROFILE, idle=0.3)
+    for i, c in enumerate(counters):
+        inj.peer.send(_sync(c))
+        if i == 10:
+            inj.peer.send(_sync(c))  # duplicate
+    inj.th.join(10)
+    st, rest = inj.finish()
+    sets = [m for m in rest if _dec(m)["DistMode"] == 0]
+    offs = [m for m in rest if _dec(m)["DistMode"] == 1]
+    assert len(sets) == len(counters) and len(offs) == 1 and rest[-1] is offs[0]
+    assert [_dec(m)["DistApplyAt"] for m in sets] == counters
+    for k, m in zip(_unwrap(counters), sets):
+        assert _dec(m)["DistC1"] == round(PROFILE(k * TE) / 1e-8) * 1e-8
+    assert st.reason.startswith("run ended")
+
+
+def test_sync_presend_step0():
+    """presend (the command line's default): an extra set-point for step 0 before
+    any SYNC, in case SYNC 0 was missed; every SYNC is still answered once."""
+    inj = Injector(inject.run_sync, PROFILE, idle=10.0, presend=True)
+    first = inj.recv()
+    assert first is not None
+    d = _dec(first)
+    assert (d["DistApplyAt"], d["DistMode"]) == (0, 0)
+    assert d["DistC1"] == round(PROFILE(0.0) / 1e-8) * 1e-8
+    for c in range(5):
+        inj.peer.send(_sync(c))
+    time.sleep(0.3)
+    st, rest = inj.finish()
+    assert [_dec(m)["DistApplyAt"] for m in rest] == [0, 1, 2, 3, 4, 0xFFFF]
+    assert st.setpoints == 5 and st.presend == 1 and (st.first_k, st.last_k) == (0, 4)
+    assert "1 at start-up" in st.summary()
+    # joining a run later: the same, the early frame is the only extra one
+    inj = Injector(inject.run_sync, PROFILE, idle=10.0, presend=True)
+    assert _dec(inj.recv())["DistApplyAt"] == 0
+    for c in range(700, 705):
+        inj.peer.send(_sync(c))
+    time.sleep(0.3)
+    st, rest = inj.finish()
+    assert [_dec(m)["DistApplyAt"] for m in rest] == [700, 701, 702, 703, 704, 0xFFFF]
+    assert (st.first_k, st.last_k) == (700, 704)
+
+
+def test_sync_stop_after_and_time_origin_first():
+    inj = Injector(inject.run_sync, Sum([Ramp(1.0)]), idle=10.0, stop_after=0.05,
+                   origin="first")
+    for c in range(1000, 1020):
+        inj.peer.send(_sync(c))
+    inj.th.join(5)
+    st, rest = inj.finish()
+    sets = [m for m in rest if _dec(m)["DistMode"] == 0]
+    assert [_dec(m)["DistApplyAt"] for m in sets] == list(range(1000, 1010))
+    assert [_dec(m)["DistC1"] for m in sets] == [round(i * TE / 1e-8) * 1e-8 for i in range(10)]
+    assert "stop-after" in st.reason
+
+
+def test_sync_sensor_fault_timing():
+    """A fault on [0.05, 0.10) s acts on encoder samples k = 10..19: its SimControl
+    goes out on SYNC 9, before step 9's set-point; None on SYNC 19."""
+    faults = [SensorFault("offset", 0.01, start=0.05, duration=0.05)]
+    inj = Injector(inject.run_sync, Sum([Constant(0.0)]), faults, idle=10.0)
+    frames = []
+    for c in range(30):
+        inj.peer.send(_sync(c))
+        while True:  # up to this step's set-point
+            m = inj.recv()
+            assert m is not None
+            frames.append((c, m))
+            if m.arbitration_id == 0x200:
+                break
+    inj.finish()
+    ctl = [(c, CTL.decode(m.data, decode_choices=False)) for c, m in frames
+           if m.arbitration_id == 0x201]
+    assert [(c, d["SensorFault"]) for c, d in ctl] == [(9, 1), (19, 0)]
+    assert ctl[0][1]["SensorFaultValue"] == pytest.approx(0.01)
+    assert ctl[0][1]["SimCommand"] == 0
+    ids9 = [m.arbitration_id for c, m in frames if c == 9]
+    assert ids9 == [0x201, 0x200]
+
+
+def test_sync_fault_only_sends_no_disturbance_and_cleans_up():
+    inj = Injector(inject.run_sync, None, [SensorFault("dropout", start=0.02)], idle=10.0)
+    for c in range(10):
+        inj.peer.send(_sync(c))
+    assert inj.recv() is not None
+    time.sleep(0.2)
+    st, rest = inj.finish()
+    assert all(m.arbitration_id == 0x201 for m in rest)
+    # the fault is still on when stopped: SensorFault None is sent on the way out
+    assert CTL.decode(rest[-1].data, decode_choices=False)["SensorFault"] == 0
+    assert st.setpoints == 0 and st.off_frames == 0 and st.control_frames == 2
+
+
+def test_sync_wait_gives_up():
+    inj = Injector(inject.run_sync, PROFILE, wait=0.2)
+    inj.th.join(5)
+    st, rest = inj.finish()
+    assert st.reason == "no-sync" and st.setpoints == 0
+    assert [(_dec(m)["DistApplyAt"], _dec(m)["DistMode"]) for m in rest] == [(0xFFFF, 1)]
+
+
+def test_free_timer_ramp_no_drift():
+    rate = 0.005
+    inj = Injector(inject.run_free, Sum([Ramp(1.0)]), rate=rate, stop_after=0.2)
+    t0 = time.monotonic()
+    inj.th.join(5)
+    elapsed = time.monotonic() - t0
+    st, rest = inj.finish()
+    sets = [m for m in rest if _dec(m)["DistMode"] == 0]
+    assert all(_dec(m)["DistApplyAt"] == 0xFFFF for m in sets)
+    ticks = [round(_dec(m)["DistC1"] / rate) for m in sets]  # C1 = tick time
+    assert ticks == sorted(set(ticks)) and ticks[0] == 0 and ticks[-1] <= 39
+    assert len(sets) + st.overruns == 40 == st.setpoints + st.overruns
+    assert 0.19 <= elapsed < 1.0
+    # the frames' timestamps sit on the 5 ms grid (no accumulated drift)
+    ts = [m.timestamp for m in sets]
+    for tick, t in zip(ticks, ts):
+        assert abs((t - ts[0]) - (tick - ticks[0]) * rate) < 0.05
+    assert _dec(rest[-1])["DistMode"] == 1
+
+
+def test_free_constant_uses_send_periodic():
+    calls = []
+
+    def run(bus, profile, **kw):
+        orig = bus.send_periodic
+
+        def spy(msg, period, *a, **k):
+            calls.append((msg, period))
+            return orig(msg, period, *a, **k)
+        bus.send_periodic = spy
+        return inject.run_free(bus, profile, **kw)
+
+    inj = Injector(run, Sum([Constant(0.002, start=0.05, duration=0.15)]), rate=0.005)
+    inj.th.join(5)
+    st, rest = inj.finish()
+    assert len(calls) == 1 and calls[0][1] == 0.005
+    d = _dec(calls[0][0])
+    assert (d["DistC1"], d["DistApplyAt"], d["DistMode"]) == (0.002, 0xFFFF, 0)
+    sets = [m for m in rest if _dec(m)["DistMode"] == 0]
+    assert len(sets) >= 10 and all(_dec(m)["DistC1"] == 0.002 for m in sets)
+    assert _dec(rest[-1])["DistMode"] == 1 and st.bcm
+    first, last = sets[0].timestamp, sets[-1].timestamp
+    assert 0.1 <= last - first <= 0.3
+
+
+def test_free_sensor_fault_wall_clock():
+    inj = Injector(inject.run_free, None, [SensorFault("stuck", start=0.05, duration=0.1)],
+                   rate=0.005)
+    t0 = time.monotonic()
+    on = inj.recv()
+    t_on = time.monotonic() - t0
+    off = inj.recv()
+    t_off = time.monotonic() - t0
+    st, rest = inj.finish()
+    assert CTL.decode(on.data, decode_choices=False)["SensorFault"] == 2
+    assert CTL.decode(off.data, decode_choices=False)["SensorFault"] == 0
+    assert 0.04 <= t_on < 0.5 and 0.14 <= t_off < 0.8
+    assert rest == [] and st.control_frames == 2
+
+
+# ------------------------------------------------------------------ command line
+
+ENV = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "tools"))
+for _k in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG"):
+    ENV.pop(_k, None)
+
+
+def cli(*args, timeout=30):
+    return subprocess.run([sys.executable, "-m", "iwip_tools.inject", *args], cwd=ROOT,
+                          env=ENV, capture_output=True, text=True, timeout=timeout)
+
+
+def one_error(r):
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("iwip-inject: ") and "Traceback" not in r.stderr
+    return lines[0]
+
+
+def _kernel_has_socketcan():
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
+def test_cli_help():
+    r = cli("--help")
+    assert r.returncode == 0 and r.stderr == ""
+    for s in ("--interface", "--channel", "--bitrate", "--bus-kwargs", "--free", "--sync",
+              "examples:", "chirp", "sensor-fault", "send_periodic", "--sync-inject"):
+        assert s in r.stdout
+    r = cli("chirp", "--help")
+    assert r.returncode == 0 and "--freq-end" in r.stdout
+
+
+def test_cli_unknown_interface():
+    line = one_error(cli("-i", "nosuchiface", "constant", "--offset", "0.001"))
+    assert "nosuchiface" in line
+
+
+def test_cli_missing_channel():
+    line = one_error(cli("-i", "socketcan", "-c", "vcan9", "constant", "--offset", "0.001"))
+    assert "vcan9" in line
+    if not _kernel_has_socketcan():
+        assert "SocketCAN" in line
+
+
+@pytest.mark.parametrize("text,what", [
+    ("t,c1\n0,0.001\n0.5,x1\n", ":3: 'x1' is not a number"),
+    ("t,c1\n0,0.001\n0.5,0.002\n0.2,0.003\n", ":4: time 0.2 is not after"),
+    ("", "no data rows"),
+], ids=["non-numeric", "decreasing-time", "empty"])
+def test_cli_malformed_csv(tmp_path, text, what):
+    f = tmp_path / "c1.csv"
+    f.write_text(text)
+    line = one_error(cli("csv", str(f)))
+    assert str(f) in line and what in line
+
+
+@pytest.mark.parametrize("args,what", [
+    (["sine", "--amplitude", "0.005", "--freq", "abc"], "not a number"),
+    (["sine", "--amplitude", "0.005"], "--freq"),
+    (["pulse", "--amplitude", "1", "--period", "1", "--width", "2"], "width"),
+    (["chirp", "--amplitude", "1", "--freq", "1", "--freq-end", "2"], "--duration"),
+    (["step", "--amplitude", "1", "--duration", "-1"], "duration must be > 0"),
+    (["nosuchprofile"], "unknown profile"),
+    (["sine", "--amplitude", "1", "--freq", "1", "+"], "empty term"),
+    (["constant", "--offset", "1", "--free"], "global option"),
+    ([], "no profile"),
+    (["--rate-ms", "0", "--free", "constant", "--offset", "1"], "--rate-ms"),
+    (["csv", "/nonexistent/c1.csv"], "cannot read"),
+], ids=lambda x: x if isinstance(x, str) else None)
+def test_cli_bad_values(args, what):
+    assert what in one_error(cli(*args))
+
+
+def test_cli_dry_run():
+    r = cli("--dry-run", "--stop-after", "0.05", "sine", "--amplitude", "0.005", "--freq", "5",
+            "+", "sensor-fault", "stuck", "--start", "0.02", "--duration", "0.01")
+    assert r.returncode == 0, r.stderr
+    rows = [l.split(",") for l in r.stdout.splitlines()]
+    assert rows[0] == ["k", "t", "c1", "sensor_fault"] and len(rows) == 11
+    assert [row[3] for row in rows[1:]] == ["none"] * 4 + ["stuck"] * 2 + ["none"] * 4
+    assert float(rows[6][2]) == pytest.approx(0.005 * math.sin(2 * math.pi * 5 * 0.025), abs=1e-8)
+
+
+def test_cli_sigterm_sends_off_and_exits_0():
+    """The real entry point on a virtual bus: SIGTERM -> Off frame, summary, exit 0.
+    (python-can's virtual bus is per process: only the exit path is checked here.)"""
+    p = subprocess.Popen([sys.executable, "-m", "iwip_tools.inject", "-i", "virtual", "-c", "x",
+                          "sine", "--amplitude", "0.001", "--freq", "1"], cwd=ROOT, env=ENV,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    p.terminate()
+    out, err = p.communicate(timeout=10)
+    assert p.returncode == 0, err
+    assert err == ""
+    assert out.count("\n") == 1 and "final Off sent" in out and "SIGTERM" in out
+    assert out.startswith("iwip-inject: sync: ")  # --sync is the default
