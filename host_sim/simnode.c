@@ -82,9 +82,9 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         f->dlc = (uint8_t)iwip_sim_truth_pack(f->data, &m, 8u);
     }
     {
-        const double t = (double)s->k * s->sc->te;
-        struct iwip_sim_truth2_t m = {Q32(s->x.th2d, 1e-4),
-                                      Q32(pert_eval(&s->sc->pert, t) + s->c1_bus, 1e-8)};
+        /* C1 of the period that just ended: this step's own set-point may still
+         * be on its way (a synchronised injector answers SYNC k) */
+        struct iwip_sim_truth2_t m = {Q32(s->x.th2d, 1e-4), Q32(s->c1_last, 1e-8)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH2_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth2_pack(f->data, &m, 8u);
@@ -257,6 +257,7 @@ void simnode_advance(simnode_t *s)
         s->drive_bits &= (uint8_t)~SIM_BIT_WATCHDOG;
     }
     const double c1 = pert_eval(&sc->pert, t) + s->c1_bus;
+    s->c1_last = c1;
     if (s->tr != NULL) {
         trace_row_t row = {
             .t = t, .theta1 = s->x.th1, .theta1_dot = s->x.th1d, .theta2_dot = s->x.th2d,

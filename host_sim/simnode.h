@@ -51,6 +51,7 @@ typedef struct {
     uint8_t got_cmd, got_state; /* for step k */
     /* bus disturbance */
     double c1_bus, c1_pending;
+    double c1_last;             /* C1 of the last integrated period (SIM_Truth2) */
     uint16_t c1_apply_at;
     uint8_t c1_has_pending;
     uint8_t sync_inject;        /* lockstep: each step also waits for its set-point */

@@ -59,3 +59,117 @@ def test_log_replays_with_canplayer_and_decodes_with_cantools(sine_run, tmp_path
     got = ["%03X#%s" % (cid, data.hex().upper()) for _, cid, data in dump.stop()]
     want = [ln.split()[2] for ln in lines[:1500]]
     assert got == want
+
+
+def test_60s_realtime_run_at_full_rate_loses_no_frame(tmp_path):
+    """iwip-log and candump on the same bus during a 60 s real-time run: the
+    logger's count equals candump's, id by id."""
+    import signal
+    import time
+    from collections import Counter
+
+    from conftest import run_pair
+
+    logf = tmp_path / "run.log"
+    dump = Candump(tmp_path / "dump.log")
+    logger = subprocess.Popen([sys.executable, "-m", "iwip_tools.log", "-i", "socketcan",
+                               "-c", IFACE, str(logf)], cwd=ROOT, env=TOOLS_ENV,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(5.0)  # python and can take seconds to import under emulation
+    sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--duration", "60"], mode="realtime",
+                               timeout=300)
+    assert sim.returncode == 0, err
+    frames = dump.stop()
+    logger.send_signal(signal.SIGTERM)
+    out, lerr = logger.communicate(timeout=300)
+    assert logger.returncode == 0, lerr
+    logged = Counter(int(ln.split()[2].split("#")[0], 16)
+                     for ln in open(logf).read().splitlines() if ln.strip())
+    dumped = Counter(cid for _, cid, _ in frames)
+    assert sum(dumped.values()) > 60 * 200 * 12  # the full message rate for 60 s
+    assert logged == dumped
+    assert f"{sum(dumped.values())} frames" in out
+
+
+def _run_injected(tmp, name, profile, log=False):
+    """Lockstep paper_nominal with 'iwip-sim --sync-inject' and iwip-inject in
+    synchronised mode (and optionally iwip-log). Returns (trace, log path)."""
+    import time
+
+    from conftest import start_fw, start_sim
+
+    trace, logf = tmp / f"{name}.csv", tmp / f"{name}.log"
+    procs = []
+    if log:
+        procs.append(subprocess.Popen([sys.executable, "-m", "iwip_tools.log", "-i", "socketcan",
+                                       "-c", IFACE, "--quiet", str(logf)], cwd=ROOT,
+                                      env=TOOLS_ENV, stdout=subprocess.PIPE, text=True))
+    inj = subprocess.Popen([sys.executable, "-m", "iwip_tools.inject", "-i", "socketcan",
+                            "-c", IFACE, "--idle", "3", *profile], cwd=ROOT, env=TOOLS_ENV,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)  # python, can and cantools import slowly under emulation
+    sim = start_sim("paper_nominal", "--sync-inject", "--trace", str(trace), "--timeout", "5000")
+    fw = start_fw("paper_nominal")
+    _, err = sim.communicate(timeout=300)
+    fw.communicate(timeout=30)
+    _, ierr = inj.communicate(timeout=60)
+    for p in procs:
+        p.send_signal(__import__("signal").SIGTERM)
+        p.communicate(timeout=300)
+    assert sim.returncode == 0, err
+    assert inj.returncode == 0, ierr
+    return trace, logf
+
+
+def test_inject_constant_shows_in_response_and_log(tmp_path):
+    import numpy as np
+
+    from iwip_tools import logtrace
+    from iwip_tools.logio import open_log
+
+    trace, logf = _run_injected(tmp_path, "const", ["constant", "--offset", "0.004",
+                                                    "--start", "3"], log=True)
+    d = np.genfromtxt(trace, delimiter=",", names=True)
+    before, after = d["t"] < 3.0 - 1e-9, d["t"] >= 3.0 - 1e-9
+    assert np.all(d["c1"][before] == 0.0) and np.allclose(d["c1"][after], 0.004, atol=1e-8)
+    # against the same run without injection (the MIL trace: SIL lockstep equals
+    # it), the wheel accelerates at (I/i2) C1/I = C1/i2 = 160 rad/s^2 to reject it
+    from conftest import mil
+
+    mil("paper_nominal", "--trace", str(tmp_path / "base.csv"))
+    b = np.genfromtxt(tmp_path / "base.csv", delimiter=",", names=True)
+    assert np.array_equal(b["theta1"][before], d["theta1"][before])
+    w = d["t"] >= 3.5
+    slope = np.polyfit(d["t"][w], d["theta2_dot"][w] - b["theta2_dot"][w], 1)[0]
+    assert abs(slope - 0.004 / 2.495e-5) < 0.25 * 0.004 / 2.495e-5, slope
+    # the decoded log carries the same C1, and the firmware's estimate finds it
+    lt = logtrace.from_messages(open_log(str(logf)))[:-1]  # last step: C1 not yet on the bus
+    la = lt["t"] >= 3.0 - 1e-9
+    assert np.allclose(lt["c1"][la], 0.004, atol=1e-8) and np.all(lt["c1"][~la] == 0.0)
+    zeta = 0.004 / 4.572e-3
+    assert abs(np.mean(lt["zeta_hat"][lt["t"] > 4.0]) - zeta) < 0.15 * zeta
+
+
+def test_inject_sine_magnitude_and_determinism(tmp_path):
+    """A 1 Hz, 4 mN m sine: the trace's C1 is the profile; the wheel answers with
+    the expected 1 Hz amplitude; two lockstep runs give the same trace."""
+    import numpy as np
+
+    prof = ["sine", "--amplitude", "0.004", "--freq", "1", "--start", "3"]
+    t1, _ = _run_injected(tmp_path, "sine1", prof)
+    t2, _ = _run_injected(tmp_path, "sine2", prof)
+    assert open(t1).read() == open(t2).read()
+    d = np.genfromtxt(t1, delimiter=",", names=True)
+    m = d["t"] >= 3.0
+    want = 0.004 * np.sin(2 * np.pi * (d["t"][m] - 3.0))
+    assert np.max(np.abs(d["c1"][m] - want)) < 2e-8
+    # least-squares: wheel speed = trend + 1/3 Hz (reference) + 1 Hz (injection)
+    w = (d["t"] >= 4.0)
+    t = d["t"][w]
+    cols = [np.ones_like(t), t]
+    for f in (1.0 / 3.0, 1.0):
+        cols += [np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t)]
+    coef = np.linalg.lstsq(np.column_stack(cols), d["theta2_dot"][w], rcond=None)[0]
+    amp = np.hypot(coef[4], coef[5])
+    want_amp = (4.572e-3 / 2.495e-5) * (0.004 / 4.572e-3) / (2 * np.pi)  # (I/i2) zeta / w
+    assert abs(amp - want_amp) < 0.3 * want_amp, (amp, want_amp)

@@ -6,7 +6,8 @@ firmware's telemetry of step k ends with FW_TlmState(TlmSync = k), and
 FW_MotorCmd carries CmdSync = k mod 2^12. Time is t = k * Te (simulated time),
 so a lockstep log gives the same t as the simulator's trace whatever the wall
 clock did. Columns are those of the trace CSV (host_sim/trace.c) that the bus
-carries; `zeta` (needs the plant's I) is not reconstructed.
+carries; `zeta` (needs the plant's I) is not reconstructed, and `c1` of the
+last step is NaN (SIM_Truth2 reports C1 one period late).
 """
 from __future__ import annotations
 
@@ -116,6 +117,9 @@ def from_messages(messages, te: float = TE) -> np.ndarray:
         for col, (msg, s) in FW_SIGNALS.items():
             out[col][i] = frow[msg][s] if msg in frow else np.nan
         out["c2"][i] = cmd.get(k, np.nan)
+        # SIM_Truth2 of step k+1 carries the C1 applied over step k
+        nxt = sim_rows.get(k + 1, {})
+        out["c1"][i] = nxt["SIM_Truth2"]["TruthC1"] if "SIM_Truth2" in nxt else np.nan
     return out
 
 

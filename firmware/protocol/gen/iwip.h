@@ -672,6 +672,8 @@ struct iwip_sim_truth2_t {
     int32_t truth_wheel_speed;
 
     /**
+     * perturbation torque C1 applied over the previous period [t(k-1), t(k)): the set-point of step k may still be on its way when this frame is sent
+     *
      * Range: -2147483648..2147483647 (-21.47484..21.47484 N.m)
      * Scale: 1e-08
      * Offset: 0
