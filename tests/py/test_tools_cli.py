@@ -32,3 +32,39 @@ def test_entry_point_and_help(name):
     if name in CAN_TOOLS:
         for opt in ("--interface", "--channel", "--bitrate", "--bus-kwargs"):
             assert opt in r.stdout, (name, opt)
+
+
+def _run(module, *args):
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "tools"))
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
+                          env=env, timeout=60, cwd=ROOT)
+
+
+@pytest.mark.parametrize("module,extra", [("iwip_tools.log", ["out.log"]),
+                                          ("iwip_tools.replay", []),
+                                          ("iwip_tools.inject", ["constant", "--offset", "0"])])
+def test_bad_bus_arguments_one_line_exit_2(module, extra, tmp_path):
+    if module == "iwip_tools.replay":
+        log = tmp_path / "r.log"
+        log.write_text("(1.000000) vcan0 110#0011223344556677\n")
+        extra = [str(log)]
+    if module == "iwip_tools.log":
+        extra = [str(tmp_path / "out.log")]
+    for bus in (["-i", "nosuchiface"], ["-i", "socketcan", "-c", "vcan9"]):
+        r = _run(module, *bus, *extra)
+        assert r.returncode == 2, (module, bus, r.stdout, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1, (module, bus, r.stderr)
+        assert ("nosuchiface" in lines[0]) if bus[1] == "nosuchiface" else ("vcan9" in lines[0])
+
+
+def test_report_and_plot_refuse_bad_logs(tmp_path):
+    garbage = tmp_path / "g.log"
+    garbage.write_text("this is not a candump log\n")
+    empty = tmp_path / "e.log"
+    empty.write_text("(1.000000) vcan0 123#11\n")  # valid CAN, not our protocol
+    for mod, extra in (("iwip_tools.report", []), ("iwip_tools.plot", ["--out", str(tmp_path)])):
+        for f in (garbage, empty, tmp_path / "missing.log"):
+            r = _run(mod, str(f), *extra)
+            assert r.returncode == 2, (mod, f, r.stderr)
+            assert len(r.stderr.strip().splitlines()) == 1, (mod, f, r.stderr)

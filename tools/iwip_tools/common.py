@@ -29,6 +29,14 @@ class ToolError(Exception):
     """An error that ends a tool with one line on stderr and exit status 2."""
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: a usage error raises ToolError (exit 2 via
+    run_main) instead of printing the whole usage block."""
+
+    def error(self, message):
+        raise ToolError(f"{' '.join(message.split())} (see '{self.prog} --help')")
+
+
 def fail(prog: str, msg: str, code: int = EXIT_USAGE) -> int:
     print(f"{prog}: {msg}", file=sys.stderr)
     return code

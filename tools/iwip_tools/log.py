@@ -41,7 +41,7 @@ import sys
 import threading
 import time
 
-from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main
+from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main, Parser
 
 PROG = "iwip-log"
 
@@ -346,7 +346,7 @@ def format_counts(counts, dbc=None, total_label: str = "total") -> list[str]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog=PROG, description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="\n\n".join(__doc__.split("\n\n")[1:]) + "\n\nexample: iwip-log -i socketcan "

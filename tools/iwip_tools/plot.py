@@ -14,14 +14,14 @@ import sys
 import numpy as np
 
 from . import figures, logtrace
-from .common import run_main
+from .common import run_main, Parser
 from .report import read_messages
 
 PROG = "iwip-plot"
 
 
 def _main(argv) -> int:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0],
                                 epilog="example: iwip-plot run.log --out figs/")
     p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
     p.add_argument("--out", required=True, help="directory for the PNGs (created)")

@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 
-from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main
+from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main, Parser
 
 PROG = "iwip-replay"
 
@@ -85,7 +85,7 @@ def _send(bus, msg, retry_s: float = 1.0) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n\n")[1] + "\n\nexample: iwip-replay "
                                 "run.blf -i socketcan -c vcan0 --ids 0x110 --loop 3")

@@ -17,7 +17,7 @@ import os
 import sys
 
 from . import logtrace
-from .common import ROOT, TE, ToolError, run_main
+from .common import ROOT, TE, ToolError, run_main, Parser
 
 PROG = "iwip-report"
 
@@ -82,7 +82,7 @@ def print_table(m: dict, f=sys.stdout) -> None:
 
 
 def _main(argv) -> int:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog=PROG, description=__doc__.split("\n\n")[0],
         epilog="example: iwip-report build/traces/paper_sine.log --scenario paper_sine --json r.json")
     p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
