@@ -41,21 +41,14 @@ import sys
 import threading
 import time
 
-from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main, Parser
+from .common import Parser, ToolError, add_bus_arguments, load_dbc, open_bus, run_main
+from .logio import READ_FORMATS
 
 PROG = "iwip-log"
 
-# suffix -> python-can writer, as can.Logger maps them (python-can 4.6)
-WRITE_FORMATS = {
-    ".log": "can-utils candump -L log",
-    ".asc": "Vector ASC",
-    ".blf": "Vector BLF",
-    ".csv": "python-can CSV",
-    ".trc": "PEAK TRC",
-    ".mf4": "ASAM MDF4",
-    ".db": "python-can SQLite",
-    ".txt": "python-can printer text",
-}
+# suffix -> python-can writer, as can.Logger maps them (python-can 4.6): the
+# formats it reads back (logio.READ_FORMATS), plus a print-only text format
+WRITE_FORMATS = {**READ_FORMATS, ".txt": "python-can printer text"}
 NO_GZIP = (".blf", ".mf4", ".db")  # python-can 4.6: "incompatible with gzip"
 ROTATING = (".log", ".asc", ".blf", ".csv", ".txt")  # SizedRotatingLogger._supported_formats
 RCVBUF_WANTED = 256 << 20
