@@ -454,7 +454,10 @@ def test_free_sensor_fault_wall_clock():
     st, rest = inj.finish()
     assert CTL.decode(on.data, decode_choices=False)["SensorFault"] == 2
     assert CTL.decode(off.data, decode_choices=False)["SensorFault"] == 0
-    assert 0.04 <= t_on < 0.5 and 0.14 <= t_off < 0.8
+    # the injector's clock starts a little before ours: check the window it
+    # keeps (0.1 s, on a 5 ms schedule), not absolute wall-clock instants
+    assert t_on < 0.5 and t_off < 0.8
+    assert t_off - t_on >= 0.1 - 0.015
     assert rest == [] and st.control_frames == 2
 
 
