@@ -48,6 +48,7 @@ void ctrl_f32_reset(ctrl_f32_t *c, float y0)
     qc3_f32_reset(&c->qc);
     c->k = 0u;
     memset(&c->tlm, 0, sizeof(c->tlm));
+    refgen_f32_eval(&c->ref, 0.0f, c->ref_next);
 }
 
 float ctrl_f32_step(ctrl_f32_t *c, float y)
@@ -64,11 +65,14 @@ float ctrl_f32_step(ctrl_f32_t *c, float y)
     tl->z[0] = c->diff.z[0];
     tl->z[1] = c->diff.z[1];
     tl->z[2] = red_f32_accel(&c->diff, u_prev);
-    refgen_f32_eval(&c->ref, tl->t, tl->ref);
+    /* ref(t_k) was computed as ref(t_{k+1}) by the previous step */
+    tl->ref[0] = c->ref_next[0];
+    tl->ref[1] = c->ref_next[1];
+    tl->ref[2] = c->ref_next[2];
 
     red_f32_step(&c->diff, y, u_prev);
 
-    float r1[3];
+    float *r1 = c->ref_next;
     refgen_f32_eval(&c->ref, (float)(c->k + 1u) * dt, r1);
     tl->sigma[0] = c->diff.z[0] - r1[0];
     tl->sigma[1] = c->diff.z[1] - r1[1];

@@ -52,6 +52,7 @@ typedef struct {
     qc3_f32_t qc;
     refgen_f32_t ref;
     uint32_t k;
+    float ref_next[3];      /* reference at t_{k+1}, reused as ref(t_k) next step */
     ctrl_f32_tlm_t tlm;
 } ctrl_f32_t;
 
