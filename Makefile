@@ -1,10 +1,10 @@
-# IWIP HOSM firmware - one entry point.
-#   make demo                     main job: MIL run of paper_sine + its figures
+# IWIP HOSM firmware - one entry point (make help).
+#   make demo                     main job: SIL run of paper_sine (bus log, trace, figures)
 #   make sil SCENARIO=name [SIL_MODE=realtime]   SIL over SocketCAN (vcan guest if needed)
 #   make mil SCENARIO=name TRACE=file.csv
 #   make figures SCENARIO=name    PNGs from that scenario's trace
-#   make test                     Check suites (plain and ASan+UBSan) + pytest
-#   make bench                    MIL steps/s and callgrind instructions per step
+#   make test                     Check (plain, ASan+UBSan), pytest, SIL tests in the vcan guest
+#   make bench                    MIL steps/s, callgrind instr/step, SIL figures in the guest
 #   make table [DURATION=60]      closed-loop table of the paper scenarios, 20 seeds
 #   make design-figures           why the observer form and the discretisation (PNGs)
 # Every target that needs packages first runs tools/install-deps.sh, which

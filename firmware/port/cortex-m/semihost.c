@@ -1,0 +1,53 @@
+/* semihost.c - ARM semihosting calls used by the PIL image. */
+#include "semihost.h"
+
+#define SYS_WRITE0 0x04u
+#define SYS_EXIT 0x18u
+#define ADP_Stopped_ApplicationExit 0x20026u
+#define ADP_Stopped_RunTimeErrorUnknown 0x20023u
+
+static uint32_t sh_call(uint32_t op, const void *arg)
+{
+    register uint32_t r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile("bkpt 0xAB" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+
+void sh_write0(const char *s)
+{
+    (void)sh_call(SYS_WRITE0, s);
+}
+
+void sh_exit(int code)
+{
+    /* on AArch32 the SYS_EXIT parameter is the reason code itself */
+    const uint32_t reason = code == 0 ? ADP_Stopped_ApplicationExit
+                                      : ADP_Stopped_RunTimeErrorUnknown;
+    (void)sh_call(SYS_EXIT, (const void *)reason);
+    for (;;) {
+        __asm__ volatile("wfi");
+    }
+}
+
+void sh_hex32(uint32_t v, char *buf9)
+{
+    static const char hex[] = "0123456789abcdef";
+    for (int i = 7; i >= 0; i--) {
+        buf9[i] = hex[v & 0xFu];
+        v >>= 4;
+    }
+    buf9[8] = '\0';
+}
+
+void sh_put_u32(uint32_t v)
+{
+    char b[11];
+    int i = 10;
+    b[i] = '\0';
+    do {
+        b[--i] = (char)('0' + v % 10u);
+        v /= 10u;
+    } while (v != 0u);
+    sh_write0(&b[i]);
+}
