@@ -29,13 +29,13 @@ def test_lockstep_trace_identical_to_mil(scenario, tmp_path):
 def test_realtime_tracks_within_twice_lockstep(tmp_path):
     """paper_nominal and paper_sine in real time (5 ms timerfds) track within twice
     their lockstep RMS error. The guest's timers are emulated and noisy (p99 jitter
-    of milliseconds), so the median of three real-time runs is compared."""
+    of milliseconds), so the median of five real-time runs is compared."""
     for scenario in ("paper_nominal", "paper_sine"):
         lock = tmp_path / f"{scenario}_lock.json"
         sim, fw, err, _ = run_pair(scenario, sim_args=["--json", str(lock)])
         assert sim.returncode == 0, err
         rms = []
-        for i in range(3):
+        for i in range(5):
             rt = tmp_path / f"{scenario}_rt{i}.json"
             sim, fw, err, fw_err = run_pair(scenario, sim_args=["--json", str(rt)],
                                             mode="realtime")
@@ -45,7 +45,7 @@ def test_realtime_tracks_within_twice_lockstep(tmp_path):
             assert not b["fell"], (scenario, i, err)
             rms.append(b["rms_err_pct"])
         a = load_json(lock)["rms_err_pct"]
-        assert sorted(rms)[1] <= 2.0 * a, (scenario, a, rms)
+        assert sorted(rms)[2] <= 2.0 * a, (scenario, a, rms)
 
 
 def test_candump_sees_every_cyclic_id_at_its_rate(tmp_path):
