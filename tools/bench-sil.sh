@@ -20,15 +20,20 @@ t0=$(date +%s.%N)
 t1=$(date +%s.%N)
 wait $fw
 
-# 3. real-time period jitter of the firmware's 5 ms timerfd (paper_nominal, 7 s)
+# 3. real-time period jitter of the firmware's 5 ms timerfd (paper_nominal, 7 s),
+#    and the real-time / lockstep tracking ratio (issue 3's target: <= 2)
 "$B/iwip-fw" paper_nominal --mode realtime --quiet --json "$tmp/fw.json" 2>/dev/null & fw=$!
 "$B/iwip-sim" paper_nominal --mode realtime --quiet --json "$tmp/sim.json" 2>/dev/null
 wait $fw
+"$B/iwip-fw" paper_nominal --quiet & fw=$!
+"$B/iwip-sim" paper_nominal --quiet --json "$tmp/lock.json" 2>/dev/null
+wait $fw
 
-python3 - "$rtt" "$t0" "$t1" "$tmp/fw.json" "$tmp/sim.json" <<'PY'
+python3 - "$rtt" "$t0" "$t1" "$tmp/fw.json" "$tmp/sim.json" "$tmp/lock.json" <<'PY'
 import json, sys
 rtt, t0, t1 = float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
 fw, sim = json.load(open(sys.argv[4])), json.load(open(sys.argv[5]))
+lock = json.load(open(sys.argv[6]))
 steps = 12000
 step_us = (t1 - t0) / steps * 1e6
 print(f"vcan ping-pong (C, raw sockets, 2 processes): {rtt:.1f} us per round trip")
@@ -38,4 +43,6 @@ print(f"real-time firmware period jitter |T - 5 ms|: p50 {fw['jitter_p50_us']:.0
       f"p99 {fw['jitter_p99_us']:.0f} us, max {fw['jitter_max_us']:.0f} us, "
       f"deadline misses {fw['deadline_misses']} of {fw['periods']}; "
       f"paper_nominal RMS {sim['rms_err_pct']:.2f} %")
+print(f"real-time / lockstep RMS, paper_nominal: {sim['rms_err_pct']:.2f} / "
+      f"{lock['rms_err_pct']:.2f} % = {sim['rms_err_pct']/lock['rms_err_pct']:.2f} (target <= 2)")
 PY
