@@ -44,7 +44,7 @@ int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
         }
     }
     d->cfg = *cfg;
-    d->l13 = cfg->lambda2 * cbrtf(cfg->L);
+    d->l13 = cfg->lambda2 * fm_cbrtf(cfg->L);
     d->l12 = cfg->lambda1 * sqrtf(cfg->L);
     d->l1 = cfg->lambda0 * cfg->L;
     d->tau = cfg->dt / (float)cfg->substeps;
@@ -70,7 +70,7 @@ void red_f32_reset(red_f32_t *d, float y0, float y1, float y2)
 /* Known part b of y'' (observer mode): the model term of eq. (2). */
 static float known_accel(const red_f32_t *d, float z0, float u)
 {
-    return (d->cfg.mode == RED_MODE_OBSERVER) ? d->cfg.model_a * sinf(z0) + u : 0.0f;
+    return (d->cfg.mode == RED_MODE_OBSERVER) ? d->cfg.model_a * fm_sinf(z0) + u : 0.0f;
 }
 
 float red_f32_accel(const red_f32_t *d, float u)
@@ -83,7 +83,7 @@ float red_f32_zeta(const red_f32_t *d, float u)
     if (d->cfg.mode == RED_MODE_OBSERVER) {
         return d->z[2];
     }
-    return d->z[2] - d->cfg.model_a * sinf(d->z[0]) - u;
+    return d->z[2] - d->cfg.model_a * fm_sinf(d->z[0]) - u;
 }
 
 /* One Euler sub-step of the filtering form (filter = 1). */

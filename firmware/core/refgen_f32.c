@@ -3,6 +3,7 @@
 
 #include <math.h>
 
+#include "fmath_f32.h"
 #include "iwip_err.h"
 
 #define TWO_PI_F 6.28318530717958647692f
@@ -24,8 +25,9 @@ void refgen_f32_eval(const refgen_f32_t *r, float t, float out[3])
 {
     const float a = r->cfg.amplitude;
     const float th = r->w * t + r->cfg.phase;
-    const float s = sinf(th);
+    float s, co;
+    fm_sincosf(th, &s, &co);
     out[0] = r->cfg.offset + a * s + ((r->cfg.step != 0.0f && t >= r->cfg.step_time) ? r->cfg.step : 0.0f);
-    out[1] = a * r->w * cosf(th);
+    out[1] = a * r->w * co;
     out[2] = -a * r->w * r->w * s;
 }

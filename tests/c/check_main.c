@@ -11,6 +11,7 @@ int main(void)
     srunner_add_suite(sr, plant_suite());
     srunner_add_suite(sr, scenario_suite());
     srunner_add_suite(sr, app_suite());
+    srunner_add_suite(sr, fmath_suite());
     srunner_add_suite(sr, e2e_suite());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);

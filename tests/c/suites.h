@@ -8,5 +8,6 @@ Suite *ctrl_suite(void);
 Suite *plant_suite(void);
 Suite *scenario_suite(void);
 Suite *app_suite(void);
+Suite *fmath_suite(void);
 Suite *e2e_suite(void);
 #endif

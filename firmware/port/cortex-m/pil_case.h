@@ -11,6 +11,7 @@
 #include <math.h>
 
 #include "ctrl_f32.h"
+#include "fmath_f32.h" /* fm_sinf: the same input bits on host and target */
 
 #define PIL_IN_LEN 600
 
@@ -41,7 +42,7 @@ static inline void pil_case_input(float in[PIL_IN_LEN])
     for (int i = 0; i < PIL_IN_LEN; i++) {
         s = s * 1103515245u + 12345u;
         const float noise = 3.3e-3f * ((float)((s >> 8) & 0xFFFF) / 32768.0f - 1.0f);
-        in[i] = 0.0873f * sinf(2.0944f * 0.005f * (float)i) + noise;
+        in[i] = 0.0873f * fm_sinf(2.0944f * 0.005f * (float)i) + noise;
     }
 }
 
