@@ -2,7 +2,7 @@
  * (pil_main.c) and the host reference (tests/pil/host_ref.c) so both run the
  * same configuration and input.
  *
- * Configuration and input are copied exactly from tests/bench/bench_step.c:
+ * tests/bench/bench_step.c (the host callgrind benchmark) uses it too:
  * paper_sine tuning, a noisy 5 deg sine of one reference period (600 samples
  * at 5 ms) generated in float with an LCG, indexed i % 600. */
 #ifndef PIL_CASE_H
