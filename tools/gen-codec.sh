@@ -30,10 +30,12 @@ case "${1:-}" in
 esac
 [ $# -le 1 ] || { echo "usage: tools/gen-codec.sh [--check]" >&2; exit 64; }
 
-# "command -v" alone is not enough: a pyenv shim exists even when the active
-# python has no cantools, so also require that it runs.
-if ! command -v cantools >/dev/null 2>&1 \
-        || ! installed="$(cantools --version 2>/dev/null | awk 'NF {v=$NF} END {print v}')" \
+# Run cantools as a module of the same python that install-deps.sh installed
+# it into: a freshly pip-installed console script may not be on PATH yet (pyenv
+# shims appear only after a rehash).
+PYTHON=${PYTHON:-python3}
+cantools() { "$PYTHON" -m cantools "$@"; }
+if ! installed="$(cantools --version 2>/dev/null | awk 'NF {v=$NF} END {print v}')" \
         || [ -z "$installed" ]; then
     echo "gen-codec.sh: cantools is not installed (pip install -r tools/requirements.txt)" >&2
     exit 2

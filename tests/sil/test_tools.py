@@ -44,7 +44,8 @@ def test_log_replays_with_canplayer_and_decodes_with_cantools(sine_run, tmp_path
     log, _, _ = sine_run
     lines = [ln for ln in open(log).read().splitlines() if ln.strip()]
     # cantools decode reads candump -L lines and decodes them with the DBC
-    r = subprocess.run(["cantools", "decode", os.path.join(ROOT, "firmware/protocol/iwip.dbc")],
+    r = subprocess.run([sys.executable, "-m", "cantools", "decode",
+                        os.path.join(ROOT, "firmware/protocol/iwip.dbc")],
                        input="\n".join(lines[:400]) + "\n", capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, r.stderr

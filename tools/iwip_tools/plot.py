@@ -7,7 +7,6 @@ measurement, wheel speed, and the estimates.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 

@@ -9,7 +9,6 @@ carries the true state quantised to 1e-8 rad.
 """
 from __future__ import annotations
 
-import argparse
 import configparser
 import json
 import math
@@ -17,23 +16,15 @@ import os
 import sys
 
 from . import logtrace
-from .common import ROOT, TE, ToolError, run_main, Parser
+from .common import ROOT, TE, Parser, ToolError, run_main
+from .logio import open_log
 
 PROG = "iwip-report"
 
 
 def read_messages(path: str):
-    try:
-        from .logio import open_log
-    except ImportError:  # pragma: no cover - logio is part of the package
-        open_log = None
-    if open_log is not None:
-        return open_log(path)
-    import can
-
-    if not os.path.exists(path):
-        raise ToolError(f"{path}: no such file")
-    return can.LogReader(path)
+    """The log's messages through logio (truncation-tolerant, one-line errors)."""
+    return open_log(path)
 
 
 def amplitude_of(args) -> float:
