@@ -95,17 +95,28 @@ def wait_for(pred, timeout, step=0.02):
 class Candump:
     """candump -L into a file (a pipe would fill up and make candump drop frames)."""
 
-    def __init__(self, path):
+    def __init__(self, path, count=None):
         self.path = path
+        self.count = count
         self.f = open(path, "w")
-        # a big socket buffer: writing over the 9p share can stall candump
-        self.p = subprocess.Popen(["candump", "-r", str(64 << 20), "-L", IFACE], stdout=self.f)
+        # a big socket buffer: writing over the 9p share can stall candump;
+        # with count, candump itself exits after that many frames (-n)
+        extra = ["-n", str(count)] if count else []
+        self.p = subprocess.Popen(["candump", "-r", str(64 << 20), "-L", *extra, IFACE],
+                                  stdout=self.f)
         time.sleep(0.5)  # bound before the run starts
 
     def stop(self):
-        time.sleep(0.5)  # let it drain its socket
-        self.p.send_signal(signal.SIGINT)
-        self.p.wait(10)
+        if self.count:
+            try:
+                self.p.wait(60)  # it ends by itself once it has seen `count` frames
+            except subprocess.TimeoutExpired:
+                self.p.send_signal(signal.SIGINT)
+                self.p.wait(10)
+        else:
+            time.sleep(0.5)  # let it drain its socket
+            self.p.send_signal(signal.SIGINT)
+            self.p.wait(10)
         self.f.close()
         return _parse_candump(open(self.path).read())
 

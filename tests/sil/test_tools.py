@@ -55,7 +55,7 @@ def test_log_replays_with_canplayer_and_decodes_with_cantools(sine_run, tmp_path
     # that candump under emulation keeps up); candump on the same bus sees them all
     part = tmp_path / "part.log"
     part.write_text("\n".join(lines[:1500]) + "\n")
-    dump = Candump(tmp_path / "dump.log")
+    dump = Candump(tmp_path / "dump.log", count=1500)
     subprocess.run(["canplayer", "-t", "-g", "1", "-I", str(part)], check=True, timeout=120)
     got = ["%03X#%s" % (cid, data.hex().upper()) for _, cid, data in dump.stop()]
     want = [ln.split()[2] for ln in lines[:1500]]
