@@ -1,18 +1,20 @@
 # IWIP HOSM firmware - one entry point (make help).
 #   make demo                     main job: SIL run of paper_sine (bus log, trace, figures)
-#   make sil SCENARIO=name [SIL_MODE=realtime] [SET=sec.key=val ...]   SIL over SocketCAN
-#   make mil SCENARIO=name TRACE=file.csv [SET="controller.arithmetic=fixed"]
+#   make sil SCENARIO=name [SIL_MODE=realtime] [CALIB=name] [SET=sec.key=val ...]   SIL over SocketCAN
+#   make mil SCENARIO=name TRACE=file.csv [CALIB=name] [SET="calib.arithmetic=fixed plant.mlg_scale=1.5"]
 #   make figures SCENARIO=name    PNGs from that scenario's trace
 #   make test                     Check (plain, ASan+UBSan), pytest, PIL on QEMU, SIL tests in the vcan guest
-#   make cross                    Cortex-M images (M4F float, M0 fixed, STM32F4 HIL), sizes
+#   make cross [FW_CALIB=name]    Cortex-M images (M4F float, M0 fixed, STM32F4 HIL) with that calibration, sizes
 #   make pil                      processor-in-the-loop under QEMU: target vs host, bit for bit
 #   make bench                    instr/step on QEMU targets and host, footprint, MIL and SIL figures
 #   make faults                   paper_sine through every fault class of the gateway: the table
 #   make fuzz [FUZZ_SECONDS=60]   libFuzzer on the frame path and the scenario parser
 #   make lint                     cppcheck (MISRA C:2012 addon) + clang-tidy; fails on new findings
 #   make sil GATEWAY="id=0x110,kind=drop,rate=0.05,seed=1;..."   SIL through the fault gateway
-#   make table [DURATION=60] [SET=controller.arithmetic=fixed]   closed-loop table, 20 seeds
+#   make table [DURATION=60] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table, 20 seeds,
+#                                 and the model-error block (plant mlg/I x0.5 .. x2 of the calibration)
 #   make design-figures           why the observer form and the discretisation (PNGs)
+#   make docs-tables              rewrite the key tables of docs/calibration.md, scenarios/README.md
 # Every target that needs packages first runs tools/install-deps.sh, which
 # installs only what is missing (apt-get as root, pip for Python packages).
 
@@ -27,7 +29,9 @@ FIGDIR     ?= $(BUILD)/figures/$(SCN_NAME)
 SIL_MODE   ?= lockstep
 CANLOG     ?= $(TRACE:.csv=.log)
 SET        ?=
-SET_ARGS    = $(foreach s,$(SET),--set $(s))
+SET_ARGS    = $(foreach s,$(SET),--set $(s)) $(if $(CALIB),--calib $(CALIB))
+# CALIB=name|path: the firmware's calibration instead of the scenario's [firmware] one
+CALIB      ?=
 # GATEWAY="rule;rule": SIL through the fault-injection gateway (firmware on vcan0,
 # plant on vcan1; rule syntax: python3 -m iwip_tools.gateway --help)
 GATEWAY    ?=
@@ -39,22 +43,25 @@ WARN       := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-proto
               -Wdouble-promotion
 CSTD       := -std=c99 -D_DEFAULT_SOURCE
 OPT        ?= -O2 -g
-CFLAGS_ALL  = $(CSTD) $(WARN) $(OPT) -Ifirmware/core
+CFLAGS_ALL  = $(CSTD) $(WARN) $(OPT) -Ifirmware/core -Ifirmware/config
 SAN        := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 LIBS       := -linih -lm
 CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
 
 CORE_SRC   := $(wildcard firmware/core/*.c)
-PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c
+PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
+              firmware/protocol/iwip_msg.c
 APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
-FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC)
+# the firmware, and its calibration on the host (config.mk: CONFIG_SRC)
+FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC) $(CONFIG_SRC)
 HOST_SRC   := host_sim/plant.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
-              host_sim/metrics.c host_sim/simnode.c host_sim/law_select.c host_sim/law_record.c
+              host_sim/metrics.c host_sim/simnode.c host_sim/law_record.c host_sim/outfile.c \
+              host_sim/run_args.c
 TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
               host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil sil figures design-figures table test test-c test-py test-sil test-pil \
+.PHONY: all deps demo mil sil figures design-figures docs-tables table test test-c test-py test-sil test-pil \
         test-fuzz bench clean help
 
 SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
@@ -71,8 +78,9 @@ deps:
 $(BUILD)/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	$(CC) $(CFLAGS_ALL) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
 
-$(BUILD)/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
+# the firmware process links no plant, simulator node, trace or metrics
+$(BUILD)/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
+	$(CC) $(CFLAGS_ALL) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(LIBS) -o $@
 
 $(BUILD)/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	$(CC) $(CFLAGS_ALL) host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
@@ -81,9 +89,9 @@ $(BUILD)/asan/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
 
-$(BUILD)/asan/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/asan/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
+	$(CC) $(CFLAGS_ALL) $(SAN) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(LIBS) -o $@
 
 $(BUILD)/asan/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
@@ -108,8 +116,7 @@ mil: deps $(BUILD)/mil
 
 figures: deps
 	@test -f $(TRACE) || $(MAKE) --no-print-directory mil SCENARIO=$(SCENARIO) TRACE=$(TRACE)
-	PYTHONPATH=tools $(PYTHON) -m iwip_tools.figures $(TRACE) --out $(FIGDIR) \
-	  --scenario scenarios/$(SCN_NAME).ini
+	PYTHONPATH=tools $(PYTHON) -m iwip_tools.figures $(TRACE) --out $(FIGDIR)
 
 # SIL: firmware and simulator as two processes on a real SocketCAN bus, the
 # bus logged with python-can; natively where the kernel has vcan, else in the
@@ -126,11 +133,16 @@ demo: deps
 design-figures: deps $(BUILD)/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.design --out $(BUILD)/figures/design
 
+docs-tables: $(BUILD)/mil $(GEN_CALIB)
+	$(PYTHON) tools/docs_tables.py --build $(BUILD) --write
+
 table: deps $(BUILD)/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION)) $(SET_ARGS)
 
-# --- Cortex-M images, processor-in-the-loop, HIL port (cross.mk, stm32f4.mk) --
+# --- Cortex-M images, processor-in-the-loop, HIL port (cross.mk, pil.mk, stm32f4.mk) --
+include firmware/config/config.mk
 include firmware/port/cortex-m/cross.mk
+include tests/pil/pil.mk
 include firmware/port/stm32f4/stm32f4.mk
 cross: hil-fw
 
@@ -160,7 +172,7 @@ test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
 	$(BUILD)/check_all
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $(BUILD)/asan/check_all
 
-test-py: $(BUILD)/mil $(BUILD)/asan/mil $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST)
+test-py: $(BUILD)/mil $(BUILD)/asan/mil $(BUILD)/iwip-fw $(GEN_CALIB) $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST)
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m pytest -q tests/py
 
 # SIL tests need a real vcan0: one vcan guest boot for the whole suite

@@ -19,8 +19,8 @@ options:
   -t, --tool TOOL        st-flash (default if installed) or openocd
   -l, --lockstep         flash iwip-fw-lockstep (one step per SYNC; run iwip-sim in
                          lockstep) instead of iwip-fw (5 ms SysTick; iwip-sim --mode realtime)
-  -s, --scenario NAME    calibration compiled in (default paper_sine): the
-                         [controller] section of scenarios/NAME.ini
+  -c, --calib NAME|PATH  calibration compiled in (default paper: firmware/config/
+                         paper.ini); docs/calibration.md
   -p, --pins PINS        PA11_PA12 (default) or PB8_PB9
   -B, --no-build         flash what is built
   -n, --dry-run          print the commands, flash nothing
@@ -31,12 +31,12 @@ exit status: 0 flashed, 1 build or flash failed, or no flashing tool
 USAGE
 }
 
-tool="" image=iwip-fw scenario=paper_sine pins=PA11_PA12 build=1 dry=0
+tool="" image=iwip-fw calib=paper pins=PA11_PA12 build=1 dry=0
 while [ $# -gt 0 ]; do
   case "$1" in
     -t|--tool) tool=${2:?--tool needs a value}; shift 2 ;;
     -l|--lockstep) image=iwip-fw-lockstep; shift ;;
-    -s|--scenario) scenario=${2:?--scenario needs a value}; shift 2 ;;
+    -c|--calib) calib=${2:?--calib needs a value}; shift 2 ;;
     -p|--pins) pins=${2:?--pins needs a value}; shift 2 ;;
     -B|--no-build) build=0; shift ;;
     -n|--dry-run) dry=1; shift ;;
@@ -72,7 +72,7 @@ if [ "$build" -eq 1 ]; then
     echo "flash: arm-none-eabi-gcc not found: sudo apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi" >&2
     exit 1; }
   make -f firmware/port/stm32f4/stm32f4.mk hil-fw BUILD="$BUILD" \
-    STM32_SCENARIO="$scenario" STM32_CAN_PINS="BXCAN_PINS_$pins" || {
+    STM32_CALIB="$calib" STM32_CAN_PINS="BXCAN_PINS_$pins" || {
     echo "flash: build failed" >&2; exit 1; }
 fi
 [ -f "$out/$image.bin" ] || { echo "flash: $out/$image.bin is not built (drop --no-build)" >&2; exit 1; }

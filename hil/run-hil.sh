@@ -12,9 +12,10 @@ With the board flashed (hil/flash.sh) and IFACE up (hil/can0-up.sh):
   1. records the bus:  PYTHONPATH=tools python3 -m iwip_tools.log -i socketcan -c IFACE OUT.log
   2. plays the plant:  build/iwip-sim SCENARIO --iface IFACE --mode MODE --trace OUT.csv --json OUT.json
   3. stops the logger (SIGTERM: it writes what is queued) and prints
-     PYTHONPATH=tools python3 -m iwip_tools.report OUT.log --scenario SCENARIO
-SCENARIO (default paper_sine) should be the one the image was built with
-(hil/flash.sh --scenario): the board's calibration is compiled in.
+     PYTHONPATH=tools python3 -m iwip_tools.report OUT.log
+SCENARIO (default paper_sine) should name the calibration the image was built
+with (hil/flash.sh --calib): the board's calibration is compiled in, and the
+simulator records the one the scenario names.
 
 options:
   -i, --iface IF       CAN interface (default can0)
@@ -71,7 +72,7 @@ sim_cmd=("$SIM" "$scenario" --iface "$iface" --mode "$mode" --trace "$out/$name.
          --json "$out/$name.json")
 [ -z "$duration" ] || sim_cmd+=(--duration "$duration")
 sim_cmd+=("${sim_extra[@]}")
-rep_cmd=(env PYTHONPATH=tools "$PYTHON" -m iwip_tools.report "$out/$name.log" --scenario "$scenario")
+rep_cmd=(env PYTHONPATH=tools "$PYTHON" -m iwip_tools.report "$out/$name.log")
 
 if [ "$dry" -eq 1 ]; then
   echo "+ ${log_cmd[*]} &"

@@ -1,7 +1,7 @@
 /* law_record.c - record the law's inputs as a PIL vector. */
 #include "law_record.h"
 
-#include "../tests/pil/pil_vec.h"
+#include "../firmware/port/cortex-m/pil_vec.h"
 
 static void put(law_record_t *r, uint32_t a, uint32_t b)
 {

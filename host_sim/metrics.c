@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "../firmware/config/json_out.h"
+
 void metrics_init(metrics_t *m, double amplitude)
 {
     memset(m, 0, sizeof(*m));
@@ -68,27 +70,15 @@ void metrics_print(FILE *f, const char *name, unsigned long long seed, const met
     fprintf(f, "TV(u) per second  %.6g rad/s^2/s\n", s->tv_u_per_s);
 }
 
-static void jnum(FILE *f, const char *k, double v, int last)
+void metrics_json_members(FILE *f, const metrics_summary_t *s, const char *in, int last)
 {
-    if (isfinite(v)) {
-        fprintf(f, "  \"%s\": %.17g%s\n", k, v, last ? "" : ",");
-    } else {
-        fprintf(f, "  \"%s\": null%s\n", k, last ? "" : ",");
-    }
-}
-
-void metrics_json(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s)
-{
-    fprintf(f, "{\n  \"scenario\": \"%s\",\n  \"seed\": %llu,\n  \"steps\": %lu,\n", name, seed,
-            s->steps);
-    fprintf(f, "  \"fell\": %s,\n", s->fell ? "true" : "false");
-    jnum(f, "duration_s", s->duration, 0);
-    jnum(f, "rms_err_rad", s->rms_err, 0);
-    jnum(f, "rms_err_pct", s->rms_pct, 0);
-    jnum(f, "max_err_rad", s->max_err, 0);
-    jnum(f, "max_err_pct", s->max_pct, 0);
-    jnum(f, "fall_time_s", s->fall_time, 0);
-    jnum(f, "max_wheel_speed_rad_s", s->max_wheel, 0);
-    jnum(f, "u_tv_per_s", s->tv_u_per_s, 1);
-    fprintf(f, "}\n");
+    fprintf(f, "%s\"steps\": %lu,\n%s\"fell\": %s,\n", in, s->steps, in, s->fell ? "true" : "false");
+    json_kv_num(f, in, "duration_s", s->duration, 0);
+    json_kv_num(f, in, "rms_err_rad", s->rms_err, 0);
+    json_kv_num(f, in, "rms_err_pct", s->rms_pct, 0);
+    json_kv_num(f, in, "max_err_rad", s->max_err, 0);
+    json_kv_num(f, in, "max_err_pct", s->max_pct, 0);
+    json_kv_num(f, in, "fall_time_s", s->fall_time, 0);
+    json_kv_num(f, in, "max_wheel_speed_rad_s", s->max_wheel, 0);
+    json_kv_num(f, in, "u_tv_per_s", s->tv_u_per_s, last);
 }

@@ -39,6 +39,9 @@ typedef struct {
 
 void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s);
 void metrics_print(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s);
-void metrics_json(FILE *f, const char *name, unsigned long long seed, const metrics_summary_t *s);
+/* The summary as JSON members (steps, fell, duration_s, rms_err_rad, rms_err_pct,
+ * max_err_rad, max_err_pct, fall_time_s, max_wheel_speed_rad_s, u_tv_per_s),
+ * each line starting with indent; a comma after the last unless `last`. */
+void metrics_json_members(FILE *f, const metrics_summary_t *s, const char *indent, int last);
 
 #endif /* METRICS_H */

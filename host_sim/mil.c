@@ -1,7 +1,8 @@
-/* mil.c - model-in-the-loop runner: the firmware control law and the plant in
- * one process, stepped in lockstep every control period. The two nodes talk
- * through the in-memory loopback port with the same frames and codec as SIL,
- * so MIL and a lockstep SIL run see exactly the same quantised values. */
+/* mil.c - model-in-the-loop runner: the firmware (app + control law, with
+ * the calibration the scenario names) and the plant in one process, stepped
+ * in lockstep every control period. The two nodes talk through the in-memory
+ * loopback port with the same frames and codec as SIL, so MIL and a lockstep
+ * SIL run see exactly the same quantised values. */
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -10,13 +11,14 @@
 #include <string.h>
 
 #include "../firmware/app/app.h"
+#include "../firmware/config/calib.h"
 #include "../firmware/port/loopback/can_loopback.h"
-#include "metrics.h"
-#include "plant.h"
 #include "law_record.h"
-#include "law_select.h"
-#include "simnode.h"
+#include "metrics.h"
+#include "outfile.h"
+#include "run_args.h"
 #include "scenario.h"
+#include "simnode.h"
 #include "trace.h"
 
 static void usage(FILE *f)
@@ -24,106 +26,199 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: mil [options] SCENARIO\n"
             "\n"
-            "Run one scenario model-in-the-loop (firmware control law + IWIP plant in one\n"
-            "process) and print the run summary. SCENARIO is a path to an .ini file or a\n"
-            "name looked up in the scenario directory (e.g. paper_sine).\n"
+            "Run one scenario model-in-the-loop (the firmware's app and control law with its\n"
+            "calibration, and the IWIP plant, in one process) and print the run summary.\n"
+            "SCENARIO is a path (it has a '/' or ends in .ini) or a name looked up in the\n"
+            "scenario directory (e.g. paper_sine). The firmware's calibration is the one the\n"
+            "scenario names ([firmware] calibration) unless --calib says otherwise.\n"
             "\n"
             "options:\n"
             "  -o, --trace FILE       write the per-step trace CSV to FILE\n"
             "  -s, --seed N           override [noise] seed\n"
             "  -d, --duration S       override [run] duration_s\n"
-            "  -S, --set SEC.KEY=VAL  override any scenario key (repeatable)\n"
+            "  -S, --set SEC.KEY=VAL  override a scenario key, or calib.KEY=VAL a key of the\n"
+            "                         firmware's calibration (repeatable, applied in order,\n"
+            "                         the result checked once)\n"
+            "  -c, --calib NAME|PATH  the firmware's calibration (a name is looked up in the\n"
+            "                         calibration directory)\n"
+            "  -C, --calib-dir DIR    where calibration names are looked up (default:\n"
+            "                         $IWIP_CALIB_DIR or ./firmware/config)\n"
             "  -j, --json FILE        also write the summary as JSON ('-' = stdout)\n"
             "  -P, --pil-vec FILE     record what the control law was fed (a processor-in-\n"
-            "                         the-loop vector, tests/pil/pil_vec.h) into FILE\n"
+            "                         the-loop vector, firmware/port/cortex-m/pil_vec.h)\n"
             "  -D, --scenario-dir DIR where names are looked up (default: $IWIP_SCENARIO_DIR\n"
             "                         or ./scenarios)\n"
+            "      --dump             print the scenario as loaded (canonical INI, overrides\n"
+            "                         applied) and exit\n"
+            "      --dump-calib       print the calibration as loaded and exit\n"
+            "      --keys             print the scenario keys as a Markdown table and exit\n"
             "  -q, --quiet            no summary on stdout\n"
             "  -h, --help             this help\n"
             "\n"
             "exit status: 0 ran (whether or not the pendulum fell; see the summary),\n"
-            "             2 bad arguments or scenario, 3 I/O error.\n");
+            "             2 bad arguments, scenario or calibration, 3 I/O error.\n");
 }
 
-int main(int argc, char **argv)
+typedef struct {
+    const char *trace, *json, *vec, *scenario;
+    int quiet, dump, dump_calib;
+    run_args_t ra;
+} mil_args_t;
+
+enum { OPT_DUMP = 1000, OPT_DUMP_CALIB, OPT_KEYS };
+
+/* @retval -1 go on  @retval >= 0 exit with it */
+static int parse_args(mil_args_t *a, int argc, char **argv)
 {
     static const struct option opts[] = {
         {"trace", required_argument, NULL, 'o'},   {"seed", required_argument, NULL, 's'},
         {"duration", required_argument, NULL, 'd'}, {"set", required_argument, NULL, 'S'},
+        {"calib", required_argument, NULL, 'c'},   {"calib-dir", required_argument, NULL, 'C'},
         {"json", required_argument, NULL, 'j'},    {"scenario-dir", required_argument, NULL, 'D'},
-        {"pil-vec", required_argument, NULL, 'P'},
+        {"pil-vec", required_argument, NULL, 'P'}, {"dump", no_argument, NULL, OPT_DUMP},
+        {"dump-calib", no_argument, NULL, OPT_DUMP_CALIB}, {"keys", no_argument, NULL, OPT_KEYS},
         {"quiet", no_argument, NULL, 'q'},         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    const char *trace_path = NULL, *json_path = NULL, *seed_arg = NULL, *dur_arg = NULL;
-    const char *vec_path = NULL;
-    const char *dir = getenv("IWIP_SCENARIO_DIR");
-    const char *sets[64];
-    int nsets = 0, quiet = 0, c;
-    if (dir == NULL || dir[0] == '\0') {
-        dir = "scenarios";
-    }
-    while ((c = getopt_long(argc, argv, "o:s:d:S:j:D:P:qh", opts, NULL)) != -1) {
+    int c, rc = 0;
+    memset(a, 0, sizeof *a);
+    run_args_init(&a->ra);
+    while ((c = getopt_long(argc, argv, "o:s:d:S:c:C:j:D:P:qh", opts, NULL)) != -1) {
         switch (c) {
-        case 'o': trace_path = optarg; break;
-        case 's': seed_arg = optarg; break;
-        case 'd': dur_arg = optarg; break;
-        case 'S':
-            if (nsets == 64) {
-                fprintf(stderr, "mil: too many --set options (max 64)\n");
-                return 2;
-            }
-            sets[nsets++] = optarg;
-            break;
-        case 'j': json_path = optarg; break;
-        case 'D': dir = optarg; break;
-        case 'P': vec_path = optarg; break;
-        case 'q': quiet = 1; break;
+        case 'o': a->trace = optarg; break;
+        case 's': rc = run_args_seed(&a->ra, optarg); break;
+        case 'd': rc = run_args_duration(&a->ra, optarg); break;
+        case 'S': rc = run_args_set(&a->ra, optarg); break;
+        case 'c': a->ra.calib = optarg; break;
+        case 'C': a->ra.calib_dir = optarg; break;
+        case 'j': a->json = optarg; break;
+        case 'D': a->ra.dir = optarg; break;
+        case 'P': a->vec = optarg; break;
+        case OPT_DUMP: a->dump = 1; break;
+        case OPT_DUMP_CALIB: a->dump_calib = 1; break;
+        case OPT_KEYS: scenario_doc(stdout); return 0;
+        case 'q': a->quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
+        }
+        if (rc != 0) {
+            fprintf(stderr, "mil: %s: argument too long or out of memory\n", optarg);
+            return 2;
         }
     }
     if (optind != argc - 1) {
         fprintf(stderr, "mil: expected exactly one SCENARIO (try --help)\n");
         return 2;
     }
+    a->scenario = argv[optind];
+    return -1;
+}
 
-    char path[4096], err[SCENARIO_ERR_LEN];
-    static char seed_set[300], dur_set[300];
-    if (seed_arg != NULL) {
-        snprintf(seed_set, sizeof seed_set, "noise.seed=%s", seed_arg);
-        sets[nsets < 64 ? nsets++ : 63] = seed_set;
+/* The summary JSON: the run's record (both sides), the metrics. */
+static int write_json(const char *path, const simnode_t *sim, const metrics_summary_t *s)
+{
+    outfile_t o;
+    if (outfile_open(&o, path) != 0) {
+        fprintf(stderr, "mil: %s: %s\n", path, strerror(errno));
+        return 3;
     }
-    if (dur_arg != NULL) {
-        snprintf(dur_set, sizeof dur_set, "run.duration_s=%s", dur_arg);
-        sets[nsets < 64 ? nsets++ : 63] = dur_set;
+    fputs("{\n", o.f);
+    simnode_record_json(sim, o.f, "  ");
+    metrics_json_members(o.f, s, "  ", 1);
+    fputs("}\n", o.f);
+    if (outfile_close(&o, OUTFILE_COMMIT) != 0) {
+        fprintf(stderr, "mil: %s: write failed: %s\n", path, strerror(errno));
+        return 3;
     }
+    return 0;
+}
+
+static char *record_preamble(const scenario_t *sc, const plant_truth_t *t)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&buf, &len);
+    if (m == NULL) {
+        return NULL;
+    }
+    scenario_record_comment(m, sc, t);
+    fclose(m);
+    return buf;
+}
+
+/* Run the loop; 0, or 3 after an internal error (the firmware did not answer). */
+static int run_loop(app_t *app, simnode_t *sim, const can_port_t *sim_port)
+{
+    const uint32_t n = simnode_steps(sim);
+    can_frame_t out[SIMNODE_MAX_OUT], f;
+    for (uint32_t k = 0; k < n; k++) {
+        const unsigned nout = simnode_publish(sim, out);
+        for (unsigned i = 0; i < nout; i++) {
+            (void)can_port_send(sim_port, &out[i]);
+        }
+        while (can_port_recv(&app->port, &f) == 0) {
+            if (app_rx(app, &f) == APP_RX_SYNC) {
+                app_step(app);
+            }
+        }
+        while (can_port_recv(sim_port, &f) == 0) {
+            simnode_rx(sim, &f);
+        }
+        if (!simnode_step_done(sim)) {
+            fprintf(stderr, "mil: step %u: the firmware did not answer (internal error)\n", k);
+            return 3;
+        }
+        simnode_advance(sim);
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static mil_args_t a;
+    int rc = parse_args(&a, argc, argv);
+    if (rc >= 0) {
+        run_args_free(&a.ra);
+        return rc;
+    }
+    char err[SCENARIO_ERR_LEN];
     static scenario_t sc;
-    if (scenario_open(&sc, argv[optind], dir, sets, nsets, path, sizeof path, err) != 0) {
+    rc = scenario_open(&sc, a.scenario, a.ra.dir, a.ra.calib, a.ra.calib_dir, a.ra.sets,
+                       a.ra.nsets, err);
+    run_args_free(&a.ra);
+    if (rc != 0) {
         fprintf(stderr, "mil: %s\n", err);
         return 2;
     }
+    if (a.dump || a.dump_calib) {
+        const int w = a.dump ? scenario_write(stdout, &sc) : calib_ini_write(stdout, &sc.calib);
+        return (w == 0) ? 0 : 3;
+    }
 
-    static app_t app;
     app_cfg_t acfg;
-    app_cfg_default(&acfg);
-    static law_storage_t law;
-    if (law_select(&acfg.law, &law, &sc) != 0) {
-        fprintf(stderr, "mil: %s: controller configuration rejected by the %s core (EINVAL)\n",
-                path, law_select_name(&sc));
+    calib_app_cfg(&sc.calib.c, &acfg);
+    law_t law;
+    static calib_law_storage_t store;
+    if (calib_law_bind(&sc.calib.c, &law, &store) != 0) {
+        fprintf(stderr, "mil: %s: the calibration is rejected by its core\n", sc.calib.path);
         return 2;
     }
-    trace_t tr;
-    if (trace_open(&tr, trace_path) != 0) {
-        fprintf(stderr, "mil: %s: cannot create trace: %s\n", trace_path, strerror(errno));
+    static simnode_t sim;
+    static trace_t tr;
+    simnode_init(&sim, &sc, &tr);
+    char *pre = record_preamble(&sc, &sim.truth);
+    const int topen = trace_open(&tr, a.trace, pre);
+    free(pre);
+    if (topen != 0) {
+        fprintf(stderr, "mil: %s: cannot create trace: %s\n", a.trace, strerror(errno));
         return 3;
     }
     static law_record_t rec;
-    if (vec_path != NULL) {
+    if (a.vec != NULL) {
         ctrl_f32_cfg_t cc;
-        scenario_ctrl_cfg(&sc, &cc);
-        if (law_record_open(&rec, &acfg.law, vec_path, (unsigned)sc.arithmetic, &cc) != 0) {
-            fprintf(stderr, "mil: %s: cannot create PIL vector: %s\n", vec_path, strerror(errno));
-            trace_close(&tr, 0);
+        calib_ctrl_f32_cfg(&sc.calib.c, &cc);
+        if (law_record_open(&rec, &law, a.vec, (unsigned)sc.calib.c.arithmetic, &cc) != 0) {
+            fprintf(stderr, "mil: %s: cannot create PIL vector: %s\n", a.vec, strerror(errno));
+            (void)trace_close(&tr, 0);
             return 3;
         }
     }
@@ -131,68 +226,39 @@ int main(int argc, char **argv)
     static can_loopback_t bus;
     can_loopback_init(&bus);
     const can_port_t sim_port = can_loopback_port(&bus.a);
-    if (app_init(&app, &acfg, can_loopback_port(&bus.b)) != 0) {
-        fprintf(stderr, "mil: %s: app configuration rejected (EINVAL)\n", path);
+    static app_t app;
+    if (app_init(&app, &acfg, law, can_loopback_port(&bus.b)) != 0) {
+        fprintf(stderr, "mil: %s: app configuration rejected (EINVAL)\n", sc.calib.path);
         return 2;
     }
-
-    static simnode_t sim;
-    simnode_init(&sim, &sc, &tr);
-    const uint32_t n = simnode_steps(&sim);
-    can_frame_t out[SIMNODE_MAX_OUT], f;
-    for (uint32_t k = 0; k < n; k++) {
-        const unsigned nout = simnode_publish(&sim, out);
-        for (unsigned i = 0; i < nout; i++) {
-            (void)can_port_send(&sim_port, &out[i]);
-        }
-        while (can_port_recv(&app.port, &f) == 0) {
-            if (app_rx(&app, &f) == APP_RX_SYNC) {
-                app_step(&app);
-            }
-        }
-        while (can_port_recv(&sim_port, &f) == 0) {
-            simnode_rx(&sim, &f);
-        }
-        if (!simnode_step_done(&sim)) {
-            fprintf(stderr, "mil: step %u: the firmware did not answer (internal error)\n", k);
-            trace_close(&tr, 0);
-            if (vec_path != NULL) {
-                (void)law_record_close(&rec, vec_path);
-                (void)remove(vec_path); /* no partial vector left behind */
-            }
-            return 3;
-        }
-        simnode_advance(&sim);
+    rc = run_loop(&app, &sim, &sim_port);
+    if (trace_close(&tr, rc == 0) != 0) {
+        fprintf(stderr, "mil: %s: write failed: %s\n", a.trace, strerror(errno));
+        rc = 3;
     }
-
-    if (trace_close(&tr, 1) != 0) {
-        fprintf(stderr, "mil: %s: write failed\n", trace_path);
-        if (vec_path != NULL) {
-            (void)law_record_close(&rec, vec_path);
-            (void)remove(vec_path);
+    if (a.vec != NULL) {
+        if (law_record_close(&rec, a.vec) != 0 && rc == 0) {
+            fprintf(stderr, "mil: %s: write failed\n", a.vec);
+            rc = 3;
         }
-        return 3;
+        if (rc != 0) {
+            (void)remove(a.vec); /* no partial vector left behind */
+        }
     }
-    if (vec_path != NULL && law_record_close(&rec, vec_path) != 0) {
-        fprintf(stderr, "mil: %s: write failed\n", vec_path);
-        return 3;
+    if (rc != 0) {
+        return rc;
     }
     metrics_summary_t s;
-    metrics_summary(&sim.m, (double)n * sc.te, &s);
-    if (!quiet) {
-        metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
+    metrics_summary(&sim.m, (double)simnode_steps(&sim) * sc.te, &s);
+    if (!a.quiet) {
+        metrics_print(stdout, sc.path, (unsigned long long)sc.seed, &s);
+        if (fflush(stdout) != 0 || ferror(stdout)) {
+            fprintf(stderr, "mil: stdout: write failed: %s\n", strerror(errno));
+            return 3;
+        }
     }
-    if (json_path != NULL) {
-        FILE *jf = strcmp(json_path, "-") == 0 ? stdout : fopen(json_path, "w");
-        if (jf == NULL) {
-            fprintf(stderr, "mil: %s: %s\n", json_path, strerror(errno));
-            return 3;
-        }
-        metrics_json(jf, path, (unsigned long long)sc.seed, &s);
-        if (jf != stdout && fclose(jf) != 0) {
-            fprintf(stderr, "mil: %s: write failed\n", json_path);
-            return 3;
-        }
+    if (a.json != NULL) {
+        return write_json(a.json, &sim, &s);
     }
     return 0;
 }

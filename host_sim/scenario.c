@@ -1,100 +1,49 @@
-/* scenario.c - scenario files: INI syntax by inih, meaning and checks here. */
+/* scenario.c - scenario files: the key table, the overrides, the checks of
+ * the merged result, the plant's truth. */
 #include "scenario.h"
 
 #include <errno.h>
-#include <ini.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <strings.h>
-#include <unistd.h>
 
-#include "../firmware/core/red_f32.h"
+#include "../firmware/config/json_out.h"
+#include "rng.h"
 
 #define DEG (M_PI / 180.0)
 
-enum ktype { T_DOUBLE, T_UINT, T_U64, T_BOOL, T_ENUM };
+const char *const scenario_set_names[] = {"A", "B", NULL};
+const char *const scenario_kind_names[] = {"none", "constant", "step", "sine", NULL};
 
-typedef struct {
-    const char *section;
-    const char *key;
-    enum ktype type;
-    size_t off;
-    double scale;        /* stored = parsed * scale (units -> SI) */
-    double lo, hi;       /* allowed range of the parsed value */
-    bool required;
-    const char *const *names; /* T_ENUM: NULL-terminated names; value = index */
-} keydef_t;
-
-static const char *const k_kinds[] = {"none", "constant", "step", "sine", NULL};
-static const char *const k_modes[] = {"plain", "observer", NULL};
-static const char *const k_arith[] = {"float", "fixed", NULL};
-static const char *const k_sets[] = {"A", "B", NULL};
-
-/* Overrides of the named plant set are kept apart, so their order in the file
- * does not matter. */
-typedef struct {
-    scenario_t *s;
-    const char *path;
-    char *err;
-    int params_idx;
-    double inertia, wheel_inertia, mlg; /* 0 = keep the set's value */
-    double std_rel, std_rad;            /* -1 = not given */
-    int seen_line[64];                  /* line where each key was set, 0 = unset */
-    int line;                           /* line being parsed (counted by the reader) */
-    int err_line;                       /* line of the recorded error */
-    FILE *f;
-} ctx_t;
-
-#define S(f) offsetof(scenario_t, f)
-#define C(f) (offsetof(ctx_t, f) | CTX_FLAG)
-#define CTX_FLAG ((size_t)1 << (sizeof(size_t) * 8 - 1))
-
-static const keydef_t k_keys[] = {
-    {"run", "duration_s", T_DOUBLE, S(duration), 1, 1e-3, 3600, true, NULL},
-    {"run", "te_s", T_DOUBLE, S(te), 1, 1e-4, 0.1, false, NULL},
-    {"run", "plant_substeps", T_UINT, S(substeps), 1, 1, 1000, false, NULL},
-    {"plant", "params", T_ENUM, C(params_idx), 1, 0, 0, false, k_sets},
-    {"plant", "inertia_kgm2", T_DOUBLE, C(inertia), 1, 1e-7, 100, false, NULL},
-    {"plant", "wheel_inertia_kgm2", T_DOUBLE, C(wheel_inertia), 1, 1e-9, 100, false, NULL},
-    {"plant", "mlg_nm", T_DOUBLE, C(mlg), 1, 1e-6, 1000, false, NULL},
-    {"plant", "theta1_0_deg", T_DOUBLE, S(th1_0), DEG, -60, 60, false, NULL},
-    {"plant", "theta1_dot_0_rad_s", T_DOUBLE, S(th1d_0), 1, -100, 100, false, NULL},
-    {"plant", "wheel_speed_0_rad_s", T_DOUBLE, S(th2d_0), 1, -1e4, 1e4, false, NULL},
-    {"reference", "amplitude_deg", T_DOUBLE, S(ref_amplitude), DEG, 0, 30, true, NULL},
-    {"reference", "period_s", T_DOUBLE, S(ref_period), 1, 0.01, 1e4, true, NULL},
-    {"reference", "offset_deg", T_DOUBLE, S(ref_offset), DEG, -30, 30, false, NULL},
-    {"reference", "phase_deg", T_DOUBLE, S(ref_phase), DEG, -360, 360, false, NULL},
-    {"reference", "step_time_s", T_DOUBLE, S(ref_step_time), 1, 0, 3600, false, NULL},
-    {"reference", "step_deg", T_DOUBLE, S(ref_step), DEG, -30, 30, false, NULL},
-    {"perturbation", "kind", T_ENUM, S(pert.kind), 1, 0, 0, true, k_kinds},
-    {"perturbation", "value_nm", T_DOUBLE, S(pert.value), 1, -10, 10, false, NULL},
-    {"perturbation", "start_s", T_DOUBLE, S(pert.start), 1, 0, 3600, false, NULL},
-    {"perturbation", "amplitude_nm", T_DOUBLE, S(pert.amplitude), 1, 0, 10, false, NULL},
-    {"perturbation", "freq_hz", T_DOUBLE, S(pert.freq), 1, 0, 100, false, NULL},
-    {"perturbation", "phase_deg", T_DOUBLE, S(pert.phase), DEG, -360, 360, false, NULL},
-    {"perturbation", "offset_nm", T_DOUBLE, S(pert.offset), 1, -10, 10, false, NULL},
-    {"noise", "std_rad", T_DOUBLE, C(std_rad), 1, 0, 1, false, NULL},
-    {"noise", "std_rel", T_DOUBLE, C(std_rel), 1, 0, 1, false, NULL},
-    {"noise", "seed", T_U64, S(seed), 1, 0, 0, false, NULL},
-    {"controller", "alpha", T_DOUBLE, S(alpha), 1, -1e6, 1e6, true, NULL},
-    {"controller", "t0_s", T_DOUBLE, S(t0), 1, 0, 10, false, NULL},
-    {"controller", "diff_mode", T_ENUM, S(diff_mode), 1, 0, 0, false, k_modes},
-    {"controller", "arithmetic", T_ENUM, S(arithmetic), 1, 0, 0, false, k_arith},
-    {"controller", "L", T_DOUBLE, S(L), 1, 1e-6, 1e7, false, NULL},
-    {"controller", "lambda0", T_DOUBLE, S(lambda0), 1, 1e-3, 100, false, NULL},
-    {"controller", "lambda1", T_DOUBLE, S(lambda1), 1, 1e-3, 100, false, NULL},
-    {"controller", "lambda2", T_DOUBLE, S(lambda2), 1, 1e-3, 100, false, NULL},
-    {"controller", "eps", T_DOUBLE, S(eps), 1, 0, 1, false, NULL},
-    {"controller", "diff_substeps", T_UINT, S(diff_substeps), 1, 1, 1000, false, NULL},
-    {"controller", "taylor", T_BOOL, S(taylor), 1, 0, 0, false, NULL},
-    {"controller", "filter_order", T_UINT, S(filter_order), 1, 0, 1, false, NULL},
-    {"controller", "c2_max_nm", T_DOUBLE, S(c2_max), 1, 0, 100, false, NULL},
-    {"controller", "model_scale", T_DOUBLE, S(model_scale), 1, 0.1, 10, false, NULL},
+const ini_key_t scenario_keys[SCENARIO_NKEYS] = {
+#define SCENARIO_KEY(...) IK_ENTRY(scenario_keys_t, __VA_ARGS__)
+    SCENARIO_FIELDS(SCENARIO_KEY)
+#undef SCENARIO_KEY
 };
-#define NKEYS (sizeof(k_keys) / sizeof(k_keys[0]))
+
+static void keys_defaults(scenario_keys_t *s)
+{
+    memset(s, 0, sizeof *s);
+#define SCENARIO_DEF(...) IK_DEFAULT(s, __VA_ARGS__)
+    SCENARIO_FIELDS(SCENARIO_DEF)
+#undef SCENARIO_DEF
+}
+
+static void bind(ini_keys_t *t, scenario_t *s)
+{
+    t->keys = scenario_keys;
+    t->nkeys = SCENARIO_NKEYS;
+    t->target = &s->k;
+    t->line = s->line;
+    t->only_known_sections = false;
+}
+
+static int given(const scenario_t *s, int idx)
+{
+    return s->line[idx] != 0;
+}
 
 /* Keys of [perturbation] that each kind accepts (kind itself always). */
 static bool pert_key_applies(int kind, const char *key)
@@ -116,409 +65,332 @@ static bool pert_key_applies(int kind, const char *key)
     return false;
 }
 
-void scenario_defaults(scenario_t *s)
+/* Sections that moved into the calibration: a hint instead of "unknown". */
+static const char *moved_hint(const char *section)
 {
-    memset(s, 0, sizeof(*s));
-    s->te = 0.005;
-    s->substeps = 10;
-    s->plant = *plant_params_find("A");
-    s->th1_0 = 2.0 * DEG;
-    s->seed = 1;
-    s->t0 = 0.1;
-    s->diff_mode = RED_MODE_OBSERVER;
-    s->arithmetic = SCENARIO_FLOAT;
-    s->L = 100.0;
-    s->lambda0 = 1.1;
-    s->lambda1 = 1.5;
-    s->lambda2 = 2.0;
-    s->eps = 1e-4;
-    s->diff_substeps = 1;
-    s->model_scale = 1.0;
+    if (strcmp(section, "controller") == 0 || strcmp(section, "reference") == 0) {
+        return "is the firmware's calibration now (firmware/config/NAME.ini): name one with "
+               "[firmware] calibration = NAME, override with --set calib.KEY=VALUE";
+    }
+    return NULL;
 }
 
-static void *field(ctx_t *c, const keydef_t *k)
+static int load_file(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN])
 {
-    if (k->off & CTX_FLAG) {
-        return (char *)c + (k->off & ~CTX_FLAG);
-    }
-    return (char *)c->s + k->off;
-}
-
-static int fail(ctx_t *c, const char *section, const char *key, const char *fmt, const char *a)
-{
-    if (c->err[0] == '\0') {
-        char what[256];
-        c->err_line = c->line;
-        snprintf(what, sizeof what, fmt, a);
-        if (key != NULL) {
-            snprintf(c->err, SCENARIO_ERR_LEN, "%s:%d: [%s] %s: %s", c->path, c->line, section,
-                     key, what);
-        } else {
-            snprintf(c->err, SCENARIO_ERR_LEN, "%s:%d: %s", c->path, c->line, what);
-        }
-    }
-    return 0;
-}
-
-static const char *skip_ws(const char *p)
-{
-    while (*p == ' ' || *p == '\t') {
-        p++;
-    }
-    return p;
-}
-
-static int parse_value(ctx_t *c, const keydef_t *k, const char *section, const char *value)
-{
-    void *f = field(c, k);
-    char *end = NULL;
-    char range[256];
-    if (*skip_ws(value) == '\0') {
-        return fail(c, section, k->key, "empty value%s", "");
-    }
-    switch (k->type) {
-    case T_DOUBLE: {
-        errno = 0;
-        double v = strtod(value, &end);
-        if (end == value || *skip_ws(end) != '\0') {
-            return fail(c, section, k->key, "expected a number, got '%s'", value);
-        }
-        if (!isfinite(v) || errno == ERANGE) {
-            return fail(c, section, k->key, "'%s' is not a finite number", value);
-        }
-        if (v < k->lo || v > k->hi) {
-            snprintf(range, sizeof range, "%s is out of range [%g, %g]", value, k->lo, k->hi);
-            return fail(c, section, k->key, "%s", range);
-        }
-        *(double *)f = v * k->scale;
-        return 1;
-    }
-    case T_UINT:
-    case T_U64: {
-        const char *p = skip_ws(value);
-        if (*p == '-' || *p == '+') {
-            return fail(c, section, k->key, "expected a non-negative integer, got '%s'", value);
-        }
-        errno = 0;
-        unsigned long long v = strtoull(p, &end, 10);
-        if (end == p || *skip_ws(end) != '\0') {
-            return fail(c, section, k->key, "expected a non-negative integer, got '%s'", value);
-        }
-        if (errno == ERANGE) {
-            return fail(c, section, k->key, "'%s' does not fit in 64 bits", value);
-        }
-        if (k->type == T_UINT) {
-            if ((double)v < k->lo || (double)v > k->hi) {
-                snprintf(range, sizeof range, "%s is out of range [%g, %g]", value, k->lo, k->hi);
-                return fail(c, section, k->key, "%s", range);
-            }
-            *(unsigned *)f = (unsigned)v;
-        } else {
-            *(uint64_t *)f = (uint64_t)v;
-        }
-        return 1;
-    }
-    case T_BOOL:
-        if (strcasecmp(value, "true") == 0 || strcasecmp(value, "yes") == 0 ||
-            strcmp(value, "1") == 0) {
-            *(bool *)f = true;
-        } else if (strcasecmp(value, "false") == 0 || strcasecmp(value, "no") == 0 ||
-                   strcmp(value, "0") == 0) {
-            *(bool *)f = false;
-        } else {
-            return fail(c, section, k->key, "expected true or false, got '%s'", value);
-        }
-        return 1;
-    case T_ENUM:
-        for (int i = 0; k->names[i] != NULL; i++) {
-            if (strcmp(value, k->names[i]) == 0) {
-                *(int *)f = i;
-                return 1;
-            }
-        }
-        {
-            char list[128] = "";
-            for (int i = 0; k->names[i] != NULL; i++) {
-                strncat(list, i ? ", " : "", sizeof list - strlen(list) - 1);
-                strncat(list, k->names[i], sizeof list - strlen(list) - 1);
-            }
-            snprintf(range, sizeof range, "'%.40s' is not one of: %s", value, list);
-            return fail(c, section, k->key, "%s", range);
-        }
-    }
-    return 0;
-}
-
-static int handler(void *user, const char *section, const char *name, const char *value)
-{
-    ctx_t *c = user;
-    bool section_known = false;
-    for (size_t i = 0; i < NKEYS; i++) {
-        if (strcmp(k_keys[i].section, section) != 0) {
-            continue;
-        }
-        section_known = true;
-        if (strcmp(k_keys[i].key, name) != 0) {
-            continue;
-        }
-        if (c->seen_line[i]) {
-            return fail(c, section, name, "duplicate key%s", "");
-        }
-        c->seen_line[i] = 1;
-        return parse_value(c, &k_keys[i], section, value);
-    }
-    if (section[0] == '\0') {
-        return fail(c, NULL, NULL, "key '%s' outside any [section]", name);
-    }
-    if (!section_known) {
-        return fail(c, section, name, "unknown section [%s]", section);
-    }
-    return fail(c, section, name, "unknown key%s", "");
-}
-
-static int finish(ctx_t *c, char *err)
-{
-    scenario_t *s = c->s;
-    c->line = 0;
-    for (size_t i = 0; i < NKEYS; i++) {
-        if (k_keys[i].required && !c->seen_line[i]) {
-            snprintf(err, SCENARIO_ERR_LEN, "%s: [%s] %s: required key is missing", c->path,
-                     k_keys[i].section, k_keys[i].key);
-            return -2;
-        }
-        if (c->seen_line[i] && strcmp(k_keys[i].section, "perturbation") == 0 &&
-            !pert_key_applies((int)s->pert.kind, k_keys[i].key)) {
-            snprintf(err, SCENARIO_ERR_LEN,
-                     "%s: [perturbation] %s: does not apply to kind = %s", c->path,
-                     k_keys[i].key, k_kinds[s->pert.kind]);
-            return -2;
-        }
-    }
-    s->plant = *plant_params_find(k_sets[c->params_idx]);
-    if (c->inertia > 0 || c->wheel_inertia > 0 || c->mlg > 0) {
-        s->plant.name = "custom";
-        s->plant.source = "scenario overrides of a named set";
-        if (c->inertia > 0) s->plant.inertia = c->inertia;
-        if (c->wheel_inertia > 0) s->plant.wheel_inertia = c->wheel_inertia;
-        if (c->mlg > 0) s->plant.mlg = c->mlg;
-    }
-    if (c->std_rel >= 0.0 && c->std_rad >= 0.0) {
-        snprintf(err, SCENARIO_ERR_LEN,
-                 "%s: [noise] std_rel: give either std_rad or std_rel, not both", c->path);
-        return -2;
-    }
-    s->noise_std = c->std_rel >= 0.0 ? c->std_rel * s->ref_amplitude
-                                     : (c->std_rad >= 0.0 ? c->std_rad : 0.0);
-    return scenario_check(s, c->path, err);
-}
-
-static int scenario_check_impl(scenario_t *s, const char *origin, char err[SCENARIO_ERR_LEN])
-{
-    if (s->te > s->duration) {
-        snprintf(err, SCENARIO_ERR_LEN, "%s: [run] te_s: %g s is longer than duration_s %g s",
-                 origin, s->te, s->duration);
-        return -2;
-    }
-    if (s->t0 >= s->duration) {
-        snprintf(err, SCENARIO_ERR_LEN,
-                 "%s: [controller] t0_s: %g s leaves no time to control (duration_s %g s)",
-                 origin, s->t0, s->duration);
-        return -2;
-    }
-    if (s->duration / s->te > 1e8) {
-        snprintf(err, SCENARIO_ERR_LEN, "%s: [run] te_s: more than 1e8 steps", origin);
-        return -2;
-    }
-    return 0;
-}
-
-static void ctx_init(ctx_t *c, scenario_t *s, const char *path, char *err)
-{
-    memset(c, 0, sizeof(*c));
-    c->s = s;
-    c->path = path;
-    c->err = err;
-    c->std_rel = -1.0;
-    c->std_rad = -1.0;
-    err[0] = '\0';
-}
-
-/* inih reader that counts lines, so errors can name them. */
-static char *reader(char *str, int num, void *stream)
-{
-    ctx_t *c = stream;
-    char *r = fgets(str, num, c->f);
-    if (r != NULL) {
-        c->line++;
-    }
-    return r;
-}
-
-/* Contexts live across load and set so that overrides see the same state. */
-static ctx_t g_last;
-
-static int scenario_load_impl(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN])
-{
-    scenario_defaults(s);
-    ctx_init(&g_last, s, path, err);
-    g_last.f = fopen(path, "r");
-    if (g_last.f == NULL) {
-        snprintf(err, SCENARIO_ERR_LEN, "%s: cannot open: %s", path, strerror(errno));
-        return -1;
-    }
-    const int line = ini_parse_stream(reader, &g_last, handler, &g_last);
-    fclose(g_last.f);
-    g_last.f = NULL;
-    if (line != 0 && (err[0] == '\0' || line < g_last.err_line)) {
-        /* inih's own (syntax) error came first */
-        snprintf(err, SCENARIO_ERR_LEN, "%s:%d: syntax error (expected [section] or key = value)",
-                 path, line);
-        return -2;
-    }
-    if (err[0] != '\0') {
-        return -2;
-    }
-    return finish(&g_last, err);
-}
-
-static int scenario_set_impl(scenario_t *s, const char *assignment, char err[SCENARIO_ERR_LEN])
-{
-    char buf[256];
-    const char *dot = strchr(assignment, '.');
-    const char *eq = strchr(assignment, '=');
-    err[0] = '\0';
-    if (dot == NULL || eq == NULL || dot > eq || strlen(assignment) >= sizeof buf) {
-        snprintf(err, SCENARIO_ERR_LEN, "--set %s: expected section.key=value", assignment);
-        return -2;
-    }
-    memcpy(buf, assignment, strlen(assignment) + 1);
-    buf[dot - assignment] = '\0';
-    buf[eq - assignment] = '\0';
-    const char *section = buf, *key = buf + (dot - assignment) + 1, *value = buf + (eq - assignment) + 1;
-    g_last.s = s;
-    g_last.err = err;
-    g_last.path = "--set";
-    g_last.line = 0;
-    for (size_t i = 0; i < NKEYS; i++) {
-        if (strcmp(k_keys[i].section, section) == 0 && strcmp(k_keys[i].key, key) == 0) {
-            g_last.seen_line[i] = 0; /* an override may replace a file value */
-        }
-    }
-    if (strcmp(section, "noise") == 0 && strcmp(key, "std_rel") == 0) {
-        g_last.std_rad = -1.0; /* the override replaces whichever form the file used */
-    } else if (strcmp(section, "noise") == 0 && strcmp(key, "std_rad") == 0) {
-        g_last.std_rel = -1.0;
-    }
-    handler(&g_last, section, key, value);
-    if (err[0] != '\0') {
-        /* "--set:0: [s] k: ..." reads badly; drop the line number */
-        char *p = strstr(err, ":0:");
+    ini_keys_t t;
+    bind(&t, s);
+    const int rc = ini_keys_load(&t, path, err);
+    if (rc == -2) {
+        /* "... unknown section [controller]": say where it went */
+        const char *p = strstr(err, ": unknown section [");
         if (p != NULL) {
-            memmove(p, p + 2, strlen(p + 2) + 1);
-        }
-        return -2;
-    }
-    char e2[SCENARIO_ERR_LEN];
-    if (finish(&g_last, e2) != 0) {
-        memcpy(err, e2, SCENARIO_ERR_LEN);
-        return -2;
-    }
-    return 0;
-}
-
-int scenario_resolve(const char *arg, const char *dir, char *out, unsigned out_len)
-{
-    if (access(arg, R_OK) == 0) {
-        snprintf(out, out_len, "%s", arg);
-        return 0;
-    }
-    if (strchr(arg, '/') == NULL) {
-        snprintf(out, out_len, "%s/%s.ini", dir, arg);
-        if (access(out, R_OK) == 0) {
-            return 0;
-        }
-    }
-    snprintf(out, out_len, "%s", arg);
-    return -1;
-}
-
-void scenario_ctrl_cfg(const scenario_t *s, ctrl_f32_cfg_t *c)
-{
-    ctrl_f32_cfg_default(c, (float)s->te);
-    c->inertia = (float)s->plant.inertia;
-    c->model_a = (float)(s->model_scale * s->plant.mlg / s->plant.inertia);
-    c->c2_max = (float)s->c2_max;
-    c->diff.L = (float)s->L;
-    c->diff.lambda0 = (float)s->lambda0;
-    c->diff.lambda1 = (float)s->lambda1;
-    c->diff.lambda2 = (float)s->lambda2;
-    c->diff.eps = (float)s->eps;
-    c->diff.substeps = (uint16_t)s->diff_substeps;
-    c->diff.taylor = s->taylor;
-    c->diff.filter = (uint8_t)s->filter_order;
-    c->diff.mode = (enum red_mode)s->diff_mode;
-    c->qc.alpha = (float)s->alpha;
-    c->qc.t0 = (float)s->t0;
-    c->ref.offset = (float)s->ref_offset;
-    c->ref.amplitude = (float)s->ref_amplitude;
-    c->ref.freq = (float)(1.0 / s->ref_period);
-    c->ref.phase = (float)s->ref_phase;
-    c->ref.step_time = (float)s->ref_step_time;
-    c->ref.step = (float)s->ref_step;
-}
-
-static int scenario_open_impl(scenario_t *s, const char *arg, const char *dir, const char *const *sets,
-                  int nsets, char *path, unsigned path_len, char err[SCENARIO_ERR_LEN])
-{
-    if (scenario_resolve(arg, dir, path, path_len) != 0) {
-        snprintf(err, SCENARIO_ERR_LEN, "%s: no such scenario file (nor %s/%s.ini)", arg, dir, arg);
-        return -1;
-    }
-    const int rc = scenario_load(s, path, err);
-    if (rc != 0) {
-        return rc;
-    }
-    for (int i = 0; i < nsets; i++) {
-        if (scenario_set(s, sets[i], err) != 0) {
-            return -2;
-        }
-    }
-    return 0;
-}
-
-/* Error messages are one line: a control character that came from the file
- * (a CR inside a key, a form feed) is shown as '?', so it can neither break
- * the line nor overwrite the "file:line:" part on a terminal. */
-static int one_line(int rc, char err[SCENARIO_ERR_LEN])
-{
-    if (rc != 0) {
-        for (char *p = err; *p != '\0'; p++) {
-            const unsigned char ch = (unsigned char)*p;
-            if (ch < 0x20u || ch == 0x7Fu) {
-                *p = '?';
+            char sec[64];
+            if (sscanf(p, ": unknown section [%63[^]]", sec) == 1 && moved_hint(sec) != NULL) {
+                const size_t n = strlen(err);
+                (void)snprintf(err + n, SCENARIO_ERR_LEN - n, ": [%s] %s", sec, moved_hint(sec));
             }
         }
     }
     return rc;
 }
 
-int scenario_check(scenario_t *s, const char *origin, char err[SCENARIO_ERR_LEN])
+/* One "section.key=value" for the scenario itself (not calib.). */
+static int apply_set(scenario_t *s, const char *a, char err[SCENARIO_ERR_LEN])
 {
-    return one_line(scenario_check_impl(s, origin, err), err);
+    char buf[INI_KEYS_TEXT_LEN + 64];
+    const char *dot = strchr(a, '.');
+    const char *eq = strchr(a, '=');
+    if (dot == NULL || eq == NULL || dot > eq || strlen(a) >= sizeof buf) {
+        return ini_keys_errorf(err, "--set %.100s: expected section.key=value", a);
+    }
+    memcpy(buf, a, strlen(a) + 1u);
+    buf[dot - a] = '\0';
+    buf[eq - a] = '\0';
+    const char *section = buf, *key = buf + (dot - a) + 1, *value = buf + (eq - a) + 1;
+    if (moved_hint(section) != NULL) {
+        return ini_keys_errorf(err, "--set %.100s: [%s] %s", a, section, moved_hint(section));
+    }
+    ini_keys_t t;
+    bind(&t, s);
+    const int idx = ini_keys_find(&t, section, key);
+    if (idx < 0) {
+        return ini_keys_errorf(err, "--set: [%.60s] %.60s: unknown key", section, key);
+    }
+    if (ini_keys_set(&t, idx, value, "--set", err) != 0) {
+        return -2;
+    }
+    /* the override replaces whichever form of the noise the file used */
+    if (idx == SCENARIO_IDX_std_rel) {
+        s->line[SCENARIO_IDX_std_rad] = 0;
+    } else if (idx == SCENARIO_IDX_std_rad) {
+        s->line[SCENARIO_IDX_std_rel] = 0;
+    }
+    return 0;
 }
 
-int scenario_load(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN])
+static int is_calib_set(const char *a)
 {
-    return one_line(scenario_load_impl(s, path, err), err);
+    return strncmp(a, "calib.", 6) == 0;
 }
 
-int scenario_set(scenario_t *s, const char *assignment, char err[SCENARIO_ERR_LEN])
+static void dir_of(const char *path, char *out, size_t len)
 {
-    return one_line(scenario_set_impl(s, assignment, err), err);
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL) {
+        (void)snprintf(out, len, ".");
+    } else {
+        (void)snprintf(out, len, "%.*s", (int)(slash - path), path);
+    }
 }
 
-int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *const *sets,
-                  int nsets, char *path, unsigned path_len, char err[SCENARIO_ERR_LEN])
+static int open_calibration(scenario_t *s, const char *calib, const char *calib_dir,
+                            const char *const *sets, int nsets, char err[SCENARIO_ERR_LEN])
 {
-    return one_line(scenario_open_impl(s, arg, dir, sets, nsets, path, path_len, err), err);
+    char base[4096], path[4096];
+    const char *arg = calib;
+    const char *from = "--calib";
+    if (arg == NULL) {
+        if (!given(s, SCENARIO_IDX_calibration)) {
+            return ini_keys_errorf(err, "%s: [firmware] calibration: required key is "
+                           "missing (or give --calib NAME)", s->path);
+        }
+        arg = s->k.calibration;
+        dir_of(s->path, base, sizeof base);
+        from = NULL;
+    }
+    char e2[SCENARIO_ERR_LEN];
+    if (ini_keys_resolve(arg, calib_dir, from == NULL ? base : NULL, "calibration", path,
+                         sizeof path, e2) != 0) {
+        const int line = s->line[SCENARIO_IDX_calibration];
+        if (from != NULL) {
+            (void)ini_keys_errorf(err, "--calib: %s", e2);
+        } else if (line > 0) {
+            (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", s->path, line, e2);
+        } else {
+            (void)ini_keys_errorf(err, "--set firmware.calibration: %s", e2);
+        }
+        return -1;
+    }
+    int rc = calib_ini_load(&s->calib, path, err);
+    if (rc != 0) {
+        return rc;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (is_calib_set(sets[i])) {
+            rc = calib_ini_set(&s->calib, sets[i] + 6, "--set", err);
+            if (rc != 0) {
+                return rc;
+            }
+        }
+    }
+    return 0;
+}
+
+/* Every check of the merged scenario + calibration, once; then the SI values. */
+static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
+{
+    const scenario_keys_t *k = &s->k;
+    ini_keys_t t;
+    bind(&t, s);
+    if (ini_keys_require(&t, s->path, err) != 0) {
+        return -2;
+    }
+    for (int i = 0; i < SCENARIO_NKEYS; i++) {
+        if (given(s, i) && strcmp(scenario_keys[i].section, "perturbation") == 0 &&
+            !pert_key_applies(k->kind, scenario_keys[i].key)) {
+            return ini_keys_errorf(err, "%s: [perturbation] %s: does not apply to kind = %s",
+                                   s->path, scenario_keys[i].key, scenario_kind_names[k->kind]);
+        }
+    }
+    if (given(s, SCENARIO_IDX_std_rel) && given(s, SCENARIO_IDX_std_rad)) {
+        return ini_keys_errorf(err, "%s: [noise] std_rel: give either std_rad or "
+                       "std_rel, not both", s->path);
+    }
+    if (calib_ini_check(&s->calib, err) != 0) {
+        return -2;
+    }
+    const calib_t *c = &s->calib.c;
+    s->duration = k->duration_s;
+    s->te = given(s, SCENARIO_IDX_te_s) ? k->te_s : c->te_s;
+    s->substeps = k->plant_substeps;
+    s->plant = *plant_params_find(scenario_set_names[k->params]);
+    if (given(s, SCENARIO_IDX_inertia_kgm2) || given(s, SCENARIO_IDX_wheel_inertia_kgm2) ||
+        given(s, SCENARIO_IDX_mlg_nm) || k->mlg_scale != 1.0) {
+        s->plant.name = "custom";
+        s->plant.source = "scenario overrides of a named set";
+    }
+    if (given(s, SCENARIO_IDX_inertia_kgm2)) {
+        s->plant.inertia = k->inertia_kgm2;
+    }
+    if (given(s, SCENARIO_IDX_wheel_inertia_kgm2)) {
+        s->plant.wheel_inertia = k->wheel_inertia_kgm2;
+    }
+    if (given(s, SCENARIO_IDX_mlg_nm)) {
+        s->plant.mlg = k->mlg_nm;
+    }
+    s->plant.mlg *= k->mlg_scale;
+    s->th1_0 = k->theta1_0_deg * DEG;
+    s->th1d_0 = k->theta1_dot_0_rad_s;
+    s->th2d_0 = k->wheel_speed_0_rad_s;
+    s->pert.kind = (enum pert_kind)k->kind;
+    s->pert.value = k->value_nm;
+    s->pert.start = k->start_s;
+    s->pert.amplitude = k->amplitude_nm;
+    s->pert.freq = k->freq_hz;
+    s->pert.phase = k->phase_deg * DEG;
+    s->pert.offset = k->offset_nm;
+    s->ref_amplitude = c->amplitude_deg * DEG;
+    s->noise_std = given(s, SCENARIO_IDX_std_rel) ? k->std_rel * s->ref_amplitude
+                   : given(s, SCENARIO_IDX_std_rad) ? k->std_rad
+                                                    : 0.0;
+    s->seed = k->seed;
+    if (s->te > s->duration) {
+        return ini_keys_errorf(err, "%s: [run] te_s: %g s is longer than duration_s "
+                       "%g s", s->path, s->te, s->duration);
+    }
+    if (c->t0_s >= s->duration) {
+        return ini_keys_errorf(err, "%s: [hosm] t0_s: %g s leaves no time to control "
+                       "(duration_s %g s of %s)", s->calib.path, c->t0_s, s->duration, s->path);
+    }
+    if (s->duration / s->te > 1e8) {
+        return ini_keys_errorf(err, "%s: [run] te_s: more than 1e8 steps", s->path);
+    }
+    return 0;
+}
+
+int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *calib,
+                  const char *calib_dir, const char *const *sets, int nsets,
+                  char err[SCENARIO_ERR_LEN])
+{
+    memset(s, 0, sizeof *s);
+    keys_defaults(&s->k);
+    err[0] = '\0';
+    if (ini_keys_resolve(arg, dir, NULL, "scenario", s->path, sizeof s->path, err) != 0) {
+        return -1;
+    }
+    int rc = load_file(s, s->path, err);
+    if (rc != 0) {
+        return rc;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (!is_calib_set(sets[i]) && apply_set(s, sets[i], err) != 0) {
+            return -2;
+        }
+    }
+    rc = open_calibration(s, calib, calib_dir, sets, nsets, err);
+    if (rc != 0) {
+        return rc;
+    }
+    return finish(s, err);
+}
+
+void scenario_plant_truth(const scenario_t *s, plant_truth_t *t)
+{
+    rng_t r;
+    /* a stream of its own (splitmix64 decorrelates nearby seeds) */
+    rng_seed(&r, s->seed ^ 0x7E57AB1E5EEDF00Dull);
+    const double d_mlg = 2.0 * rng_uniform(&r) - 1.0;
+    const double d_in = 2.0 * rng_uniform(&r) - 1.0;
+    const double d_wh = 2.0 * rng_uniform(&r) - 1.0;
+    const double d_bias = 2.0 * rng_uniform(&r) - 1.0;
+    t->p = s->plant;
+    t->p.mlg *= 1.0 + s->k.mlg_tol_rel * d_mlg;
+    t->p.inertia *= 1.0 + s->k.inertia_tol_rel * d_in;
+    t->p.wheel_inertia *= 1.0 + s->k.wheel_inertia_tol_rel * d_wh;
+    t->theta1_bias = (s->k.theta1_bias_deg + s->k.theta1_bias_tol_deg * d_bias) * DEG;
+    if (s->k.mlg_tol_rel > 0.0 || s->k.inertia_tol_rel > 0.0 ||
+        s->k.wheel_inertia_tol_rel > 0.0) {
+        t->p.name = "drawn";
+        t->p.source = "the nominal set with the scenario's tolerances drawn from the seed";
+    }
+}
+
+static bool write_applies(int idx, void *ctx)
+{
+    const scenario_t *s = ctx;
+    if (strcmp(scenario_keys[idx].section, "perturbation") == 0) {
+        return pert_key_applies(s->k.kind, scenario_keys[idx].key);
+    }
+    if (idx == SCENARIO_IDX_std_rel) {
+        return given(s, idx);
+    }
+    if (idx == SCENARIO_IDX_std_rad) {
+        return !given(s, SCENARIO_IDX_std_rel);
+    }
+    if (idx == SCENARIO_IDX_calibration) {
+        return s->k.calibration[0] != '\0';
+    }
+    /* an override of the set is written only if given: 0 is not a value */
+    if (idx == SCENARIO_IDX_inertia_kgm2 || idx == SCENARIO_IDX_wheel_inertia_kgm2 ||
+        idx == SCENARIO_IDX_mlg_nm || idx == SCENARIO_IDX_te_s) {
+        return given(s, idx);
+    }
+    return true;
+}
+
+int scenario_write(FILE *f, const scenario_t *s)
+{
+    ini_keys_t t;
+    bind(&t, (scenario_t *)s);
+    return ini_keys_write(f, &t, write_applies, (void *)s);
+}
+
+void scenario_doc(FILE *f)
+{
+    static scenario_t s;
+    memset(&s, 0, sizeof s);
+    keys_defaults(&s.k);
+    ini_keys_t t;
+    bind(&t, &s);
+    ini_keys_doc(f, &t);
+}
+
+static double ratio(double a, double b)
+{
+    return (b != 0.0) ? a / b : (double)NAN;
+}
+
+void scenario_record_json(FILE *f, const scenario_t *s, const plant_truth_t *t, const char *in)
+{
+    const calib_t *c = &s->calib.c;
+    char in2[32], cvn[16];
+    (void)snprintf(in2, sizeof in2, "%s  ", in);
+    (void)snprintf(cvn, sizeof cvn, "0x%08x", (unsigned)calib_cvn(c));
+    json_kv_str(f, in, "scenario", s->path, 0);
+    fprintf(f, "%s\"seed\": %llu,\n", in, (unsigned long long)s->seed);
+    fprintf(f, "%s\"plant\": {\n", in);
+    json_kv_str(f, in2, "params", t->p.name, 0);
+    json_kv_num(f, in2, "mlg_nm", t->p.mlg, 0);
+    json_kv_num(f, in2, "inertia_kgm2", t->p.inertia, 0);
+    json_kv_num(f, in2, "wheel_inertia_kgm2", t->p.wheel_inertia, 0);
+    json_kv_num(f, in2, "theta1_bias_deg", t->theta1_bias / DEG, 0);
+    json_kv_num(f, in2, "mlg_over_inertia_vs_calibration",
+                ratio(t->p.mlg / t->p.inertia, c->mlg_nm / c->inertia_kgm2), 1);
+    fprintf(f, "%s},\n%s\"calibration\": {\n", in, in);
+    json_kv_str(f, in2, "path", s->calib.path, 0);
+    json_kv_str(f, in2, "cvn", cvn, 0);
+    calib_ini_json(f, &s->calib, in2);
+    fprintf(f, "%s},\n", in);
+}
+
+void scenario_record_comment(FILE *f, const scenario_t *s, const plant_truth_t *t)
+{
+    const calib_t *c = &s->calib.c;
+    fprintf(f, "# scenario: %s seed=%llu\n", s->path, (unsigned long long)s->seed);
+    char a[32], b[32], w[32], d[32];
+    ini_keys_real_str(a, sizeof a, t->p.mlg);
+    ini_keys_real_str(b, sizeof b, t->p.inertia);
+    ini_keys_real_str(w, sizeof w, t->p.wheel_inertia);
+    ini_keys_real_str(d, sizeof d, t->theta1_bias / DEG);
+    fprintf(f, "# plant: params=%s mlg_nm=%s inertia_kgm2=%s wheel_inertia_kgm2=%s "
+               "theta1_bias_deg=%s\n", t->p.name, a, b, w, d);
+    fprintf(f, "# calibration: %s cvn=0x%08x", s->calib.path, (unsigned)calib_cvn(c));
+    ini_keys_t k;
+    calib_keys_bind(&k, (calib_t *)c, (int *)s->calib.line);
+    char v[INI_KEYS_TEXT_LEN + 8];
+    for (unsigned i = 0; i < CALIB_NKEYS; i++) {
+        ini_keys_format(&k, (int)i, v, sizeof v);
+        fprintf(f, " %s=%s", calib_keys[i].key, v);
+    }
+    fputc('\n', f);
 }

@@ -1,77 +1,136 @@
-/* scenario.h - load and validate a scenario file (INI, parsed with inih).
+/* scenario.h - a run of the simulator: which firmware calibration, which
+ * plant (its truth, with tolerances), which perturbation, sensor noise, how
+ * long. Loaded from an INI file through the table of SCENARIO_FIELDS and
+ * firmware/config/ini_keys (inih), checked once after every override.
  *
- * A scenario names a plant, a reference, a perturbation, measurement noise and
- * the controller tuning. Every key carries its unit in its name (_deg, _s, _hz,
- * _nm, ...). Unknown sections or keys, duplicates, wrong types, non-finite or
- * out-of-range values and missing required keys are errors that name the file,
- * the line, the key and what is wrong. See scenarios/README.md for the keys. */
+ * The firmware's own parameters are not here: [firmware] calibration names
+ * the calibration file the firmware would run (firmware/config/NAME.ini), and
+ * the simulator reads it only to record it and for the figures relative to
+ * its reference. The plant's parameters are the simulator's truth: a named
+ * set with overrides, and optional tolerances drawn per seed
+ * (scenario_plant_truth), so that the firmware's model is as wrong as a real
+ * one. Keys, units, defaults and ranges: scenarios/README.md (written from
+ * this table by `mil --keys`). */
 #ifndef SCENARIO_H
 #define SCENARIO_H
 
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "../firmware/core/ctrl_f32.h"
+#include "../firmware/config/calib_ini.h"
+#include "../firmware/config/ini_keys.h"
 #include "plant.h"
 
-#define SCENARIO_ERR_LEN 512
+#define SCENARIO_ERR_LEN INI_KEYS_ERR_LEN
+
+enum { SCENARIO_SET_A = 0, SCENARIO_SET_B = 1 };
+
+/* X(section, key, type, default, lo, hi, flags, names, unit, doc) */
+#define SCENARIO_FIELDS(X)                                                                         \
+    X(firmware, calibration, TEXT, "", 0, 0, IK_DERIVED, NULL, "",                                \
+      "the firmware's calibration: a name in the calibration directory or a path "                 \
+      "relative to this file; required unless --calib gives one")                                   \
+    X(run, duration_s, REAL, 0, 1e-3, 3600, IK_REQUIRED, NULL, "s", "simulated time")              \
+    X(run, te_s, REAL, 0.005, 1e-4, 0.1, IK_DERIVED, NULL, "s",                                    \
+      "SYNC period of the simulated bus; not given: the calibration's te_s")                        \
+    X(run, plant_substeps, UINT, 10, 1, 1000, 0, NULL, "", "RK4 sub-steps per period")             \
+    X(plant, params, ENUM, SCENARIO_SET_A, 0, 0, 0, scenario_set_names, "",                        \
+      "nominal parameter set (docs/plant.md)")                                                     \
+    X(plant, inertia_kgm2, REAL, 0, 1e-7, 100, IK_DERIVED, NULL, "kg m²", "the true I; not given: the set's")           \
+    X(plant, wheel_inertia_kgm2, REAL, 0, 1e-9, 100, IK_DERIVED, NULL, "kg m²", "the true i2; not given: the set's")    \
+    X(plant, mlg_nm, REAL, 0, 1e-6, 1000, IK_DERIVED, NULL, "N m", "the true mlg; not given: the set's")                \
+    X(plant, mlg_scale, REAL, 1, 0.01, 100, 0, NULL, "", "multiply the nominal mlg (model error)")  \
+    X(plant, mlg_tol_rel, REAL, 0, 0, 0.9, 0, NULL, "",                                            \
+      "true mlg drawn per seed uniformly within +-tol of the nominal")                              \
+    X(plant, inertia_tol_rel, REAL, 0, 0, 0.9, 0, NULL, "", "same for I")                           \
+    X(plant, wheel_inertia_tol_rel, REAL, 0, 0, 0.9, 0, NULL, "", "same for i2")                    \
+    X(plant, theta1_bias_deg, REAL, 0, -10, 10, 0, NULL, "deg",                                    \
+      "constant bias of the measured angle (a mounting or balance-point error)")                    \
+    X(plant, theta1_bias_tol_deg, REAL, 0, 0, 10, 0, NULL, "deg",                                  \
+      "bias drawn per seed uniformly within +-tol, added to theta1_bias_deg")                       \
+    X(plant, theta1_0_deg, REAL, 2, -60, 60, 0, NULL, "deg", "initial angle")                      \
+    X(plant, theta1_dot_0_rad_s, REAL, 0, -100, 100, 0, NULL, "rad/s", "initial rate")             \
+    X(plant, wheel_speed_0_rad_s, REAL, 0, -1e4, 1e4, 0, NULL, "rad/s", "initial wheel speed")     \
+    X(perturbation, kind, ENUM, PERT_NONE, 0, 0, IK_REQUIRED, scenario_kind_names, "",             \
+      "C1 profile")                                                                                 \
+    X(perturbation, value_nm, REAL, 0, -10, 10, 0, NULL, "N m", "constant / step value")           \
+    X(perturbation, start_s, REAL, 0, 0, 3600, 0, NULL, "s", "C1 is 0 before this")                \
+    X(perturbation, amplitude_nm, REAL, 0, 0, 10, 0, NULL, "N m", "sine amplitude")                \
+    X(perturbation, freq_hz, REAL, 0, 0, 100, 0, NULL, "Hz", "sine frequency")                     \
+    X(perturbation, phase_deg, REAL, 0, -360, 360, 0, NULL, "deg", "sine phase")                   \
+    X(perturbation, offset_nm, REAL, 0, -10, 10, 0, NULL, "N m", "sine offset")                    \
+    X(noise, std_rad, REAL, 0, 0, 1, 0, NULL, "rad", "white Gaussian noise std on the angle")      \
+    X(noise, std_rel, REAL, 0, 0, 1, IK_DERIVED, NULL, "",                                         \
+      "std as a fraction of the calibration's reference amplitude (not with std_rad)")              \
+    X(noise, seed, U64, 1, 0, 0, 0, NULL, "", "seed of the noise and of the tolerance draws")
+
+/* The keys as written (units in their names). */
+typedef struct {
+    SCENARIO_FIELDS(IK_MEMBER)
+} scenario_keys_t;
+
+enum {
+#define SCENARIO_COUNT(sec, key, type, def, lo, hi, flags, names, unit, doc) SCENARIO_IDX_##key,
+    SCENARIO_FIELDS(SCENARIO_COUNT)
+#undef SCENARIO_COUNT
+    SCENARIO_NKEYS
+};
+
+extern const char *const scenario_set_names[];
+extern const char *const scenario_kind_names[];
+extern const ini_key_t scenario_keys[SCENARIO_NKEYS];
 
 typedef struct {
-    /* [run] */
-    double duration;     /* [s] */
-    double te;           /* control period [s] */
-    unsigned substeps;   /* plant RK4 sub-steps per period */
-    /* [plant] */
-    plant_params_t plant;
+    scenario_keys_t k;            /* as written, after overrides */
+    int line[SCENARIO_NKEYS];     /* where each key was set (ini_keys_t.line) */
+    char path[4096];              /* the scenario file */
+    calib_file_t calib;           /* the firmware's calibration, with calib.* overrides */
+    /* derived by scenario_open, SI units */
+    double duration, te;          /* [s] */
+    unsigned substeps;
+    plant_params_t plant;         /* nominal: the set, its overrides and mlg_scale */
     double th1_0, th1d_0, th2d_0; /* initial state [rad, rad/s, rad/s] */
-    /* [reference] */
-    double ref_offset, ref_amplitude, ref_period, ref_phase, ref_step_time, ref_step;
-    /* [perturbation] */
     pert_t pert;
-    /* [noise] */
-    double noise_std;    /* [rad], absolute (std_rel is converted) */
+    double noise_std;             /* [rad] */
     uint64_t seed;
-    /* [controller] */
-    double alpha, t0, L, lambda0, lambda1, lambda2, eps, c2_max;
-    unsigned diff_substeps;
-    unsigned filter_order; /* 0: Levant 2003; 1: Levant-Livne filtering differentiator */
-    bool taylor;
-    int diff_mode;       /* enum red_mode */
-    int arithmetic;      /* SCENARIO_FLOAT (ctrl_f32) or SCENARIO_FIXED (ctrl_q31) */
-    double model_scale;  /* the controller's model a = model_scale * mlg/I */
+    double ref_amplitude;         /* the calibration's reference amplitude [rad] */
 } scenario_t;
 
-enum { SCENARIO_FLOAT = 0, SCENARIO_FIXED = 1 };
+/* The plant's truth for this run: the nominal parameters with the
+ * tolerances drawn from the seed (a stream of its own: the noise sequence
+ * does not change when a tolerance is added), and the angle bias. */
+typedef struct {
+    plant_params_t p;
+    double theta1_bias;           /* [rad] */
+} plant_truth_t;
 
-/* Defaults for every optional key (paper's Section IV values where it gives them). */
-void scenario_defaults(scenario_t *s);
+void scenario_plant_truth(const scenario_t *s, plant_truth_t *t);
 
-/* Parse `path` into s (defaults first). On error returns a negative value and
- * writes a one-line message "path:line: [section] key: what" into err.
- * @retval 0 ok
- * @retval -1 the file cannot be opened
- * @retval -2 a syntax, type, range or missing-key error */
-int scenario_load(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN]);
+/* What every command-line program does: resolve `arg` (a path, or a name
+ * looked up as DIR/NAME.ini), load it, apply the "section.key=value"
+ * overrides in order ("calib.KEY=VALUE" to the calibration), load the
+ * calibration (`calib`, if not NULL, instead of [firmware] calibration; a
+ * name is looked up as CALIB_DIR/NAME.ini), then check the merged result
+ * once. On error err holds the one-line message.
+ * @retval 0  @retval -1 a file is missing  @retval -2 a bad value */
+int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *calib,
+                  const char *calib_dir, const char *const *sets, int nsets,
+                  char err[SCENARIO_ERR_LEN]);
 
-/* Apply one "section.key=value" override after loading (used by --set).
- * Same checks and error format as the file. */
-int scenario_set(scenario_t *s, const char *assignment, char err[SCENARIO_ERR_LEN]);
+/* Every key of the scenario in canonical form (the overrides applied);
+ * reading it back gives the same run. @retval 0  @retval -1 write error */
+int scenario_write(FILE *f, const scenario_t *s);
 
-/* Re-run the cross-key checks after overrides. */
-int scenario_check(scenario_t *s, const char *origin, char err[SCENARIO_ERR_LEN]);
+/* The key table as Markdown (scenarios/README.md). */
+void scenario_doc(FILE *f);
 
-/* Resolve a scenario argument: an existing path, or a name looked up as
- * <dir>/<name>.ini. Returns 0 and writes into out, or -1. */
-int scenario_resolve(const char *arg, const char *dir, char *out, unsigned out_len);
+/* The record of a run: "scenario", "seed", "plant" (the truth: params,
+ * mlg_nm, inertia_kgm2, wheel_inertia_kgm2, theta1_bias_deg, and mlg/I
+ * relative to the calibration's) and "calibration" (path, cvn, every key)
+ * as JSON members, each line starting with indent, a comma after the last. */
+void scenario_record_json(FILE *f, const scenario_t *s, const plant_truth_t *t, const char *indent);
 
-/* What every command-line program does: resolve `arg` (a path, or a name in
- * `dir`), load it, apply the "section.key=value" overrides in order. On error
- * err holds the one-line message. path receives the file used.
- * @retval 0  @retval -1 no such file  @retval -2 a bad value */
-int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *const *sets,
-                  int nsets, char *path, unsigned path_len, char err[SCENARIO_ERR_LEN]);
-
-/* The firmware controller configuration this scenario asks for. */
-void scenario_ctrl_cfg(const scenario_t *s, ctrl_f32_cfg_t *c);
+/* The same, as the trace's comment lines ("# key: ..."). */
+void scenario_record_comment(FILE *f, const scenario_t *s, const plant_truth_t *t);
 
 #endif /* SCENARIO_H */

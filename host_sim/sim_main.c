@@ -22,6 +22,8 @@
 #include "../firmware/port/linux-socketcan/rt_stats.h"
 #include "../firmware/protocol/gen/iwip.h"
 #include "metrics.h"
+#include "outfile.h"
+#include "run_args.h"
 #include "scenario.h"
 #include "simnode.h"
 #include "trace.h"
@@ -54,7 +56,12 @@ static void usage(FILE *f)
             "  -j, --json FILE         summary as JSON ('-' = stdout)\n"
             "  -s, --seed N            override [noise] seed\n"
             "  -d, --duration S        override [run] duration_s\n"
-            "  -S, --set SEC.KEY=VAL   override any scenario key (repeatable)\n"
+            "  -S, --set SEC.KEY=VAL   override a scenario key, or calib.KEY=VAL a key of the\n"
+            "                          firmware's calibration (repeatable; for the record and\n"
+            "                          the reference amplitude: the firmware has its own)\n"
+            "  -c, --calib NAME|PATH   the firmware's calibration instead of the scenario's\n"
+            "  -C, --calib-dir DIR     where calibration names are looked up (default\n"
+            "                          $IWIP_CALIB_DIR or firmware/config)\n"
             "  -t, --timeout MS        lockstep: wait at most MS for a step's command; realtime:\n"
             "                          exit when no command arrives for MS (default 1000)\n"
             "  -T, --step-timeout MS   lockstep: advance a step whose command has not come\n"
@@ -111,15 +118,16 @@ int main(int argc, char **argv)
         {"sync-inject", no_argument, NULL, 'I'}, {"step-timeout", required_argument, NULL, 'T'},
         {"torque-limit", required_argument, NULL, 'L'},
         {"speed-limit", required_argument, NULL, 'V'},
+        {"calib", required_argument, NULL, 'c'}, {"calib-dir", required_argument, NULL, 'C'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
-    const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL, *dir = "scenarios";
-    const char *sets[64];
-    static char seed_set[300], dur_set[300];
-    int nsets = 0, realtime = 0, quiet = 0, sync_inject = 0, c;
+    const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL;
+    static run_args_t ra;
+    run_args_init(&ra);
+    int realtime = 0, quiet = 0, sync_inject = 0, c;
     long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0;
     double torque_limit = INFINITY, speed_limit = INFINITY;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:t:w:D:IT:L:V:qh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:L:V:qh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -133,20 +141,19 @@ int main(int argc, char **argv)
         case 'o': trace_path = optarg; break;
         case 'j': json_path = optarg; break;
         case 's':
-            snprintf(seed_set, sizeof seed_set, "noise.seed=%s", optarg);
-            if (nsets < 64) sets[nsets++] = seed_set;
-            break;
         case 'd':
-            snprintf(dur_set, sizeof dur_set, "run.duration_s=%s", optarg);
-            if (nsets < 64) sets[nsets++] = dur_set;
-            break;
-        case 'S':
-            if (nsets == 64) {
-                fprintf(stderr, "iwip-sim: too many --set options (max 64)\n");
+        case 'S': {
+            const int r = (c == 's')   ? run_args_seed(&ra, optarg)
+                          : (c == 'd') ? run_args_duration(&ra, optarg)
+                                       : run_args_set(&ra, optarg);
+            if (r != 0) {
+                fprintf(stderr, "iwip-sim: %s: argument too long or out of memory\n", optarg);
                 return 2;
             }
-            sets[nsets++] = optarg;
             break;
+        }
+        case 'c': ra.calib = optarg; break;
+        case 'C': ra.calib_dir = optarg; break;
         case 't':
         case 'T':
         case 'w': {
@@ -170,7 +177,7 @@ int main(int argc, char **argv)
             *(c == 'L' ? &torque_limit : &speed_limit) = v;
             break;
         }
-        case 'D': dir = optarg; break;
+        case 'D': ra.dir = optarg; break;
         case 'I': sync_inject = 1; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
@@ -181,22 +188,40 @@ int main(int argc, char **argv)
         fprintf(stderr, "iwip-sim: expected exactly one SCENARIO (try --help)\n");
         return 2;
     }
-    char path[4096], err[SCENARIO_ERR_LEN];
+    char err[SCENARIO_ERR_LEN];
     static scenario_t sc;
-    if (scenario_open(&sc, argv[optind], dir, sets, nsets, path, sizeof path, err) != 0) {
+    const int orc = scenario_open(&sc, argv[optind], ra.dir, ra.calib, ra.calib_dir, ra.sets,
+                                  ra.nsets, err);
+    run_args_free(&ra);
+    if (orc != 0) {
         fprintf(stderr, "iwip-sim: %s\n", err);
         return 2;
     }
+    const char *path = sc.path;
     static can_socketcan_t sock;
     if (can_socketcan_open(&sock, iface) != 0) {
         fprintf(stderr, "iwip-sim: %s: %s\n", iface, can_socketcan_strerror(&sock));
         return 3;
     }
     const can_port_t port = can_socketcan_port(&sock);
-    trace_t tr;
-    if (trace_open(&tr, trace_path) != 0) {
-        fprintf(stderr, "iwip-sim: %s: cannot create trace: %s\n", trace_path, strerror(errno));
-        return 3;
+    static simnode_t sim;
+    static trace_t tr;
+    simnode_init(&sim, &sc, &tr);
+    {
+        char *pre = NULL;
+        size_t plen = 0;
+        FILE *m = open_memstream(&pre, &plen);
+        if (m != NULL) {
+            scenario_record_comment(m, &sc, &sim.truth);
+            fclose(m);
+        }
+        const int topen = trace_open(&tr, trace_path, pre);
+        free(pre);
+        if (topen != 0) {
+            fprintf(stderr, "iwip-sim: %s: cannot create trace: %s\n", trace_path,
+                    strerror(errno));
+            return 3;
+        }
     }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -204,8 +229,6 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    static simnode_t sim;
-    simnode_init(&sim, &sc, &tr);
     sim.sync_inject = (uint8_t)(sync_inject && !realtime);
     sim.torque_limit = torque_limit;
     sim.speed_limit = speed_limit;
@@ -385,35 +408,32 @@ int main(int argc, char **argv)
             sim.n.bad_crc, sim.n.repeated, sim.n.wrong_seq, sim.n.stale_cmd, sim.n.watchdog_trips,
             sim.n.watchdog_steps, sim.n.torque_limited, sim.n.speed_limited, sim.n.step_timeouts,
             sock.st.rx_dropped, sock.st.rx_malformed);
+    if (sim.fw_cvn_seen && sim.fw_cvn != calib_cvn(&sc.calib.c)) {
+        fprintf(stderr, "iwip-sim: warning: the firmware announced calibration CVN 0x%08x, the "
+                "scenario names %s (CVN 0x%08x): the record's calibration is not the one that ran\n",
+                (unsigned)sim.fw_cvn, sc.calib.path, (unsigned)calib_cvn(&sc.calib.c));
+    }
     metrics_summary_t s;
     metrics_summary(&sim.m, (double)sim.k * sc.te, &s);
     if (!quiet && rc == 0) {
         metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
     }
     if (json_path != NULL && (rc == 0 || rc == 4) && sim.k > 0) {
-        /* the metrics summary, with the drive's counters appended before its '}' */
-        char *buf = NULL;
-        size_t len = 0;
-        FILE *mf = open_memstream(&buf, &len);
-        FILE *jf = strcmp(json_path, "-") == 0 ? stdout : fopen(json_path, "w");
-        if (mf != NULL && jf != NULL) {
-            metrics_json(mf, path, (unsigned long long)sc.seed, &s);
-            fclose(mf);
-            mf = NULL;
-            while (len > 0 && (buf[len - 1] == '\n' || buf[len - 1] == '}')) {
-                len--;
+        outfile_t o;
+        if (outfile_open(&o, json_path) != 0) {
+            fprintf(stderr, "iwip-sim: %s: %s\n", json_path, strerror(errno));
+            rc = (rc == 0) ? 3 : rc;
+        } else {
+            fputs("{\n", o.f);
+            simnode_record_json(&sim, o.f, "  ");
+            metrics_json_members(o.f, &s, "  ", 0);
+            fprintf(o.f, "  \"complete\": %s,\n", (rc == 0 && !g_stop) ? "true" : "false");
+            simnode_drive_json(&sim, o.f, "  ");
+            fputs("\n}\n", o.f);
+            if (outfile_close(&o, OUTFILE_COMMIT) != 0) {
+                fprintf(stderr, "iwip-sim: %s: write failed: %s\n", json_path, strerror(errno));
+                rc = (rc == 0) ? 3 : rc;
             }
-            fprintf(jf, "%.*s,\n  \"complete\": %s,\n", (int)len, buf,
-                    (rc == 0 && !g_stop) ? "true" : "false");
-            simnode_drive_json(&sim, jf, "  ");
-            fprintf(jf, "\n}\n");
-        }
-        if (mf != NULL) {
-            fclose(mf);
-        }
-        free(buf);
-        if (jf != NULL && jf != stdout) {
-            fclose(jf);
         }
     }
     can_socketcan_close(&sock);

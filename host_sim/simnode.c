@@ -28,6 +28,7 @@ void simnode_init(simnode_t *s, const scenario_t *sc, trace_t *tr)
     memset(s, 0, sizeof(*s));
     s->sc = sc;
     s->tr = tr;
+    scenario_plant_truth(sc, &s->truth);
     s->x.th1 = sc->th1_0;
     s->x.th1d = sc->th1d_0;
     s->x.th2d = sc->th2d_0;
@@ -51,7 +52,7 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     unsigned n = 0;
     const uint16_t sync = (uint16_t)(s->k & 0xFFFFu);
     const double noise = s->sc->noise_std > 0.0 ? s->sc->noise_std * rng_normal(&s->rng) : 0.0;
-    double y = s->x.th1 + noise;
+    double y = s->x.th1 + s->truth.theta1_bias + noise;
     uint8_t enc_valid = 1u;
     switch (s->sensor_fault) {
     case SF_OFFSET: y += s->sensor_value; break;
@@ -98,6 +99,19 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         f->id = IWIP_SIM_HEARTBEAT_FRAME_ID;
         f->dlc = 1u;
         f->data[0] = (s->k == 0u) ? 0u : 5u; /* boot-up, then operational */
+        /* the run's true parameters, one entry per heartbeat, in turn */
+        struct iwip_sim_plant_info_t m;
+        memset(&m, 0, sizeof m);
+        m.plant_index = (uint8_t)((s->k / 20u) % SIMNODE_PLANT_INFO_ENTRIES);
+        switch (m.plant_index) {
+        case 0u: m.plant_mlg = calib_info_raw(s->truth.p.mlg); break;
+        case 1u: m.plant_inertia = calib_info_raw(s->truth.p.inertia); break;
+        case 2u: m.plant_wheel_inertia = calib_info_raw(s->truth.p.wheel_inertia); break;
+        default: m.plant_theta1_bias = calib_info_raw(s->truth.theta1_bias); break;
+        }
+        f = &out[n++];
+        f->id = IWIP_SIM_PLANT_INFO_FRAME_ID;
+        f->dlc = (uint8_t)iwip_sim_plant_info_pack(f->data, &m, 8u);
     }
     {
         struct iwip_sync_t m = {sync};
@@ -226,9 +240,20 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         s->n.control++;
         return;
     }
+    case IWIP_FW_CALIB_INFO_FRAME_ID: {
+        struct iwip_fw_calib_info_t m;
+        if (f->dlc != 8u || iwip_fw_calib_info_unpack(&m, buf, 8u) != 0) break;
+        if (m.calib_index == 0u) {
+            s->fw_cvn = m.calib_cvn;
+            s->fw_cvn_seen = 1u;
+        }
+        s->n.other++;
+        return;
+    }
     case IWIP_SYNC_FRAME_ID: case IWIP_SIM_ENCODER_FRAME_ID: case IWIP_SIM_MOTOR_STATUS_FRAME_ID:
     case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
     case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_FW_EMCY_FRAME_ID: case IWIP_TOOL_FW_CONTROL_FRAME_ID:
+    case IWIP_SIM_PLANT_INFO_FRAME_ID:
         s->n.other++;
         return;
     default:
@@ -282,12 +307,12 @@ void simnode_advance(simnode_t *s)
             .t = t, .theta1 = s->x.th1, .theta1_dot = s->x.th1d, .theta2_dot = s->x.th2d,
             .ref = s->ref, .ref_dot = s->ref_dot, .y = s->y,
             .z = {s->z[0], s->z[1], s->z[2]}, .sigma = {s->sigma[0], s->sigma[1], s->sigma[2]},
-            .psi = s->psi, .u = s->u, .zeta = c1 / sc->plant.inertia, .zeta_hat = s->zeta_hat,
+            .psi = s->psi, .u = s->u, .zeta = c1 / s->truth.p.inertia, .zeta_hat = s->zeta_hat,
             .c1 = c1, .c2 = c2};
         trace_write(s->tr, &row);
     }
     metrics_add(&s->m, t, s->x.th1, s->ref, s->x.th2d, s->u);
-    plant_step(&sc->plant, &s->x, t, sc->te, sc->substeps, &sc->pert, s->c1_bus, c2);
+    plant_step(&s->truth.p, &s->x, t, sc->te, sc->substeps, &sc->pert, s->c1_bus, c2);
     if (fabs(s->x.th2d) > s->speed_limit) {
         bits |= SIM_BIT_SPEED_LIMIT;
         s->n.speed_limited++;
@@ -318,4 +343,17 @@ void simnode_drive_json(const simnode_t *s, FILE *f, const char *indent)
             indent, n->watchdog_trips, indent, n->watchdog_steps, indent, (int)n->watchdog_first,
             indent, n->torque_limited, indent, n->speed_limited, indent, (unsigned)s->drive_bits,
             indent, n->step_timeouts);
+}
+
+void simnode_record_json(const simnode_t *s, FILE *f, const char *indent)
+{
+    scenario_record_json(f, s->sc, &s->truth, indent);
+    if (s->fw_cvn_seen) {
+        const int same = s->fw_cvn == calib_cvn(&s->sc->calib.c);
+        fprintf(f, "%s\"firmware_cvn\": \"0x%08x\",\n%s\"firmware_calibration_matches\": %s,\n",
+                indent, (unsigned)s->fw_cvn, indent, same ? "true" : "false");
+    } else {
+        fprintf(f, "%s\"firmware_cvn\": null,\n%s\"firmware_calibration_matches\": null,\n",
+                indent, indent);
+    }
 }

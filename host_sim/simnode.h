@@ -6,7 +6,8 @@
  *
  * One step k (t = k Te):
  *   simnode_publish  -> SIM_Encoder(y_k), SIM_MotorStatus, SIM_Truth, SIM_Truth2,
- *                       SIM_Heartbeat (every 20 steps), then SYNC(k) last;
+ *                       SIM_Heartbeat and one SIM_PlantInfo entry (every 20
+ *                       steps: the run's true parameters in turn), then SYNC(k) last;
  *   simnode_rx       <- FW_MotorCmd, telemetry, TOOL_Disturbance, TOOL_SimControl;
  *   simnode_step_done   true once FW_MotorCmd(k) and FW_TlmState(k) arrived
  *                       (and, with sync_inject, a TOOL_Disturbance for step k);
@@ -54,6 +55,7 @@
 #include "trace.h"
 
 #define SIMNODE_MAX_OUT 8u
+#define SIMNODE_PLANT_INFO_ENTRIES 4u
 
 enum {
     SIM_BIT_ENABLED = 1u << 0,
@@ -79,6 +81,7 @@ typedef struct {
 
 typedef struct {
     const scenario_t *sc;
+    plant_truth_t truth;        /* the plant of this run (scenario_plant_truth) */
     plant_state_t x;
     rng_t rng;
     uint32_t k;
@@ -106,6 +109,9 @@ typedef struct {
     double ref, ref_dot, z[3], u, sigma[3], zeta_hat, psi;
     uint8_t fw_state;
     uint8_t stop_requested;
+    /* what the firmware says it runs (FW_CalibInfo entry 0) */
+    uint32_t fw_cvn;
+    uint8_t fw_cvn_seen;
     /* E2E */
     uint8_t enc_alive, mot_alive;
     e2e_rx_t cmd_e2e;
@@ -114,7 +120,8 @@ typedef struct {
     trace_t *tr;
 } simnode_t;
 
-/* Initialise from a validated scenario. tr may be NULL (no trace). */
+/* Initialise from a validated scenario, drawing the plant's truth from its
+ * seed. tr may be NULL (no trace). */
 void simnode_init(simnode_t *s, const scenario_t *sc, trace_t *tr);
 /* Frames of step k, SYNC last. Returns how many were written to out. */
 unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT]);
@@ -126,6 +133,12 @@ uint32_t simnode_cmd_bad_e2e(const simnode_t *s);
 /* The drive's counters as JSON members ("drive_...": n, ...), no braces, each
  * line starting with `indent` and ending with ",\n" except the last. */
 void simnode_drive_json(const simnode_t *s, FILE *f, const char *indent);
+/* The run's record as JSON members (scenario_record_json: scenario, seed,
+ * plant, calibration) plus "firmware_cvn" (what the firmware announced on
+ * the bus, null if nothing) and "firmware_calibration_matches" (true, false,
+ * or null), each line starting with indent, a comma after the last. */
+void simnode_record_json(const simnode_t *s, FILE *f, const char *indent);
+
 /* Number of steps of the scenario. */
 uint32_t simnode_steps(const simnode_t *s);
 

@@ -1,10 +1,12 @@
-/* trace.h - the trace CSV written by MIL and SIL: header row, SI units, one row
- * per control period. Written to "<path>.part" and renamed on success, so a run
- * that fails never leaves a file that looks complete, and loses no row. */
+/* trace.h - the trace CSV written by MIL and SIL: comment lines recording the
+ * run (scenario, the plant's truth, the firmware's calibration), the header
+ * row, then SI units, one row per control period. Written as "<path>.part"
+ * and renamed on success (outfile.h), so a run that fails never leaves a
+ * file that looks complete, and loses no row. */
 #ifndef TRACE_H
 #define TRACE_H
 
-#include <stdio.h>
+#include "outfile.h"
 
 typedef struct {
     double t;          /* [s] */
@@ -23,18 +25,18 @@ typedef struct {
 } trace_row_t;
 
 typedef struct {
-    FILE *f;
-    char path[4096];
-    char part[4200];
+    outfile_t out;
+    int on;
     unsigned long rows;
 } trace_t;
 
 /* The header line (no newline), for tools that check it. */
 extern const char *const trace_header;
 
-/* @retval 0 ok; -1 with errno set if the file cannot be created. path NULL or
- * "" disables tracing (all calls become no-ops). */
-int trace_open(trace_t *tr, const char *path);
+/* path NULL or "" disables tracing (all calls become no-ops). `preamble` is
+ * written first (comment lines, each "# ...\n"; NULL for none).
+ * @retval 0 ok; -1 with errno set if the file cannot be created. */
+int trace_open(trace_t *tr, const char *path, const char *preamble);
 void trace_write(trace_t *tr, const trace_row_t *r);
 /* Flush, close, and on ok != 0 rename into place. On ok == 0 (a failed or
  * interrupted run) the rows written so far stay in "<path>.part", which never

@@ -21,6 +21,7 @@ static int known_id(uint32_t id)
     case IWIP_FW_TLM_SIGMA_FRAME_ID: case IWIP_FW_TLM_SIGMA2_FRAME_ID:
     case IWIP_FW_TLM_STATE_FRAME_ID: case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID:
     case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
+    case IWIP_FW_CALIB_INFO_FRAME_ID: case IWIP_SIM_PLANT_INFO_FRAME_ID:
         return 1;
     default:
         return 0;
@@ -33,22 +34,9 @@ unsigned app_rx_ids(const uint32_t **ids)
     return (unsigned)(sizeof k_rx_ids / sizeof k_rx_ids[0]);
 }
 
-void app_cfg_default(app_cfg_t *cfg)
+int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
 {
-    memset(cfg, 0, sizeof(*cfg)); /* no law: the caller binds one */
-    cfg->enc_timeout = 3u;        /* README "Degraded behaviour": N = 3 (15 ms) */
-    cfg->heartbeat_steps = 20u;
-    cfg->enc_jump_max = 5000000u;    /* 0.05 rad per period */
-    cfg->enc_theta_max = 157079633u; /* pi/2 rad */
-    cfg->torque_max_raw = 0u;        /* no app clamp (ideal motor of the paper scenarios) */
-    cfg->cmd_absurd_raw = 100000000u; /* 1 N m: 17x the paper scenarios' largest command */
-    cfg->wheel_speed_max = 0u;       /* off: the simulated motor is ideal (no speed limit) */
-    cfg->mot_timeout = 10u;          /* 50 ms */
-}
-
-int app_init(app_t *a, const app_cfg_t *cfg, can_port_t port)
-{
-    const law_ops_t *ops = cfg->law.ops;
+    const law_ops_t *ops = law.ops;
     if (cfg->enc_timeout == 0u || cfg->heartbeat_steps == 0u || ops == NULL ||
         ops->reset == NULL || ops->step == NULL || ops->telemetry == NULL ||
         (cfg->wheel_speed_max > 0u && cfg->mot_timeout == 0u) ||
@@ -57,6 +45,7 @@ int app_init(app_t *a, const app_cfg_t *cfg, can_port_t port)
     }
     memset(a, 0, sizeof(*a));
     a->cfg = *cfg;
+    a->law = law;
     a->port = port;
     a->state = APP_INIT;
     a->safe_state_step = -1;
@@ -227,6 +216,19 @@ static void send(app_t *a, const can_frame_t *f)
     }
 }
 
+/* One FW_CalibInfo entry, the next in turn. */
+static void send_calib_info(app_t *a)
+{
+    static const uint8_t k_last = (uint8_t)(MSG_CALIB_INFO_ENTRIES - 1u);
+    const app_calib_info_t *in = &a->cfg.info;
+    const int64_t v[MSG_CALIB_INFO_ENTRIES] = {0, in->mlg, in->inertia, in->wheel_inertia,
+                                               in->amplitude};
+    can_frame_t f;
+    msg_calib_info_pack(&f, a->info_index, in->cvn, v[a->info_index]);
+    send(a, &f);
+    a->info_index = (a->info_index >= k_last) ? 0u : (uint8_t)(a->info_index + 1u);
+}
+
 /* EMCY code and error register (CiA 301 object 0x1001 bits: 0 generic,
  * 4 communication, 5 device profile) of the highest-priority flag in why. */
 static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *cause)
@@ -274,7 +276,7 @@ void app_step(app_t *a)
     uint8_t mode = 0u;
     uint8_t running = 0u;
     uint8_t entered = 0u; /* FAULT entered in this step */
-    const law_t *law = &a->cfg.law;
+    const law_t *law = &a->law;
     const app_cfg_t *cfg = &a->cfg;
     msg_tlm_t tlm;
     if (!a->have_sync) {
@@ -399,5 +401,6 @@ void app_step(app_t *a)
         msg_heartbeat_pack(&f[0], IWIP_FW_HEARTBEAT_FRAME_ID,
                            a->state == APP_FAULT ? NMT_STOPPED : NMT_OPERATIONAL);
         send(a, &f[0]);
+        send_calib_info(a);
     }
 }

@@ -34,7 +34,8 @@
  *        until t0 again). A reset in any other case is refused (reset_rejected).
  * In INIT and FAULT the command is torque off (CmdMode 0, C2 = 0). Entering
  * FAULT sends one FW_Emcy (code per cause, below) and at once a heartbeat
- * NMT stopped (then every heartbeat_steps). */
+ * NMT stopped (then every heartbeat_steps). Each periodic heartbeat is
+ * followed by one FW_CalibInfo entry (cfg.info, entries in turn). */
 #ifndef APP_H
 #define APP_H
 
@@ -73,8 +74,22 @@ enum {
     APP_FAULT_LAW = 1u << 4          /* law command non-finite or absurd */
 };
 
+/* What the firmware says of its calibration on the bus (FW_CalibInfo, one
+ * entry per heartbeat period, in turn): its CVN and its model, in the DBC's
+ * raw units of 1e-12 (N m, kg m^2, kg m^2, rad). A log then says which
+ * calibration made it (docs/calibration.md). */
 typedef struct {
-    law_t law;                /* the control law, initialised by the caller (law_f32_init, ...) */
+    uint32_t cvn;
+    int64_t mlg;
+    int64_t inertia;
+    int64_t wheel_inertia;
+    int64_t amplitude;
+} app_calib_info_t;
+
+/* The app's numbers: plain data, so a target can have it generated as a const
+ * (gen_calib from a calibration file, firmware/config); the values and their
+ * reasons are the calibration's [app] keys (docs/calibration.md). */
+typedef struct {
     uint16_t enc_timeout;     /* N: consecutive periods without a usable encoder sample
                                * that the law bridges by prediction; N + 1 is a fault (3) */
     uint16_t heartbeat_steps; /* heartbeat period in steps (20 = 100 ms) */
@@ -90,6 +105,7 @@ typedef struct {
     uint32_t wheel_speed_max; /* |WheelSpeed| limit [0.002 rad/s], trips at >=; 0 = off (0) */
     uint16_t mot_timeout;     /* M: periods without a valid SIM_MotorStatus before
                                * MOTOR_STALE, only with wheel_speed_max > 0 (10) */
+    app_calib_info_t info;    /* announced on the bus, not used by the loop */
 } app_cfg_t;
 
 typedef struct {
@@ -112,6 +128,7 @@ typedef struct {
 
 typedef struct {
     app_cfg_t cfg;
+    law_t law;
     can_port_t port;
     enum app_state state;
     uint16_t faults;
@@ -134,17 +151,18 @@ typedef struct {
     uint8_t cmd_alive;
     uint8_t reset_request;
     uint32_t hb_count;
+    uint8_t info_index;        /* the FW_CalibInfo entry sent with the next heartbeat */
     int64_t safe_state_step;   /* 0-based step index of the last FAULT entry; -1 never */
     uint16_t fault_cause;      /* the flag that caused it (0 never); kept across a reset */
     app_counters_t n;
 } app_t;
 
-void app_cfg_default(app_cfg_t *cfg);
-
-/* @retval IWIP_OK  @retval IWIP_EINVAL no control law bound, enc_timeout 0,
+/* Start the app with its configuration, a bound control law (law_f32_init,
+ * law_q31_init, ...) and its CAN port; sends the boot-up heartbeat.
+ * @retval IWIP_OK  @retval IWIP_EINVAL the law has no ops, enc_timeout 0,
  * heartbeat_steps 0, mot_timeout 0 with wheel_speed_max > 0, or
  * torque_max_raw > INT32_MAX. */
-int app_init(app_t *a, const app_cfg_t *cfg, can_port_t port);
+int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port);
 enum app_rx_kind app_rx(app_t *a, const can_frame_t *f);
 void app_step(app_t *a);
 /* Drain the port through app_rx; returns the number of SYNCs seen. */

@@ -33,6 +33,19 @@ typedef struct {
     refgen_f32_cfg_t ref;
 } ctrl_f32_cfg_t;
 
+/* Every member of ctrl_f32_cfg_t, in a fixed order, with its kind:
+ * F float, U16 / U8 unsigned, B bool, E enum red_mode. The one list from which
+ * the configuration is serialised (the PIL vector, pil_vec.h) and printed as
+ * C (gen_calib); both check that it names every member. */
+#define CTRL_F32_CFG_FIELDS(X)                                                                     \
+    X(dt, F) X(inertia, F) X(model_a, F) X(c2_max, F)                                             \
+    X(diff.dt, F) X(diff.L, F) X(diff.lambda0, F) X(diff.lambda1, F) X(diff.lambda2, F)            \
+    X(diff.eps, F) X(diff.substeps, U16) X(diff.taylor, B) X(diff.mode, E) X(diff.model_a, F)      \
+    X(diff.filter, U8) X(diff.k[0], F) X(diff.k[1], F) X(diff.k[2], F) X(diff.k[3], F)             \
+    X(qc.dt, F) X(qc.alpha, F) X(qc.t0, F) X(qc.u_max, F)                                          \
+    X(ref.offset, F) X(ref.amplitude, F) X(ref.freq, F) X(ref.phase, F) X(ref.step_time, F)        \
+    X(ref.step, F)
+
 typedef struct {
     float t;                /* time of the sample this step consumed [s] */
     float y;                /* measurement used (after the non-finite check) */

@@ -15,7 +15,7 @@
  *    the hot-path functions (everything the control step calls) use none:
  *    they use q_mulhi* (16-bit partial products) and 32-bit saturation.
  *    q_mul, q_shl_sat, q_recip, q_div, q_rsqrt use int64 (init time, tests).
- *  - Error bounds quoted as "tested" are asserted in tests/c/test_qmath.c
+ *  - Error bounds quoted as "tested" are asserted by the qmath Check suite
  *    against a double-precision reference over the whole input range
  *    (exhaustive where small, otherwise dense stride + powers of two and
  *    their neighbours + fixed-seed LCG samples).

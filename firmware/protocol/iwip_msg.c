@@ -47,6 +47,21 @@ void msg_heartbeat_pack(can_frame_t *f, uint32_t id, uint8_t nmt_state)
     f->data[0] = nmt_state;
 }
 
+void msg_calib_info_pack(can_frame_t *f, uint8_t index, uint32_t cvn, int64_t value)
+{
+    struct iwip_fw_calib_info_t m;
+    (void)memset(&m, 0, sizeof m);
+    m.calib_index = index;
+    switch (index) {
+    case 0u: m.calib_cvn = cvn; break;
+    case 1u: m.calib_mlg = value; break;
+    case 2u: m.calib_inertia = value; break;
+    case 3u: m.calib_wheel_inertia = value; break;
+    default: m.calib_ref_amplitude = value; break;
+    }
+    frame(f, IWIP_FW_CALIB_INFO_FRAME_ID, iwip_fw_calib_info_pack(f->data, &m, sizeof f->data));
+}
+
 void msg_emcy_pack(can_frame_t *f, uint16_t code, uint8_t reg, uint16_t flags, uint16_t sync)
 {
     struct iwip_fw_emcy_t m = {code, reg, flags, sync};

@@ -39,6 +39,10 @@ void msg_tlm_pack(can_frame_t f[IWIP_TLM_FRAMES], const msg_tlm_t *t, uint8_t fw
                   uint16_t sync, uint16_t faults);
 void msg_heartbeat_pack(can_frame_t *f, uint32_t id, uint8_t nmt_state);
 void msg_emcy_pack(can_frame_t *f, uint16_t code, uint8_t reg, uint16_t flags, uint16_t sync);
+/* FW_CalibInfo entry `index` (0 CVN; 1..4 the raw 1e-12 values of the DBC's
+ * CalibMlg, CalibInertia, CalibWheelInertia, CalibRefAmplitude). */
+#define MSG_CALIB_INFO_ENTRIES 5u
+void msg_calib_info_pack(can_frame_t *f, uint8_t index, uint32_t cvn, int64_t value);
 
 /* --- received by the firmware (raw unpack; the caller checks E2E) ---------- */
 /* @retval 0  @retval IWIP_EBADMSG wrong DLC for this id */

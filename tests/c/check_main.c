@@ -16,6 +16,7 @@ int main(void)
     srunner_add_suite(sr, qmath_suite());
     srunner_add_suite(sr, ctrl_q31_suite());
     srunner_add_suite(sr, law_suite());
+    srunner_add_suite(sr, calib_suite());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
     srunner_free(sr);

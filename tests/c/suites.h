@@ -13,4 +13,5 @@ Suite *e2e_suite(void);
 Suite *qmath_suite(void);
 Suite *ctrl_q31_suite(void);
 Suite *law_suite(void);
+Suite *calib_suite(void);
 #endif

@@ -11,6 +11,7 @@
 #include "../../firmware/protocol/e2e.h"
 #include "../../firmware/protocol/gen/iwip.h"
 #include "../../firmware/protocol/iwip_msg.h"
+#include "fixture.h"
 #include "suites.h"
 
 enum { LAW_F32 = 0, LAW_Q31 = 1, LAW_FAKE = 2 };
@@ -66,7 +67,7 @@ static void rig_ctrl_cfg(ctrl_f32_cfg_t *c)
     c->ref.freq = 1.0f / 3.0f;
 }
 
-/* kind: LAW_*; tweak may change the app config (after app_cfg_default) and
+/* kind: LAW_*; tweak may change the app config (the paper calibration's) and
  * inertia_scale the controller's model inertia (1 = the rig's). */
 static void rig_init_ex(int kind, void (*tweak)(app_cfg_t *), float inertia_scale)
 {
@@ -77,24 +78,25 @@ static void rig_init_ex(int kind, void (*tweak)(app_cfg_t *), float inertia_scal
     can_loopback_init(&g.bus);
     g.sim = can_loopback_port(&g.bus.a);
     app_cfg_t cfg;
-    app_cfg_default(&cfg);
+    fixture_app_cfg(&cfg);
     ctrl_f32_cfg_t c;
     rig_ctrl_cfg(&c);
     c.inertia *= inertia_scale;
+    law_t law;
     if (kind == LAW_F32) {
-        ck_assert_int_eq(law_f32_init(&cfg.law, &g.ctrl, &c), IWIP_OK);
+        ck_assert_int_eq(law_f32_init(&law, &g.ctrl, &c), IWIP_OK);
     } else if (kind == LAW_Q31) {
         ctrl_q31_cfg_t q;
         ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &c), IWIP_OK);
-        ck_assert_int_eq(law_q31_init(&cfg.law, &g.q31, &q), IWIP_OK);
+        ck_assert_int_eq(law_q31_init(&law, &g.q31, &q), IWIP_OK);
     } else {
-        cfg.law.ops = &k_fake_ops;
-        cfg.law.self = NULL;
+        law.ops = &k_fake_ops;
+        law.self = NULL;
     }
     if (tweak != NULL) {
         tweak(&cfg);
     }
-    ck_assert_int_eq(app_init(&g.app, &cfg, can_loopback_port(&g.bus.b)), IWIP_OK);
+    ck_assert_int_eq(app_init(&g.app, &cfg, law, can_loopback_port(&g.bus.b)), IWIP_OK);
     can_frame_t f; /* drop the boot-up heartbeat */
     while (can_port_recv(&g.sim, &f) == IWIP_OK) {
     }
@@ -161,6 +163,9 @@ typedef struct {
     struct iwip_fw_emcy_t emcy;
     int hb; /* NMT state of a heartbeat sent this period, -1 none */
     int emcy_after_cmd; /* the EMCY came after the period's command frame */
+    int n_info;         /* FW_CalibInfo frames this period */
+    int info_after_hb;  /* ... sent after that period's heartbeat */
+    struct iwip_fw_calib_info_t info;
 } obs_t;
 
 /* One lockstep period after the caller has sent its frames for it (encoder,
@@ -194,6 +199,10 @@ static obs_t step_now(void)
         } else if (f.id == IWIP_FW_HEARTBEAT_FRAME_ID) {
             ck_assert_int_eq(o.hb, -1); /* at most one heartbeat per step */
             o.hb = f.data[0];
+        } else if (f.id == IWIP_FW_CALIB_INFO_FRAME_ID) {
+            ck_assert_int_eq(iwip_fw_calib_info_unpack(&o.info, f.data, f.dlc), 0);
+            o.n_info++;
+            o.info_after_hb = (o.hb >= 0);
         }
     }
     ck_assert_int_eq(ncmd, 1); /* exactly one command per step */
@@ -386,6 +395,51 @@ START_TEST(test_heartbeat_stopped_then_periodic)
         ck_assert_int_eq(o.n_emcy, 0);
     }
     ck_assert_int_eq(n_hb, 2);
+}
+END_TEST
+
+/* every periodic heartbeat is followed by one FW_CalibInfo entry, in turn:
+ * the calibration's CVN and model as the calibration gives them */
+START_TEST(test_calib_info_after_each_heartbeat)
+{
+    rig_init();
+    app_cfg_t want;
+    fixture_app_cfg(&want);
+    ck_assert_uint_eq(want.info.cvn, calib_cvn(fixture_paper()));
+    ck_assert_int_eq(want.info.mlg, 354900000000LL);          /* 0.3549 N m in 1e-12 */
+    ck_assert_int_eq(want.info.inertia, 4572000000LL);        /* 4.572e-3 kg m^2 */
+    ck_assert_int_eq(want.info.wheel_inertia, 24950000LL);    /* 2.495e-5 kg m^2 */
+    ck_assert_int_eq(want.info.amplitude, 87266462600LL);     /* 5 deg = 0.08726646260 rad */
+    int seen[MSG_CALIB_INFO_ENTRIES] = {0};
+    int n_hb = 0;
+    for (int i = 0; i < 200; i++) {
+        const can_frame_t e = encoder_frame(0.03f);
+        send(&e);
+        const obs_t o = step_now();
+        ck_assert_int_eq(o.n_info, o.hb >= 0 ? 1 : 0);
+        if (o.n_info == 0) {
+            continue;
+        }
+        ck_assert(o.info_after_hb);
+        const unsigned idx = o.info.calib_index;
+        ck_assert_uint_eq(idx, (unsigned)(n_hb % (int)MSG_CALIB_INFO_ENTRIES));
+        const int64_t v[MSG_CALIB_INFO_ENTRIES] = {0, o.info.calib_mlg, o.info.calib_inertia,
+                                                   o.info.calib_wheel_inertia,
+                                                   o.info.calib_ref_amplitude};
+        const int64_t w[MSG_CALIB_INFO_ENTRIES] = {0, want.info.mlg, want.info.inertia,
+                                                   want.info.wheel_inertia, want.info.amplitude};
+        if (idx == 0u) {
+            ck_assert_uint_eq(o.info.calib_cvn, want.info.cvn);
+        } else {
+            ck_assert_int_eq(v[idx], w[idx]);
+        }
+        seen[idx]++;
+        n_hb++;
+    }
+    ck_assert_int_eq(n_hb, 10);
+    for (unsigned k = 0; k < MSG_CALIB_INFO_ENTRIES; k++) {
+        ck_assert_int_eq(seen[k], 2);
+    }
 }
 END_TEST
 
@@ -875,35 +929,37 @@ START_TEST(test_init_rejects)
     static ctrl_f32_t k;
     ctrl_f32_cfg_t c;
     rig_ctrl_cfg(&c);
-    app_cfg_default(&cfg);
-    ck_assert_int_eq(law_f32_init(&cfg.law, &k, &c), IWIP_OK);
+    fixture_app_cfg(&cfg);
+    law_t law;
+    ck_assert_int_eq(law_f32_init(&law, &k, &c), IWIP_OK);
     const app_cfg_t good = cfg;
-    ck_assert_int_eq(app_init(&a, &good, can_loopback_port(&lb.b)), IWIP_OK);
+    ck_assert_int_eq(app_init(&a, &good, law, can_loopback_port(&lb.b)), IWIP_OK);
     cfg.enc_timeout = 0;
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_EINVAL);
+    ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_EINVAL);
     cfg = good;
     cfg.wheel_speed_max = 1u;
     cfg.mot_timeout = 0u;
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_EINVAL);
+    ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_EINVAL);
     cfg.wheel_speed_max = 0u; /* mot_timeout unused without a speed limit */
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_OK);
+    ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_OK);
     cfg = good;
     cfg.torque_max_raw = (uint32_t)INT32_MAX + 1u;
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_EINVAL);
-    app_cfg_default(&cfg); /* no law bound */
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_EINVAL);
+    ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_EINVAL);
+    const law_t unbound = {NULL, NULL};
+    ck_assert_int_eq(app_init(&a, &good, unbound, can_loopback_port(&lb.b)), IWIP_EINVAL);
     c.inertia = -1.0f;
-    ck_assert_int_eq(law_f32_init(&cfg.law, &k, &c), IWIP_EINVAL);
-    ck_assert_int_eq(app_init(&a, &cfg, can_loopback_port(&lb.b)), IWIP_EINVAL);
-    /* the defaults the README table states */
-    app_cfg_default(&cfg);
-    ck_assert_uint_eq(cfg.enc_timeout, 3u);
-    ck_assert_uint_eq(cfg.enc_jump_max, 5000000u);
-    ck_assert_uint_eq(cfg.enc_theta_max, 157079633u);
-    ck_assert_uint_eq(cfg.torque_max_raw, 0u);
-    ck_assert_uint_eq(cfg.cmd_absurd_raw, 100000000u);
-    ck_assert_uint_eq(cfg.wheel_speed_max, 0u);
-    ck_assert_uint_eq(cfg.mot_timeout, 10u);
+    law_t rejected = {NULL, NULL};
+    ck_assert_int_eq(law_f32_init(&rejected, &k, &c), IWIP_EINVAL);
+    ck_assert_int_eq(app_init(&a, &good, rejected, can_loopback_port(&lb.b)), IWIP_EINVAL);
+    /* the paper calibration's [app] keys in the app's raw units (docs/faults.md) */
+    ck_assert_uint_eq(good.enc_timeout, 3u);
+    ck_assert_uint_eq(good.heartbeat_steps, 20u);
+    ck_assert_uint_eq(good.enc_jump_max, 5000000u);
+    ck_assert_uint_eq(good.enc_theta_max, 157079633u);
+    ck_assert_uint_eq(good.torque_max_raw, 0u);
+    ck_assert_uint_eq(good.cmd_absurd_raw, 100000000u);
+    ck_assert_uint_eq(good.wheel_speed_max, 0u);
+    ck_assert_uint_eq(good.mot_timeout, 10u);
 }
 END_TEST
 
@@ -940,6 +996,7 @@ Suite *app_suite(void)
     tcase_add_loop_test(tc, test_gap_n_minus_1_n_n_plus_1, 0, 6);
     tcase_add_test(tc, test_heartbeat_stopped_then_periodic);
     tcase_add_test(tc, test_invalid_samples_fault_as_sensor);
+    tcase_add_test(tc, test_calib_info_after_each_heartbeat);
     tcase_add_test(tc, test_recovery_only_by_reset_with_fresh_sample);
     tcase_add_test(tc, test_each_rx_event_counted_once);
     tcase_add_test(tc, test_bad_frames_counted_and_ignored);

@@ -205,7 +205,9 @@ END_TEST
 static double closed_loop(const scenario_t *sc, int fixed, double *max_th1)
 {
     ctrl_f32_cfg_t fc;
-    scenario_ctrl_cfg(sc, &fc);
+    calib_ctrl_f32_cfg(&sc->calib.c, &fc);
+    const calib_t *cal = &sc->calib.c;
+    const double deg = M_PI / 180.0;
     static ctrl_f32_t cf;
     static ctrl_q31_t cq;
     ctrl_q31_cfg_t qc;
@@ -240,9 +242,11 @@ static double closed_loop(const scenario_t *sc, int fixed, double *max_th1)
             c2 = ctrl_f32_step(&cf, (float)y);
         }
         c2 = (double)llround(c2 * 1e8) * 1e-8; /* the bus command, 1e-8 N m */
-        const double ref = sc->ref_offset +
-                           sc->ref_amplitude * sin(2.0 * M_PI * t / sc->ref_period + sc->ref_phase) +
-                           ((sc->ref_step != 0.0 && t >= sc->ref_step_time) ? sc->ref_step : 0.0);
+        const double ref = cal->offset_deg * deg +
+                           cal->amplitude_deg * deg * sin(2.0 * M_PI * t / cal->period_s +
+                                                          cal->phase_deg * deg) +
+                           ((cal->step_deg != 0.0 && t >= cal->step_time_s) ? cal->step_deg * deg
+                                                                            : 0.0);
         if (t >= 3.0 - 1e-9) {
             sum += (x.th1 - ref) * (x.th1 - ref);
             cnt++;
@@ -259,9 +263,10 @@ START_TEST(test_closed_loop_vs_f32)
 {
     static const char *const names[] = {"paper_nominal", "paper_noise", "paper_constant", "paper_sine"};
     for (int i = 0; i < 4; i++) {
-        scenario_t sc;
-        char path[512], err[SCENARIO_ERR_LEN];
-        const int rc = scenario_open(&sc, names[i], "scenarios", NULL, 0, path, sizeof path, err);
+        static scenario_t sc;
+        char err[SCENARIO_ERR_LEN];
+        const int rc = scenario_open(&sc, names[i], "scenarios", NULL, "firmware/config", NULL, 0,
+                                     err);
         ck_assert_msg(rc == 0, "%s", err);
         double mf, mq;
         const double rf = closed_loop(&sc, 0, &mf);

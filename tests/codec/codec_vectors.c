@@ -27,7 +27,7 @@
 #include "e2e.h"
 #include "iwip.h"
 
-#define MAX_SIGNALS 5
+#define MAX_SIGNALS 6
 #define MAX_DLC 8
 #define LINE_MAX_LEN 4096
 
@@ -436,6 +436,43 @@ static int fw_tlm_state_unpack(int64_t *v, const uint8_t *src)
     return rc;
 }
 
+/* FW_CalibInfo (0x306, 8 bytes) */
+static const struct signal_desc fw_calib_info_signals[] = {
+    {"CalibIndex", INT64_C(0), INT64_C(255)},
+    {"CalibCvn", INT64_C(0), INT64_C(4294967295)},
+    {"CalibMlg", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"CalibInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"CalibWheelInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"CalibRefAmplitude", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+};
+
+static int fw_calib_info_pack(uint8_t *dst, const int64_t *v)
+{
+    struct iwip_fw_calib_info_t msg;
+    memset(&msg, 0, sizeof(msg));
+    msg.calib_index = (uint8_t)v[0];
+    msg.calib_cvn = (uint32_t)v[1];
+    msg.calib_mlg = (int64_t)v[2];
+    msg.calib_inertia = (int64_t)v[3];
+    msg.calib_wheel_inertia = (int64_t)v[4];
+    msg.calib_ref_amplitude = (int64_t)v[5];
+    return iwip_fw_calib_info_pack(dst, &msg, IWIP_FW_CALIB_INFO_LENGTH);
+}
+
+static int fw_calib_info_unpack(int64_t *v, const uint8_t *src)
+{
+    struct iwip_fw_calib_info_t msg;
+    memset(&msg, 0, sizeof(msg));
+    const int rc = iwip_fw_calib_info_unpack(&msg, src, IWIP_FW_CALIB_INFO_LENGTH);
+    v[0] = (int64_t)msg.calib_index;
+    v[1] = (int64_t)msg.calib_cvn;
+    v[2] = (int64_t)msg.calib_mlg;
+    v[3] = (int64_t)msg.calib_inertia;
+    v[4] = (int64_t)msg.calib_wheel_inertia;
+    v[5] = (int64_t)msg.calib_ref_amplitude;
+    return rc;
+}
+
 /* SIM_Truth (0x380, 8 bytes) */
 static const struct signal_desc sim_truth_signals[] = {
     {"TruthTheta1", INT64_C(-2147483648), INT64_C(2147483647)},
@@ -483,6 +520,40 @@ static int sim_truth2_unpack(int64_t *v, const uint8_t *src)
     const int rc = iwip_sim_truth2_unpack(&msg, src, IWIP_SIM_TRUTH2_LENGTH);
     v[0] = (int64_t)msg.truth_wheel_speed;
     v[1] = (int64_t)msg.truth_c1;
+    return rc;
+}
+
+/* SIM_PlantInfo (0x382, 8 bytes) */
+static const struct signal_desc sim_plant_info_signals[] = {
+    {"PlantIndex", INT64_C(0), INT64_C(255)},
+    {"PlantMlg", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantWheelInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantTheta1Bias", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+};
+
+static int sim_plant_info_pack(uint8_t *dst, const int64_t *v)
+{
+    struct iwip_sim_plant_info_t msg;
+    memset(&msg, 0, sizeof(msg));
+    msg.plant_index = (uint8_t)v[0];
+    msg.plant_mlg = (int64_t)v[1];
+    msg.plant_inertia = (int64_t)v[2];
+    msg.plant_wheel_inertia = (int64_t)v[3];
+    msg.plant_theta1_bias = (int64_t)v[4];
+    return iwip_sim_plant_info_pack(dst, &msg, IWIP_SIM_PLANT_INFO_LENGTH);
+}
+
+static int sim_plant_info_unpack(int64_t *v, const uint8_t *src)
+{
+    struct iwip_sim_plant_info_t msg;
+    memset(&msg, 0, sizeof(msg));
+    const int rc = iwip_sim_plant_info_unpack(&msg, src, IWIP_SIM_PLANT_INFO_LENGTH);
+    v[0] = (int64_t)msg.plant_index;
+    v[1] = (int64_t)msg.plant_mlg;
+    v[2] = (int64_t)msg.plant_inertia;
+    v[3] = (int64_t)msg.plant_wheel_inertia;
+    v[4] = (int64_t)msg.plant_theta1_bias;
     return rc;
 }
 
@@ -545,8 +616,10 @@ static const struct message_desc messages[] = {
     {"FW_TlmSigma", IWIP_FW_TLM_SIGMA_FRAME_ID, IWIP_FW_TLM_SIGMA_LENGTH, 2u, fw_tlm_sigma_signals, fw_tlm_sigma_pack, fw_tlm_sigma_unpack},
     {"FW_TlmSigma2", IWIP_FW_TLM_SIGMA2_FRAME_ID, IWIP_FW_TLM_SIGMA2_LENGTH, 2u, fw_tlm_sigma2_signals, fw_tlm_sigma2_pack, fw_tlm_sigma2_unpack},
     {"FW_TlmState", IWIP_FW_TLM_STATE_FRAME_ID, IWIP_FW_TLM_STATE_LENGTH, 4u, fw_tlm_state_signals, fw_tlm_state_pack, fw_tlm_state_unpack},
+    {"FW_CalibInfo", IWIP_FW_CALIB_INFO_FRAME_ID, IWIP_FW_CALIB_INFO_LENGTH, 6u, fw_calib_info_signals, fw_calib_info_pack, fw_calib_info_unpack},
     {"SIM_Truth", IWIP_SIM_TRUTH_FRAME_ID, IWIP_SIM_TRUTH_LENGTH, 2u, sim_truth_signals, sim_truth_pack, sim_truth_unpack},
     {"SIM_Truth2", IWIP_SIM_TRUTH2_FRAME_ID, IWIP_SIM_TRUTH2_LENGTH, 2u, sim_truth2_signals, sim_truth2_pack, sim_truth2_unpack},
+    {"SIM_PlantInfo", IWIP_SIM_PLANT_INFO_FRAME_ID, IWIP_SIM_PLANT_INFO_LENGTH, 5u, sim_plant_info_signals, sim_plant_info_pack, sim_plant_info_unpack},
     {"FW_Heartbeat", IWIP_FW_HEARTBEAT_FRAME_ID, IWIP_FW_HEARTBEAT_LENGTH, 1u, fw_heartbeat_signals, fw_heartbeat_pack, fw_heartbeat_unpack},
     {"SIM_Heartbeat", IWIP_SIM_HEARTBEAT_FRAME_ID, IWIP_SIM_HEARTBEAT_LENGTH, 1u, sim_heartbeat_signals, sim_heartbeat_pack, sim_heartbeat_unpack},
 };

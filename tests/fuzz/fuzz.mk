@@ -27,19 +27,23 @@ FUZZ_DIR           := $(BUILD)/fuzz
 FUZZ_TARGETS       := frames scenario
 
 FUZZ_CFLAGS  := -std=c99 -D_DEFAULT_SOURCE -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
-                -Wmissing-prototypes -g -O1 -Ifirmware/core
+                -Wmissing-prototypes -g -O1 -Ifirmware/core -Ifirmware/config
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_REPLAY_SAN ?= $(FUZZ_SAN)
 FUZZ_CORE    := $(wildcard firmware/core/*.c)
-FUZZ_PROTO   := firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c
+FUZZ_PROTO   := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
+                firmware/protocol/iwip_msg.c
+# the calibration on the host (firmware/config/config.mk)
+FUZZ_CONFIG  := $(CONFIG_SRC) firmware/app/law_f32.c firmware/app/law_q31.c
 FUZZ_HDRS    := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
                 host_sim/*.h tests/fuzz/*.h)
 FUZZ_COMMON  := tests/fuzz/fuzz_known.c
 
 FUZZ_frames_SRC   := tests/fuzz/fuzz_frames.c $(FUZZ_CORE) $(FUZZ_PROTO) firmware/app/app.c \
-                     firmware/app/law_f32.c firmware/port/loopback/can_loopback.c
-FUZZ_frames_LIBS  := -lm
-FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c $(FUZZ_CORE)
+                     $(FUZZ_CONFIG) firmware/port/loopback/can_loopback.c
+FUZZ_frames_LIBS  := -linih -lm
+FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c host_sim/rng.c \
+                     $(FUZZ_CORE) $(FUZZ_CONFIG) firmware/protocol/crc32.c
 FUZZ_scenario_LIBS := -linih -lm
 
 FUZZ_BINS   := $(addprefix $(FUZZ_DIR)/bin/fuzz_,$(FUZZ_TARGETS))
@@ -62,11 +66,18 @@ $(foreach t,$(FUZZ_TARGETS),$(eval $(call FUZZ_TARGET_RULES,$(t))))
 
 fuzz-build: $(FUZZ_BINS)
 
-fuzz: $(FUZZ_BINS)
+# the scenario target's dictionary, from the key tables (never stale)
+$(FUZZ_DIR)/scenario.dict: tests/fuzz/gen_dict.py $(BUILD)/mil $(GEN_CALIB)
+	@mkdir -p $(dir $@)
+	$(BUILD)/mil --keys > $@.scn.md
+	$(GEN_CALIB) --doc > $@.cal.md
+	$(PYTHON) tests/fuzz/gen_dict.py $@.scn.md $@.cal.md > $@.tmp && mv $@.tmp $@
+
+fuzz: $(FUZZ_BINS) $(FUZZ_DIR)/scenario.dict
 	FUZZ_KNOWN_OPEN="$(FUZZ_KNOWN_OPEN)" FUZZ_UPDATE_CORPUS=$(FUZZ_UPDATE_CORPUS) \
 	  tests/fuzz/run.sh $(FUZZ_SECONDS) $(FUZZ_DIR) $(FUZZ_TARGETS)
 
-fuzz-smoke: $(FUZZ_BINS)
+fuzz-smoke: $(FUZZ_BINS) $(FUZZ_DIR)/scenario.dict
 	FUZZ_KNOWN_OPEN="$(FUZZ_KNOWN_OPEN)" FUZZ_UPDATE_CORPUS=0 \
 	  tests/fuzz/run.sh $(FUZZ_SMOKE_SECONDS) $(FUZZ_DIR) $(FUZZ_TARGETS)
 

@@ -16,7 +16,7 @@
  *     kind 6          raw frame through the loopback port, then app_poll()
  *     kind 7          sel bit 0: SYNC with a 2-byte counter, else
  *                     TOOL_FwControl with a 1-byte command (1 = reset)
- *   frame id          sel < 18: the DBC id number sel; else the next two
+ *   frame id          sel < 20: the DBC id number sel; else the next two
  *                     bytes, not masked to 11 bits (app_rx must not care)
  *   frame dlc         one byte & 0x0F (0..15: app_rx must reject > 8 too)
  *
@@ -47,16 +47,18 @@
 #include "../../firmware/protocol/e2e.h"
 #include "../../firmware/protocol/gen/iwip.h"
 #include "../../firmware/protocol/iwip_msg.h"
+#include "../../firmware/config/calib.h"
 #include "fuzz.h"
 
-#define N_DBC_IDS 18u
+#define N_DBC_IDS 20u
 static const uint32_t k_ids[N_DBC_IDS] = {
     IWIP_SYNC_FRAME_ID,          IWIP_FW_EMCY_FRAME_ID,          IWIP_SIM_ENCODER_FRAME_ID,
     IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_FW_MOTOR_CMD_FRAME_ID,  IWIP_TOOL_DISTURBANCE_FRAME_ID,
     IWIP_TOOL_SIM_CONTROL_FRAME_ID, IWIP_TOOL_FW_CONTROL_FRAME_ID, IWIP_FW_TLM_REF_FRAME_ID,
     IWIP_FW_TLM_Z01_FRAME_ID,    IWIP_FW_TLM_Z2_U_FRAME_ID,      IWIP_FW_TLM_SIGMA_FRAME_ID,
     IWIP_FW_TLM_SIGMA2_FRAME_ID, IWIP_FW_TLM_STATE_FRAME_ID,     IWIP_SIM_TRUTH_FRAME_ID,
-    IWIP_SIM_TRUTH2_FRAME_ID,    IWIP_FW_HEARTBEAT_FRAME_ID,     IWIP_SIM_HEARTBEAT_FRAME_ID};
+    IWIP_SIM_TRUTH2_FRAME_ID,    IWIP_FW_HEARTBEAT_FRAME_ID,     IWIP_SIM_HEARTBEAT_FRAME_ID,
+    IWIP_FW_CALIB_INFO_FRAME_ID, IWIP_SIM_PLANT_INFO_FRAME_ID};
 
 /* The event counters of app_counters_t that must never decrease. Named one by
  * one: app_counters_t also holds gauges (e.g. a current run length) that may. */
@@ -196,16 +198,21 @@ static void rig_init(uint8_t conf)
     memset(&g, 0, sizeof g);
     can_loopback_init(&g.bus);
     g.sim = can_loopback_port(&g.bus.a);
+    /* the calibration's [app] defaults (those of firmware/config/paper.ini),
+     * varied by the input */
+    calib_t cal;
+    calib_defaults(&cal);
     app_cfg_t cfg;
-    app_cfg_default(&cfg);
+    calib_app_cfg(&cal, &cfg);
     cfg.enc_timeout = (uint16_t)((conf & 3u) + 1u);
     static const uint16_t k_hb[4] = {1u, 2u, 20u, 200u};
     cfg.heartbeat_steps = k_hb[(conf >> 3) & 3u];
     g.c2_max = (conf & 4u) ? 0.05f : 0.0f;
     ctrl_f32_cfg_t c;
     rig_ctrl_cfg(&c, g.c2_max);
-    FUZZ_CHECK(law_f32_init(&cfg.law, &g.ctrl, &c) == IWIP_OK, "law_f32_init");
-    FUZZ_CHECK(app_init(&g.app, &cfg, can_loopback_port(&g.bus.b)) == IWIP_OK, "app_init");
+    law_t law;
+    FUZZ_CHECK(law_f32_init(&law, &g.ctrl, &c) == IWIP_OK, "law_f32_init");
+    FUZZ_CHECK(app_init(&g.app, &cfg, law, can_loopback_port(&g.bus.b)) == IWIP_OK, "app_init");
     e2e_rx_init(&g.cmd_rx, 1u);
     e2e_rx_init(&g.model_rx, 3u);
     /* the boot-up heartbeat */

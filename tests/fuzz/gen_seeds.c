@@ -13,7 +13,7 @@
 #include "../../firmware/protocol/e2e.h"
 #include "../../firmware/protocol/gen/iwip.h"
 
-#define N_IDS 18u
+#define N_IDS 20u
 static const struct {
     uint32_t id;
     const char *name;
@@ -36,6 +36,8 @@ static const struct {
     {IWIP_SIM_TRUTH2_FRAME_ID, "sim_truth2"},
     {IWIP_FW_HEARTBEAT_FRAME_ID, "fw_heartbeat"},
     {IWIP_SIM_HEARTBEAT_FRAME_ID, "sim_heartbeat"},
+    {IWIP_FW_CALIB_INFO_FRAME_ID, "fw_calib_info"},
+    {IWIP_SIM_PLANT_INFO_FRAME_ID, "sim_plant_info"},
 };
 
 enum { OP_STEP = 0, OP_RAW = 2, OP_FIXCRC = 3, OP_ENC = 4, OP_MOT = 5, OP_PORT = 6, OP_CTL = 7 };
@@ -118,6 +120,8 @@ static uint8_t valid_frame(unsigned i, uint8_t d[8], uint8_t *alive)
     case IWIP_FW_TLM_STATE_FRAME_ID: { struct iwip_fw_tlm_state_t m = {-16384, 2u, 9u, 0u}; len = iwip_fw_tlm_state_pack(d, &m, 8u); break; }
     case IWIP_SIM_TRUTH_FRAME_ID: { struct iwip_sim_truth_t m; memset(&m, 0, sizeof m); len = iwip_sim_truth_pack(d, &m, 8u); break; }
     case IWIP_SIM_TRUTH2_FRAME_ID: { struct iwip_sim_truth2_t m; memset(&m, 0, sizeof m); len = iwip_sim_truth2_pack(d, &m, 8u); break; }
+    case IWIP_FW_CALIB_INFO_FRAME_ID: { struct iwip_fw_calib_info_t m; memset(&m, 0, sizeof m); m.calib_index = 1u; m.calib_mlg = 354900000000LL; len = iwip_fw_calib_info_pack(d, &m, 8u); break; }
+    case IWIP_SIM_PLANT_INFO_FRAME_ID: { struct iwip_sim_plant_info_t m; memset(&m, 0, sizeof m); m.plant_index = 3u; m.plant_theta1_bias = -8726646259LL; len = iwip_sim_plant_info_pack(d, &m, 8u); break; }
     case IWIP_FW_HEARTBEAT_FRAME_ID: { struct iwip_fw_heartbeat_t m; memset(&m, 0, sizeof m); len = iwip_fw_heartbeat_pack(d, &m, 8u); break; }
     case IWIP_SIM_HEARTBEAT_FRAME_ID: { struct iwip_sim_heartbeat_t m; memset(&m, 0, sizeof m); len = iwip_sim_heartbeat_pack(d, &m, 8u); break; }
     default: break;
@@ -182,7 +186,7 @@ int main(int argc, char **argv)
         bad |= save(dir, name, &p);
     }
     {
-        /* unknown id (two id bytes follow sel >= 18), over-long DLC */
+        /* unknown id (two id bytes follow sel >= 20), over-long DLC */
         prog_t p = {{0}, 0u};
         put(&p, 0x12u);
         op(&p, OP_RAW, 31u);

@@ -4,7 +4,8 @@
 #   tests/fuzz/run.sh SECONDS WORKDIR TARGET...
 #
 # For each TARGET: WORKDIR/bin/fuzz_TARGET runs for SECONDS with the seeds of
-# tests/fuzz/corpus/TARGET (read only) and the dictionary tests/fuzz/TARGET.dict
+# tests/fuzz/corpus/TARGET (read only) and the dictionary WORKDIR/TARGET.dict (the
+# scenario one is generated from the key tables) or tests/fuzz/TARGET.dict
 # if there is one, and the flags of tests/fuzz/TARGET.options; new inputs go to WORKDIR/corpus/TARGET (kept between runs),
 # crashes to WORKDIR/artifacts/TARGET/, the log to WORKDIR/logs/TARGET.log.
 # FUZZ_UPDATE_CORPUS=1 then merges into the repository's seeds only the
@@ -36,7 +37,8 @@ for t in "$@"; do
   mkdir -p "$corpus" "$art" "$work/logs"
   rm -f "$art"/crash-* "$art"/leak-* "$art"/timeout-* "$art"/oom-* "$art"/slow-unit-*
   dict=()
-  [ -f "tests/fuzz/$t.dict" ] && dict=(-dict="tests/fuzz/$t.dict")
+  if [ -f "$work/$t.dict" ]; then dict=(-dict="$work/$t.dict")
+  elif [ -f "tests/fuzz/$t.dict" ]; then dict=(-dict="tests/fuzz/$t.dict"); fi
   opts=()
   # per-target libFuzzer flags (one or more a line; later flags win)
   [ -f "tests/fuzz/$t.options" ] && read -r -a opts < <(grep -v '^#' "tests/fuzz/$t.options" | tr '\n' ' ')

@@ -4,7 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "pil_run.h"
+#include "../../firmware/port/cortex-m/pil_run.h"
 
 static FILE *g_in, *g_out;
 

@@ -6,7 +6,7 @@
 #   tests/pil/run_pil.sh [--scenarios "a b ..."] [--quiet]
 #
 # For each scenario and each image:
-#   1. build/mil SCENARIO [--set controller.arithmetic=fixed] --pil-vec V
+#   1. build/mil SCENARIO [--set calib.arithmetic=fixed] --pil-vec V
 #   2. the target image under qemu-system-arm -icount shift=0 (semihosting
 #      reads V, writes the records T) and the host reference (writes H)
 #   3. cmp T H, and the instruction counts the image reports
@@ -47,7 +47,7 @@ for scn in $SCENARIOS; do
         IFS=: read -r name core board arith required <<<"$img"
         vec="$OUT/$scn.$arith.vec"
         if [ ! -s "$vec" ] || [ "$BUILD/mil" -nt "$vec" ]; then
-            "$BUILD/mil" "$scn" -q --set "controller.arithmetic=$arith" --pil-vec "$vec" ||
+            "$BUILD/mil" "$scn" -q --set "calib.arithmetic=$arith" --pil-vec "$vec" ||
                 { echo "run_pil: $scn: MIL run failed"; rc=1; continue; }
         fi
         t="$OUT/$scn.$name.$core.target" h="$OUT/$scn.$name.host"

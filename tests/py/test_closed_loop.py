@@ -61,3 +61,23 @@ def test_perturbation_is_applied_and_rejected():
                       "--set", "perturbation.value_nm=0")[1]
     assert not with_c1["fell"] and with_c1["rms_err_pct"] <= 1.0
     assert with_c1["max_wheel_speed_rad_s"] > without["max_wheel_speed_rad_s"] * 1.2
+
+
+def test_model_wrong_by_20_percent_stays_up():
+    """paper_tolerance: the plant's mlg, I, i2 drawn within +-20 % of the model per seed
+    (README "Results"): no fall over 20 seeds, and the draws really differ."""
+    res = run_many([("paper_tolerance", "--seed", str(k)) for k in SEEDS])
+    assert [s["seed"] for s in res if s["fell"]] == []
+    ratios = [s["plant"]["mlg_over_inertia_vs_calibration"] for s in res]
+    assert min(ratios) < 0.85 and max(ratios) > 1.15, ratios
+    assert all(s["calibration"]["mlg_nm"] == 0.3549 for s in res)
+
+
+@pytest.mark.parametrize("scale", [0.8, 1.25])
+def test_model_error_block_stays_up_where_it_does_today(scale):
+    """The model-error block of make table: with the true mlg/I at x0.8 and x1.25 of the
+    calibration's the loop holds on 20 seeds (at x1.5 and x2 it falls: README, no target)."""
+    res = run_many([("paper_constant", "--set", f"plant.mlg_scale={scale}", "--seed", str(k))
+                    for k in SEEDS])
+    assert [s["seed"] for s in res if s["fell"]] == []
+    assert all(abs(s["plant"]["mlg_over_inertia_vs_calibration"] - scale) < 1e-12 for s in res)

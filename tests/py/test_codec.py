@@ -94,17 +94,52 @@ def physical(sig, raw):
     return sig.conversion.raw_to_scaled(raw, decode_choices=False)
 
 
+def mux_signal(msg):
+    """The multiplexer signal of a multiplexed message (FW_CalibInfo,
+    SIM_PlantInfo), else None."""
+    return next((s for s in msg.signals if s.is_multiplexer), None)
+
+
+def mux_ids(msg):
+    return sorted({i for s in msg.signals for i in (s.multiplexer_ids or [])})
+
+
+def active(msg, row):
+    """The signals a row of raw values (in signal order) carries: all of them,
+    or for a multiplexed message the multiplexer and the signals of its value."""
+    mux = mux_signal(msg)
+    if mux is None:
+        return list(msg.signals)
+    sel = row[msg.signals.index(mux)]
+    return [s for s in msg.signals if s.multiplexer_ids is None or sel in s.multiplexer_ids]
+
+
 @pytest.fixture(scope="module")
 def vectors(db):
     """{message: [raw values in signal order]}: the extremes, then N_VECTORS
-    random in-range draws of random.Random(SEED), messages in DBC order."""
+    random in-range draws of random.Random(SEED), messages in DBC order. In a
+    multiplexed message each row picks a multiplexer value (each in turn for
+    the extremes) and the signals it does not select are 0."""
     rng = random.Random(SEED)
     out = {}
     for msg in db.messages:
         ranges = [raw_range(s) for s in msg.signals]
-        rows = [[lo for lo, _ in ranges], [hi for _, hi in ranges],
-                [min(max(0, lo), hi) for lo, hi in ranges]]
-        rows += [[rng.randint(lo, hi) for lo, hi in ranges] for _ in range(N_VECTORS)]
+        mux = mux_signal(msg)
+        if mux is None:
+            rows = [[lo for lo, _ in ranges], [hi for _, hi in ranges],
+                    [min(max(0, lo), hi) for lo, hi in ranges]]
+            rows += [[rng.randint(lo, hi) for lo, hi in ranges] for _ in range(N_VECTORS)]
+        else:
+            def row_for(sel, pick):
+                r = [0] * len(msg.signals)
+                r[msg.signals.index(mux)] = sel
+                for k, s in enumerate(msg.signals):
+                    if s.multiplexer_ids is not None and sel in s.multiplexer_ids:
+                        r[k] = pick(*ranges[k])
+                return r
+            rows = [row_for(sel, pick) for sel in mux_ids(msg)
+                    for pick in (lambda lo, hi: lo, lambda lo, hi: hi)]
+            rows += [row_for(rng.choice(mux_ids(msg)), rng.randint) for _ in range(N_VECTORS)]
         out[msg.name] = rows
     return out
 
@@ -144,7 +179,7 @@ def test_program_covers_every_message(db, prog):
     want = [[m.name, f"0x{m.frame_id:03x}", str(m.length), *(s.name for s in m.signals)]
             for m in db.messages]
     assert listed == want
-    assert len(listed) == 18
+    assert len(listed) == 20
 
 
 # --- pack ------------------------------------------------------------------
@@ -155,7 +190,7 @@ def test_pack_raw_matches_cantools(db, prog, vectors):
     for name, rows in vectors.items():
         msg = db.get_message_by_name(name)
         for row in rows:
-            values = {s.name: v for s, v in zip(msg.signals, row)}
+            values = {s.name: row[msg.signals.index(s)] for s in active(msg, row)}
             expected.append(db.encode_message(name, values, scaling=False).hex())
     assert_frames_equal(vectors, c_out, expected, "raw encode")
 
@@ -168,17 +203,20 @@ def test_pack_physical_matches_cantools(db, prog, vectors):
     for name, rows in vectors.items():
         msg = db.get_message_by_name(name)
         for row in rows:
-            values = {s.name: physical(s, v) for s, v in zip(msg.signals, row)}
+            values = {s.name: physical(s, row[msg.signals.index(s)]) for s in active(msg, row)}
             expected.append(db.encode_message(name, values, scaling=True).hex())
     assert_frames_equal(vectors, c_out, expected, "physical encode")
 
 
 def test_pack_rejects_values_outside_the_bit_field(db, prog):
     for msg in db.messages:
+        mux = mux_signal(msg)
         for k, sig in enumerate(msg.signals):
             lo, hi = bit_range(sig)
             for bad in (lo - 1, hi + 1):
                 row = [0] * len(msg.signals)
+                if mux is not None and sig.multiplexer_ids:
+                    row[msg.signals.index(mux)] = sig.multiplexer_ids[0]
                 row[k] = bad
                 r = _run([prog], stdin=f"{msg.name} " + " ".join(map(str, row)) + "\n")
                 assert r.returncode != 0 and "out of range" in r.stderr, (msg.name, sig.name, bad)
@@ -194,9 +232,10 @@ def test_unpack_round_trip(db, prog, vectors):
     for name, rows in vectors.items():
         for row in rows:
             assert [int(x) for x in back[i].split()] == row, f"{name} {frames[i]}"
+            msg = db.get_message_by_name(name)
             assert db.decode_message(name, bytes.fromhex(frames[i]), scaling=False,
                                      decode_choices=False) == \
-                {s.name: v for s, v in zip(db.get_message_by_name(name).signals, row)}
+                {s.name: row[msg.signals.index(s)] for s in active(msg, row)}
             i += 1
 
 
@@ -223,9 +262,18 @@ def test_unpack_arbitrary_bytes_matches_cantools(db, prog):
     back = run_prog(prog, ["--unpack"], [f"{n} {f.hex()}" for n, f in zip(names, frames)])
     for name, frame, line in zip(names, frames, back):
         msg = db.get_message_by_name(name)
-        want = db.decode_message(name, frame, scaling=False, decode_choices=False)
-        assert [int(x) for x in line.split()] == [want[s.name] for s in msg.signals], \
-            f"{name} {frame.hex()}"
+        got = [int(x) for x in line.split()]
+        try:
+            want = db.decode_message(name, frame, scaling=False, decode_choices=False)
+        except cantools.database.DecodeError:
+            # a multiplexer value the DBC does not define: cantools refuses the
+            # frame; the C codec decodes the multiplexer alone
+            mux = mux_signal(msg)
+            assert mux is not None, f"{name} {frame.hex()}"
+            want = {mux.name: got[msg.signals.index(mux)]}
+            assert want[mux.name] not in mux_ids(msg)
+        # the signals a multiplexed frame does not carry are 0 in the C struct
+        assert got == [want.get(s.name, 0) for s in msg.signals], f"{name} {frame.hex()}"
 
 
 # --- E2E CRC ---------------------------------------------------------------

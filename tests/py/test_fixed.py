@@ -1,4 +1,4 @@
-"""The fixed-point core in closed loop (issue 5): `mil --set controller.arithmetic=fixed`.
+"""The fixed-point core in closed loop (issue 5): `mil --set calib.arithmetic=fixed`.
 
 Target: on the four paper scenarios the fixed core never falls and its RMS
 tracking error stays within 10 % (relative) of the float core's.
@@ -22,7 +22,7 @@ ENSEMBLE = [f"{2 + k * 1e-6:.7f}" for k in range(12)]
 
 def ensemble(scenario, arithmetic):
     return run_many([(scenario, "--set", f"plant.theta1_0_deg={th}",
-                      "--set", f"controller.arithmetic={arithmetic}") for th in ENSEMBLE])
+                      "--set", f"calib.arithmetic={arithmetic}") for th in ENSEMBLE])
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
@@ -36,13 +36,13 @@ def test_fixed_tracks_like_float(scenario):
 
 def test_fixed_is_really_another_core():
     """The option switches the arithmetic: same scenario, different bits."""
-    a = run_many([("paper_sine",), ("paper_sine", "--set", "controller.arithmetic=fixed")])
+    a = run_many([("paper_sine",), ("paper_sine", "--set", "calib.arithmetic=fixed")])
     assert a[0]["rms_err_rad"] != a[1]["rms_err_rad"]
 
 
 def test_bad_arithmetic_value_is_a_clear_error():
     from conftest import run_mil
-    r, _ = run_mil("paper_sine", "--set", "controller.arithmetic=double", check=False)
+    r, _ = run_mil("paper_sine", "--set", "calib.arithmetic=double", check=False)
     assert r.returncode == 2
     assert "arithmetic" in r.stderr and "float" in r.stderr, r.stderr
 

@@ -1,9 +1,12 @@
-"""The MIL runner as a user meets it: help, errors, exit codes, trace file."""
+"""The MIL runner as a user meets it: help, errors, exit codes, trace file,
+and the record of both sides (the plant's truth, the firmware's calibration)."""
 import csv
+import json
 import os
 import subprocess
 
 from conftest import ROOT, mil_path, run_mil
+from iwip_tools import trace
 
 COLUMNS = ["t", "theta1", "theta1_dot", "theta2_dot", "theta1_ref", "y", "z0", "z1", "z2",
            "u", "c1", "c2"]
@@ -18,7 +21,7 @@ def test_help():
 def test_trace_has_columns_units_and_one_row_per_step(tmp_path):
     out = tmp_path / "t.csv"
     r, s = run_mil("paper_sine", "--trace", str(out))
-    rows = list(csv.DictReader(open(out)))
+    rows = list(csv.DictReader(line for line in open(out) if not line.startswith("#")))
     assert all(c in rows[0] for c in COLUMNS)
     assert len(rows) == s["steps"] == 1400
     assert abs(float(rows[1]["t"]) - 0.005) < 1e-12
@@ -42,18 +45,18 @@ def _err(*args):
 def test_bad_scenario_file_names_file_key_problem(tmp_path):
     bad = tmp_path / "bad.ini"
     bad.write_text(open(os.path.join(ROOT, "scenarios", "paper_sine.ini")).read()
-                   .replace("period_s = 3", "period_s = -3"))
+                   .replace("freq_hz = 0.5", "freq_hz = -3"))
     rc, err = _err(str(bad))
     assert rc == 2
-    assert str(bad) in err and "[reference] period_s" in err and "out of range" in err
+    assert str(bad) in err and "[perturbation] freq_hz" in err and "out of range" in err
     assert len(err.splitlines()) == 1
 
 
 def test_unknown_scenario_and_bad_options(tmp_path):
     rc, err = _err("no_such_scenario")
     assert rc == 2 and "no such scenario" in err
-    rc, err = _err("paper_sine", "--set", "controller.alpha=lots")
-    assert rc == 2 and "[controller] alpha: expected a number" in err
+    rc, err = _err("paper_sine", "--set", "calib.alpha=lots")
+    assert rc == 2 and "[hosm] alpha: expected a number" in err
     rc, err = _err("paper_sine", "--seed", "-1")
     assert rc == 2 and "seed" in err
     rc, err = _err("paper_sine", "--bogus")
@@ -72,3 +75,101 @@ def test_asan_ubsan_mil_run_is_clean(tmp_path):
     assert r.returncode == 0 and r.stderr == ""
     ref = run_mil("paper_sine")[1]
     assert s["rms_err_rad"] == ref["rms_err_rad"]
+
+
+def _summary(*args):
+    r, s = run_mil(*args)
+    return s
+
+
+def test_record_shows_both_sides(tmp_path):
+    """Issue 10: the plant's truth and the firmware's model, under the same keys."""
+    s = _summary("paper_constant", "--set", "plant.mlg_nm=0.5")
+    assert s["plant"]["mlg_nm"] == 0.5
+    assert s["calibration"]["mlg_nm"] == 0.3549
+    assert s["calibration"]["path"] == "firmware/config/paper.ini"
+    assert s["plant"]["inertia_kgm2"] == s["calibration"]["inertia_kgm2"] == 0.004572
+    assert abs(s["plant"]["mlg_over_inertia_vs_calibration"] - 0.5 / 0.3549) < 1e-12
+    assert s["calibration"]["cvn"].startswith("0x") and len(s["calibration"]["cvn"]) == 10
+    # the trace header records both as well
+    out = tmp_path / "t.csv"
+    run_mil("paper_constant", "--set", "plant.mlg_scale=1.5", "--trace", str(out))
+    rec = trace.record(str(out))
+    assert rec["plant"]["mlg_nm"] == 1.5 * 0.3549
+    assert rec["calibration"]["mlg_nm"] == 0.3549
+    assert rec["calibration"]["path"] == "firmware/config/paper.ini"
+    assert rec["scenario"] == "scenarios/paper_constant.ini" and rec["seed"] == 1
+
+
+def test_tolerances_are_drawn_per_seed():
+    a = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
+    b = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "2")
+    a2 = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
+    assert a["plant"]["mlg_nm"] != b["plant"]["mlg_nm"]
+    assert a == a2
+    for s in (a, b):
+        assert abs(s["plant"]["mlg_nm"] / 0.3549 - 1.0) <= 0.2
+        assert s["plant"]["params"] == "drawn"
+        assert s["calibration"]["mlg_nm"] == 0.3549
+
+
+def test_calibration_override_and_cli():
+    s = _summary("paper_sine", "--set", "calib.alpha=700")
+    assert s["calibration"]["alpha"] == 700
+    base = _summary("paper_sine")
+    assert s["calibration"]["cvn"] != base["calibration"]["cvn"]
+    assert s["rms_err_pct"] != base["rms_err_pct"]
+    lit = _summary("paper_sine", "--calib", "paper_literal")
+    assert lit["calibration"]["path"] == "firmware/config/paper_literal.ini" and lit["fell"]
+    p = _summary("paper_sine", "--calib", os.path.join(ROOT, "firmware", "config", "paper.ini"))
+    assert p["rms_err_pct"] == base["rms_err_pct"] and p["calibration"]["cvn"] == base["calibration"]["cvn"]
+
+
+def test_bad_calibration_input_is_one_line_exit_2(tmp_path):
+    cal = tmp_path / "c.ini"
+    cal.write_text(open(os.path.join(ROOT, "firmware", "config", "paper.ini")).read()
+                   .replace("alpha = 900", "alpha = 9e9"))
+    for args, needle in (
+            (("--calib", str(cal)), f"{cal}:20: [hosm] alpha: 9e9 is out of range"),
+            (("--calib", "nosuch"), "--calib: nosuch: no such calibration"),
+            (("--calib", str(tmp_path / "none.ini")), "none.ini: cannot open"),
+            (("--set", "calib.nosuch=1"), "calib.nosuch: not a calibration key"),
+            (("--set", "controller.alpha=1"), "is the firmware's calibration now")):
+        rc, err = _err("paper_sine", *args)
+        assert rc == 2, (args, err)
+        assert needle in err and len(err.splitlines()) == 1, (args, err)
+
+
+def test_many_overrides_are_all_kept():
+    """The 64th and later --set used to overwrite the last slot (-s 5 ran seed 1)."""
+    sets = []
+    for k in range(70):
+        sets += ["--set", f"noise.seed={k}"]
+    s = _summary("paper_noise", "-d", "0.5", *sets, "-s", "5")
+    assert s["seed"] == 5
+    s = _summary("paper_noise", "-d", "0.5", "-s", "5", *sets)
+    assert s["seed"] == 69
+
+
+def test_dump_reads_back_as_the_same_run(tmp_path):
+    r = subprocess.run([mil_path(), "paper_sine", "--set", "plant.mlg_tol_rel=0.1",
+                        "--set", "noise.seed=4", "--dump"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    scn = tmp_path / "dumped.ini"
+    scn.write_text(r.stdout.replace("calibration = paper\n",
+                                    f"calibration = {ROOT}/firmware/config/paper.ini\n"))
+    a = _summary("paper_sine", "--set", "plant.mlg_tol_rel=0.1", "--set", "noise.seed=4")
+    b = _summary(str(scn))
+    for k in ("plant", "rms_err_rad", "max_wheel_speed_rad_s", "seed"):
+        assert a[k] == b[k], k
+    rc = subprocess.run([mil_path(), "paper_sine", "--dump-calib"], capture_output=True, text=True,
+                        cwd=ROOT)
+    assert rc.returncode == 0 and "[hosm]\nalpha = 900\n" in rc.stdout
+
+
+def test_json_to_stdout_reports_write_errors():
+    if not os.path.exists("/dev/full"):
+        return
+    r = subprocess.run([mil_path(), "paper_nominal", "-q", "-d", "0.5", "-j", "-"],
+                       stdout=open("/dev/full", "w"), stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    assert r.returncode == 3 and "write failed" in r.stderr

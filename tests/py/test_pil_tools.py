@@ -33,7 +33,7 @@ def test_vector_layout(tmp_path):
              for k in range(events)]
     assert kinds[0] == 1 and kinds.count(1) == 1  # one reset, with the first sample
     assert kinds.count(2) == 1400                 # then every 5 ms step of 7 s
-    fixed = record(tmp_path, "--set", "controller.arithmetic=fixed").read_bytes()
+    fixed = record(tmp_path, "--set", "calib.arithmetic=fixed").read_bytes()
     assert struct.unpack_from("<I", fixed, 8)[0] == 1
 
 

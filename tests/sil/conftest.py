@@ -74,6 +74,13 @@ def mil(scenario, *args):
     return r
 
 
+def trace_load(path):
+    """A trace CSV as a numpy structured array (its record lines skipped)."""
+    from iwip_tools import trace
+
+    return trace.load(str(path))
+
+
 def load_json(path):
     with open(path) as f:
         return json.load(f)

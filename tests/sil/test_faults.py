@@ -52,8 +52,9 @@ def sil(tmp_path, name, *args, duration="1.5", timeout=300):
 
 
 def rows(path):
+    """The rows of a CSV (a fault log, or a trace: its '#' record lines skipped)."""
     with open(path) as f:
-        return list(csv.DictReader(f))
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
 
 
 def enc_faults(gw_json, kind, direction="p2f", cid="0x110"):

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from conftest import (IFACE, ROOT, Candump, cansend, exe, load_json, mil, run_pair,
-                      start_fw, start_sim)
+                      start_fw, start_sim, trace_load)
 
 PAPER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine"]
 
@@ -21,15 +21,38 @@ def test_lockstep_trace_identical_to_mil(scenario, tmp_path):
     assert fw.returncode == 0, fw_err
     mil(scenario, "--trace", str(mil_csv))
     a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
-    assert len(a) == len(b) == 1401
+    assert len(a) == len(b) == 1404  # 3 record lines, the header, 1400 rows
     diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
     assert diff == [], f"first differing row {diff[0]}:\nSIL {a[diff[0]]}\nMIL {b[diff[0]]}"
 
 
+def test_lockstep_draws_the_same_plant_as_mil(tmp_path):
+    """paper_tolerance draws the plant's truth from the seed: the same seed draws the
+    same plant in SIL as in MIL (the traces, record lines included, are identical),
+    and another seed another plant."""
+    from iwip_tools import trace
+    seed = ["--seed", "2"]
+    sil_csv, sil_json = tmp_path / "sil.csv", tmp_path / "sil.json"
+    mil_csv, other = tmp_path / "mil.csv", tmp_path / "other.csv"
+    sim, fw, sim_err, fw_err = run_pair("paper_tolerance",
+                                        sim_args=["--trace", str(sil_csv), "--json",
+                                                  str(sil_json), *seed])
+    assert sim.returncode == 0 and fw.returncode == 0, sim_err + fw_err
+    mil("paper_tolerance", "--trace", str(mil_csv), *seed)
+    mil("paper_tolerance", "--trace", str(other), "--seed", "3")
+    assert open(sil_csv).read() == open(mil_csv).read()
+    rec, rec3 = trace.record(str(sil_csv)), trace.record(str(other))
+    assert rec["plant"]["params"] == "drawn" and rec["plant"]["mlg_nm"] != 0.3549
+    assert rec["plant"]["mlg_nm"] != rec3["plant"]["mlg_nm"]
+    j = load_json(sil_json)
+    assert j["plant"]["mlg_nm"] == rec["plant"]["mlg_nm"]
+    assert j["calibration"]["mlg_nm"] == 0.3549 and j["complete"] is True
+
+
 def test_lockstep_fixed_point_identical_to_mil(tmp_path):
-    """The fixed-point core over the bus (iwip-fw --set controller.arithmetic=fixed)
+    """The fixed-point core over the bus (iwip-fw --set calib.arithmetic=fixed)
     computes exactly what it computes in MIL."""
-    fixed = ["--set", "controller.arithmetic=fixed"]
+    fixed = ["--set", "calib.arithmetic=fixed"]
     sil_csv, mil_csv, flt_csv = tmp_path / "sil.csv", tmp_path / "mil.csv", tmp_path / "f.csv"
     sim, fw, sim_err, fw_err = run_pair("paper_sine", sim_args=["--trace", str(sil_csv), *fixed],
                                         fw_args=fixed)
@@ -38,9 +61,9 @@ def test_lockstep_fixed_point_identical_to_mil(tmp_path):
     mil("paper_sine", "--trace", str(mil_csv), *fixed)
     mil("paper_sine", "--trace", str(flt_csv))
     a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
-    assert len(a) == len(b) == 1401
+    assert len(a) == len(b) == 1404
     assert a == b
-    assert a != open(flt_csv).read().splitlines()  # and it is not the float core
+    assert a[4:] != open(flt_csv).read().splitlines()[4:]  # and it is not the float core
 
 
 def test_lockstep_under_asan_ubsan(tmp_path):
@@ -150,8 +173,8 @@ def test_cansend_disturbance_changes_the_response(tmp_path):
     assert sim.returncode == 0, err
     import numpy as np
 
-    a = np.genfromtxt(base, delimiter=",", names=True)
-    b = np.genfromtxt(pert, delimiter=",", names=True)
+    a = trace_load(base)
+    b = trace_load(pert)
     before, after = b["t"] < 3.0, b["t"] >= 3.0
     assert np.all(b["c1"][before] == 0.0) and np.allclose(b["c1"][after], 0.01)
     assert np.array_equal(a["theta1"][before], b["theta1"][before])

@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+from conftest import trace_load  # noqa: E402,F401
 from conftest import IFACE, ROOT, Candump, load_json
 
 TOOLS_ENV = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "tools"))
@@ -31,13 +32,20 @@ def sine_run(tmp_path_factory):
 
 def test_report_from_the_log_agrees_with_the_simulator(sine_run):
     log, _, js = sine_run
-    r = tool("report", str(log), "--scenario", "paper_sine", "--json", "-")
+    r = tool("report", str(log), "--json", "-")
     rep, sim = json.loads(r.stdout), load_json(js)
     assert rep["steps"] == sim["steps"] == 1400
     assert rep["fell"] == sim["fell"]
     for k in ("rms_err_rad", "rms_err_pct", "max_err_rad", "max_err_pct",
               "max_wheel_speed_rad_s", "u_tv_per_s"):
         assert abs(rep[k] - sim[k]) <= 1e-6 * abs(sim[k]), (k, rep[k], sim[k])
+    # the record from the bus alone: the plant's truth and the firmware's calibration
+    assert rep["amplitude_source"] == "firmware"
+    for side in ("plant", "calibration"):
+        for k in ("mlg_nm", "inertia_kgm2", "wheel_inertia_kgm2"):
+            assert rep[side][k] == sim[side][k], (side, k, rep[side][k], sim[side][k])
+    assert rep["calibration"]["cvn"] == sim["calibration"]["cvn"] == sim["firmware_cvn"]
+    assert sim["firmware_calibration_matches"] is True
 
 
 def test_log_replays_with_canplayer_and_decodes_with_cantools(sine_run, tmp_path):
@@ -142,7 +150,7 @@ def test_inject_constant_shows_in_response_and_log(tmp_path):
 
     trace, logf = _run_injected(tmp_path, "const", ["constant", "--offset", "0.004",
                                                     "--start", "3"], log=True)
-    d = np.genfromtxt(trace, delimiter=",", names=True)
+    d = trace_load(trace)
     before, after = d["t"] < 3.0 - 1e-9, d["t"] >= 3.0 - 1e-9
     assert np.all(d["c1"][before] == 0.0) and np.allclose(d["c1"][after], 0.004, atol=1e-8)
     # against the same run without injection (the MIL trace: SIL lockstep equals
@@ -150,7 +158,7 @@ def test_inject_constant_shows_in_response_and_log(tmp_path):
     from conftest import mil
 
     mil("paper_nominal", "--trace", str(tmp_path / "base.csv"))
-    b = np.genfromtxt(tmp_path / "base.csv", delimiter=",", names=True)
+    b = trace_load(tmp_path / "base.csv")
     assert np.array_equal(b["theta1"][before], d["theta1"][before])
     w = d["t"] >= 3.5
     slope = np.polyfit(d["t"][w], d["theta2_dot"][w] - b["theta2_dot"][w], 1)[0]
@@ -172,7 +180,7 @@ def test_inject_sine_magnitude_and_determinism(tmp_path):
     t1, _ = _run_injected(tmp_path, "sine1", prof)
     t2, _ = _run_injected(tmp_path, "sine2", prof)
     assert open(t1).read() == open(t2).read()
-    d = np.genfromtxt(t1, delimiter=",", names=True)
+    d = trace_load(t1)
     m = d["t"] >= 3.0
     want = 0.004 * np.sin(2 * np.pi * (d["t"][m] - 3.0))
     assert np.max(np.abs(d["c1"][m] - want)) < 2e-8

@@ -47,8 +47,8 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     tmp = tempfile.mkdtemp()
-    plain = ("controller.diff_mode=plain", "controller.L=300", "controller.alpha=200",
-             "controller.diff_substeps=5", "controller.taylor=false")
+    plain = ("calib.diff_mode=plain", "calib.L=300", "calib.alpha=200",
+             "calib.diff_substeps=5", "calib.taylor=false")
 
     # 1. observer vs plain on paper_noise
     t_obs, t_pl = os.path.join(tmp, "obs.csv"), os.path.join(tmp, "plain.csv")
@@ -100,11 +100,11 @@ def main(argv=None) -> int:
     print(os.path.join(a.out, "literal.png"))
 
     # 3. discretisation variants, worst RMS over 10 seeds of paper_noise
-    variants = [("Euler", ("controller.taylor=false", "controller.diff_substeps=1")),
-                ("Euler + Taylor", ("controller.taylor=true", "controller.diff_substeps=1")),
-                ("Euler, 4 sub-steps", ("controller.taylor=false", "controller.diff_substeps=4")),
-                ("Taylor, 4 sub-steps\n(default)", ("controller.taylor=true",
-                                                    "controller.diff_substeps=4"))]
+    variants = [("Euler", ("calib.taylor=false", "calib.diff_substeps=1")),
+                ("Euler + Taylor", ("calib.taylor=true", "calib.diff_substeps=1")),
+                ("Euler, 4 sub-steps", ("calib.taylor=false", "calib.diff_substeps=4")),
+                ("Taylor, 4 sub-steps\n(default)", ("calib.taylor=true",
+                                                    "calib.diff_substeps=4"))]
     worst, mean = [], []
     for _, sets in variants:
         r = [mil(a.build, "paper_noise", *sets, seed=k)["rms_err_pct"] for k in range(1, 11)]

@@ -51,6 +51,9 @@ import subprocess
 import sys
 import time
 
+from . import trace
+from .common import TE
+
 ENC = 0x110
 N_PERIODS = 3          # the issue's silence target: safe state within N encoder periods
 FW_KEYS_NEW = ("enc_missing", "enc_stale_max", "enc_implausible", "enc_sync_mismatch",
@@ -86,16 +89,15 @@ def _load(path):
 def _trace_safe_step(path, onset):
     """First step >= onset from which the applied torque c2 stays exactly 0."""
     try:
-        with open(path) as f:
-            rows = list(csv.DictReader(f))
-    except OSError:
+        d = trace.load(path)
+    except trace.TraceError:
         return None
     safe = None
-    for r in rows:
-        k = int(round(float(r["t"]) / 0.005))
+    for t, c2 in zip(d["t"], d["c2"]):
+        k = int(round(float(t) / TE))
         if onset is not None and k < onset:
             continue
-        if float(r["c2"]) == 0.0:
+        if float(c2) == 0.0:
             if safe is None:
                 safe = k
         else:

@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .trace import TraceError, load  # noqa: E402
+from .trace import TraceError, load, record  # noqa: E402
 
 DEG = 180.0 / np.pi
 REF_STYLE = dict(color="tab:red", lw=1.2, label="reference")
@@ -147,16 +147,16 @@ def main(argv=None) -> int:
                     "with the noisy measurement, wheel speed, estimates) from a MIL/SIL trace CSV.")
     p.add_argument("trace", help="trace CSV written by 'make mil' or 'make sil'")
     p.add_argument("--out", required=True, help="directory for the PNGs (created)")
-    p.add_argument("--scenario", help="scenario file; its name titles the figures")
+    p.add_argument("--scenario", help="scenario file; its name titles the figures (default: "
+                                      "the scenario the trace records, else the trace's name)")
     a = p.parse_args(argv)
     try:
         d = load(a.trace)
     except TraceError as e:
         print(f"iwip-figures: {e}", file=sys.stderr)
         return 2
-    name = os.path.splitext(os.path.basename(a.trace))[0]
-    if a.scenario:
-        name = os.path.splitext(os.path.basename(a.scenario))[0]
+    recorded = record(a.trace).get("scenario")
+    name = os.path.splitext(os.path.basename(a.scenario or recorded or a.trace))[0]
     os.makedirs(a.out, exist_ok=True)
     for f in FIGURES:
         print(f(d, a.out, name))

@@ -39,6 +39,29 @@ FW_SIGNALS = {
 }
 COLUMNS = ["t", *SIM_SIGNALS, *FW_SIGNALS, "c2"]
 
+# the run's record on the bus: signal -> (record object, key, scale to the key's unit)
+RECORD_SIGNALS = {
+    "PlantMlg": ("plant", "mlg_nm", 1.0),
+    "PlantInertia": ("plant", "inertia_kgm2", 1.0),
+    "PlantWheelInertia": ("plant", "wheel_inertia_kgm2", 1.0),
+    "PlantTheta1Bias": ("plant", "theta1_bias_deg", 180.0 / np.pi),
+    "CalibMlg": ("calibration", "mlg_nm", 1.0),
+    "CalibInertia": ("calibration", "inertia_kgm2", 1.0),
+    "CalibWheelInertia": ("calibration", "wheel_inertia_kgm2", 1.0),
+    "CalibRefAmplitude": ("calibration", "amplitude_deg", 180.0 / np.pi),
+}
+
+
+def _record_entry(record: dict, sig: dict) -> None:
+    """One SIM_PlantInfo / FW_CalibInfo entry into record (the latest wins)."""
+    for name, value in sig.items():
+        if name == "CalibCvn":
+            record.setdefault("calibration", {})["cvn"] = f"0x{int(value):08x}"
+        elif name in RECORD_SIGNALS:
+            obj, key, scale = RECORD_SIGNALS[name]
+            # the bus carries 1e-12 units: round to 12 significant digits
+            record.setdefault(obj, {})[key] = float(f"{float(value) * scale:.12g}")
+
 
 class _Unwrap:
     """Unwrap a modular counter into a monotonic step index."""
@@ -58,9 +81,12 @@ class _Unwrap:
         return self.last
 
 
-def from_messages(messages, te: float = TE) -> np.ndarray:
+def from_messages(messages, te: float = TE, record: dict | None = None) -> np.ndarray:
     """messages: iterable of can.Message. Returns a structured array, one row per
-    step that has both the simulator's and the firmware's frames."""
+    step that has both the simulator's and the firmware's frames. If `record` is
+    a dict, the run's record the bus carries is put in it: "plant" (SIM_PlantInfo:
+    the simulated plant's truth) and "calibration" (FW_CalibInfo: the firmware's
+    CVN and model), each holding the keys it saw."""
     db = load_dbc()
     by_id = {m.frame_id: m for m in db.messages}
     sync_k = _Unwrap(1 << 16)
@@ -98,6 +124,9 @@ def from_messages(messages, te: float = TE) -> np.ndarray:
                 k = last_k + ((c - last_k) % (1 << 16) + (1 << 15)) % (1 << 16) - (1 << 15)
                 fw_rows[k] = dict(pending_fw)
                 pending_fw.clear()
+        elif name in ("SIM_PlantInfo", "FW_CalibInfo"):
+            if record is not None:
+                _record_entry(record, sig)
         elif name == "FW_MotorCmd":
             c = int(sig["CmdSync"])
             k = last_k + ((c - last_k) % 4096 + 2048) % 4096 - 2048

@@ -1,5 +1,8 @@
 """iwip-report: the run summary of the MIL runner (tracking error after 3 s,
-fall, wheel speed, control activity), computed from a CAN log alone.
+fall, wheel speed, control activity), computed from a CAN log alone, with
+the run's record the bus carries: "plant" (the simulated plant's truth,
+SIM_PlantInfo) and "calibration" (the firmware's CVN, model and reference
+amplitude, FW_CalibInfo).
 
 The log is decoded through the project's DBC and its frames assigned to
 control steps by the protocol's counters (see logtrace.py); time is simulated
@@ -9,14 +12,12 @@ carries the true state quantised to 1e-8 rad.
 """
 from __future__ import annotations
 
-import configparser
 import json
 import math
-import os
 import sys
 
 from . import logtrace
-from .common import ROOT, TE, Parser, ToolError, run_main
+from .common import TE, Parser, ToolError, run_main
 from .logio import open_log
 
 PROG = "iwip-report"
@@ -30,28 +31,32 @@ def read_messages(path: str):
 def amplitude_of(args) -> float:
     if args.amplitude_deg is not None:
         return math.radians(args.amplitude_deg)
-    if args.scenario:
-        path = args.scenario
-        if not os.path.exists(path):
-            path = os.path.join(ROOT, "scenarios", f"{args.scenario}.ini")
-        cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
-        if not cp.read(path):
-            raise ToolError(f"{args.scenario}: no such scenario file")
-        try:
-            return math.radians(cp.getfloat("reference", "amplitude_deg"))
-        except (configparser.Error, ValueError) as e:
-            raise ToolError(f"{path}: [reference] amplitude_deg: {e}") from None
     return float("nan")
 
 
 def summarise(path: str, amplitude: float, te: float = TE) -> dict:
-    d = logtrace.from_messages(read_messages(path), te=te)
-    if math.isnan(amplitude):  # no scenario given: the reference's own swing
+    """The summary; the amplitude for the % figures is the one given, else the
+    firmware's own (FW_CalibInfo), else the reference's swing in the log."""
+    record: dict = {}
+    d = logtrace.from_messages(read_messages(path), te=te, record=record)
+    source = "given"
+    if math.isnan(amplitude) and "amplitude_deg" in record.get("calibration", {}):
+        amplitude = math.radians(record["calibration"]["amplitude_deg"])
+        source = "firmware"
+    if math.isnan(amplitude):
         amplitude = float((d["theta1_ref"].max() - d["theta1_ref"].min()) / 2.0)
+        source = "reference swing"
     m = logtrace.metrics(d, amplitude, te=te)
     m["log"] = path
     m["amplitude_rad"] = amplitude
+    m["amplitude_source"] = source
+    m["plant"] = record.get("plant")
+    m["calibration"] = record.get("calibration")
     return m
+
+
+def _kv(d) -> str:
+    return "not on the bus" if not d else " ".join(f"{k}={v}" for k, v in d.items())
 
 
 def print_table(m: dict, f=sys.stdout) -> None:
@@ -66,6 +71,8 @@ def print_table(m: dict, f=sys.stdout) -> None:
         ("fell", "YES at t = %.3f s" % m["fall_time_s"] if m["fell"] else "no"),
         ("max |wheel speed|", f"{m['max_wheel_speed_rad_s']:.6g} rad/s"),
         ("TV(u) per second", f"{m['u_tv_per_s']:.6g} rad/s^2/s"),
+        ("plant (bus)", _kv(m.get("plant"))),
+        ("calibration (bus)", _kv(m.get("calibration"))),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:
@@ -75,10 +82,11 @@ def print_table(m: dict, f=sys.stdout) -> None:
 def _main(argv) -> int:
     p = Parser(
         prog=PROG, description=__doc__.split("\n\n")[0],
-        epilog="example: iwip-report build/traces/paper_sine.log --scenario paper_sine --json r.json")
+        epilog="example: iwip-report build/traces/paper_sine.log --json r.json")
     p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
-    p.add_argument("--scenario", help="scenario name or path, for the reference amplitude")
-    p.add_argument("--amplitude-deg", type=float, help="reference amplitude instead of --scenario")
+    p.add_argument("--amplitude-deg", type=float,
+                   help="reference amplitude for the %% figures (default: the firmware's, from "
+                        "FW_CalibInfo in the log; else the reference's swing)")
     p.add_argument("--te", type=float, default=TE, help="control period [s] (default 0.005)")
     p.add_argument("--json", help="also write the summary as JSON ('-' = stdout only JSON)")
     a = p.parse_args(argv)

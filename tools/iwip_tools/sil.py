@@ -155,8 +155,11 @@ def main(argv=None) -> int:
     p.add_argument("--seed", help="override [noise] seed")
     p.add_argument("--duration", help="override [run] duration_s")
     p.add_argument("--set", action="append", default=[], metavar="SEC.KEY=VAL",
-                   help="scenario override, given to the firmware and the simulator alike "
-                        "(repeatable), e.g. controller.arithmetic=fixed")
+                   help="override (repeatable): calib.KEY=VAL goes to the firmware and to the "
+                        "simulator (for its record), any other SEC.KEY=VAL to the simulator "
+                        "only, e.g. calib.arithmetic=fixed, plant.mlg_scale=1.5")
+    p.add_argument("--calib", metavar="NAME|PATH",
+                   help="the firmware's calibration instead of the scenario's [firmware] one")
     p.add_argument("--fifo", type=int, help="realtime: SCHED_FIFO priority for the firmware")
     g = p.add_argument_group("fault gateway")
     g.add_argument("--gateway", action="append", default=[], metavar="RULE",
@@ -225,8 +228,11 @@ def main(argv=None) -> int:
             fw_cmd += ["--json", a.fw_json]
         if a.fifo:
             fw_cmd += ["--fifo", str(a.fifo)]
+        calib_args = ["--calib", a.calib] if a.calib else []
+        fw_cmd += calib_args
         for s in a.set:
-            fw_cmd += ["--set", s]
+            if s.startswith("calib."):
+                fw_cmd += ["--set", s]
         sim_cmd = [os.path.join(BUILD, "iwip-sim"), a.scenario,
                    "--iface", a.plant_channel if use_gw else a.channel, "--mode", a.mode]
         if step_timeout:
@@ -237,6 +243,7 @@ def main(argv=None) -> int:
                          ("--duration", a.duration)):
             if val:
                 sim_cmd += [opt, val]
+        sim_cmd += calib_args
         for s in a.set:
             sim_cmd += ["--set", s]
         fw = subprocess.Popen(fw_cmd)

@@ -3,7 +3,7 @@
 #
 #   make cross   every image below, then arm-none-eabi-size
 #   make pil     cross + host references, replay the paper scenarios' MIL vectors
-#                on the targets and compare bit for bit (tests/pil/run_pil.sh)
+#                on the targets and compare bit for bit (the top Makefile's rule)
 #
 # Images ($(CROSS_DIR)/<core>/<name>.elf):
 #   m4f/pil_f32.elf       float core (fast maths), Cortex-M4F, QEMU mps2-an386
@@ -14,8 +14,13 @@
 #   m4f/fw_f32.elf        firmware: app + float law + CAN codec, 5 ms SysTick ISR
 #   m0/fw_q31.elf         firmware: app + fixed law + CAN codec, 5 ms SysTick ISR,
 #                         linked against a 16 KiB flash / 4 KiB RAM budget
+# The firmware images compile in the calibration FW_CALIB (a name in
+# firmware/config or a path; default paper), plus FW_CALIB_SET (KEY=VALUE ...),
+# through gen_calib (firmware/config/config.mk).
 # The float images use -ffp-contract=off (no fused multiply-add), as the host
 # reference does, so the same IEEE operations give the same bits.
+
+include firmware/config/config.mk
 
 CROSS_PREFIX ?= arm-none-eabi-
 CROSS_CC      = $(CROSS_PREFIX)gcc
@@ -25,7 +30,7 @@ CM_PORT      := firmware/port/cortex-m
 
 CROSS_WARN   := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wdouble-promotion
 CROSS_COMMON := -std=c99 -g $(CROSS_WARN) -ffunction-sections -fdata-sections \
-                -Ifirmware/core -I$(CM_PORT)
+                -Ifirmware/core -Ifirmware/config -I$(CM_PORT)
 # M4F: -O3 -flto -funroll-loops; M0: -Os -flto (smaller and, on Thumb-1, also fewer
 # instructions per step than -O2: README "Benchmarks")
 M4F_ARCH     := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
@@ -45,13 +50,13 @@ F32_CORE     := firmware/core/ctrl_f32.c firmware/core/red_f32.c firmware/core/q
                 firmware/core/refgen_f32.c
 Q31_CORE     := firmware/core/ctrl_q31.c firmware/core/red_q31.c firmware/core/qc3_q31.c \
                 firmware/core/refgen_q31.c firmware/core/qmath_q31.c
-PIL_COMMON   := tests/pil/pil_run.c $(CM_PORT)/pil_main.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c
-PIL_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c tests/pil/pil_out_f32.c
-PIL_Q31_SRC  := $(Q31_CORE) firmware/core/ctrl_q31_cfg.c firmware/app/law_q31.c tests/pil/pil_out_q31.c
+PIL_COMMON   := $(CM_PORT)/pil_run.c $(CM_PORT)/pil_main.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c
+PIL_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/pil_out_f32.c
+PIL_Q31_SRC  := $(Q31_CORE) firmware/core/ctrl_q31_cfg.c firmware/app/law_q31.c $(CM_PORT)/pil_out_q31.c
 CROSS_HDRS    = $(wildcard firmware/*/*.h firmware/core/variants/*.h firmware/protocol/gen/*.h \
-                $(CM_PORT)/*.h tests/pil/*.h) $(CM_PORT)/cross.mk
+                $(CM_PORT)/*.h) $(CM_PORT)/cross.mk
 
-.PHONY: cross pil
+.PHONY: cross
 
 CROSS_ELFS = $(CROSS_DIR)/m4f/pil_f32.elf $(CROSS_DIR)/m4f/pil_f32_powf.elf \
              $(CROSS_DIR)/m0/pil_q31.elf $(CROSS_DIR)/m3/pil_q31.elf $(CROSS_DIR)/m4f/fw_f32.elf \
@@ -78,10 +83,11 @@ $(CROSS_DIR)/m0/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
 
 # --- firmware images: app + law + codec, the period in the SysTick ISR ---------
-FW_SCENARIO ?= paper_sine
+FW_CALIB     ?= paper
+FW_CALIB_SET ?=
 FW_COMMON   := $(CM_PORT)/fw_main.c $(CM_PORT)/fw_stub.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c firmware/app/app.c \
-               firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c \
-               firmware/port/loopback/can_loopback.c
+               firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
+               firmware/protocol/iwip_msg.c firmware/port/loopback/can_loopback.c
 FW_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/fw_law_f32.c
 FW_Q31_SRC  := $(Q31_CORE) firmware/app/law_q31.c $(CM_PORT)/fw_law_q31.c
 # the M0 firmware must fit 16 KiB flash and 4 KiB RAM with its stack: the
@@ -89,18 +95,12 @@ FW_Q31_SRC  := $(Q31_CORE) firmware/app/law_q31.c $(CM_PORT)/fw_law_q31.c
 FW_M0_BUDGET := -Wl,--defsym=__flash_budget=16384 -Wl,--defsym=__ram_budget=4096 \
                 -Wl,--defsym=__stack_reserve=1024
 
-$(CROSS_DIR)/gen_calib: host_sim/gen_calib.c host_sim/scenario.c host_sim/plant.c \
-                        $(wildcard firmware/core/*.c) $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) -std=c99 -D_DEFAULT_SOURCE -O2 -Wall -Wextra -Werror -Ifirmware/core \
-	  host_sim/gen_calib.c host_sim/scenario.c host_sim/plant.c $(wildcard firmware/core/*.c) \
-	  -linih -lm -o $@
+.PHONY: cross-calib-refresh
+cross-calib-refresh: $(GEN_CALIB)
+	$(call calib-refresh,$(CROSS_DIR)/calib_f32.c,-C $(CALIB_DIR) $(FW_CALIB) $(FW_CALIB_SET))
+	$(call calib-refresh,$(CROSS_DIR)/calib_q31.c,--fixed -C $(CALIB_DIR) $(FW_CALIB) $(FW_CALIB_SET))
 
-$(CROSS_DIR)/calib_f32.c: $(CROSS_DIR)/gen_calib scenarios/$(FW_SCENARIO).ini
-	$(CROSS_DIR)/gen_calib --name fw_calib $(FW_SCENARIO) scenarios > $@.tmp && mv $@.tmp $@
-
-$(CROSS_DIR)/calib_q31.c: $(CROSS_DIR)/gen_calib scenarios/$(FW_SCENARIO).ini
-	$(CROSS_DIR)/gen_calib --fixed --name fw_calib $(FW_SCENARIO) scenarios > $@.tmp && mv $@.tmp $@
+$(CROSS_DIR)/calib_f32.c $(CROSS_DIR)/calib_q31.c: cross-calib-refresh ;
 
 $(CROSS_DIR)/m4f/fw_f32.elf: $(FW_F32_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_f32.c $(CM_PORT)/startup_m4.c \
                              $(CM_PORT)/board_mps2.c $(CROSS_HDRS) $(CM_PORT)/mps2_an386.ld
@@ -114,15 +114,6 @@ $(CROSS_DIR)/m0/fw_q31.elf: $(FW_Q31_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_q31.c 
 	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) $(FW_M0_BUDGET) -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
 
-FW_HOST_CFLAGS := -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -Ifirmware/core
-$(CROSS_DIR)/host/fw_f32: tests/pil/fw_host.c $(FW_F32_SRC) $(filter-out %/fw_main.c %/semihost.c %/crt0.c,$(FW_COMMON)) $(CROSS_DIR)/calib_f32.c $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) $(FW_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
-
-$(CROSS_DIR)/host/fw_q31: tests/pil/fw_host.c $(FW_Q31_SRC) $(filter-out %/fw_main.c %/semihost.c %/crt0.c,$(FW_COMMON)) $(CROSS_DIR)/calib_q31.c $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) $(FW_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
-
 # the M3 image: the M0's sources, start-up and memory layout (the microbit's
 # 256 KiB at 0 / 16 KiB at 0x20000000 exist on mps2-an385 too)
 $(CROSS_DIR)/m3/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.c $(CROSS_HDRS) $(CM_PORT)/microbit.ld
@@ -130,24 +121,3 @@ $(CROSS_DIR)/m3/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.
 	cd $(dir $@) && $(CROSS_CC) $(M3_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M3_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
 
-# host references: the same replay (tests/pil/pil_run.c) built for the host,
-# -ffp-contract=off as on the target
-PIL_HOST_CFLAGS := -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -Ifirmware/core -Itests/pil
-$(CROSS_DIR)/host/pil_f32: tests/pil/pil_host.c tests/pil/pil_run.c $(PIL_F32_SRC) $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) $(PIL_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
-
-$(CROSS_DIR)/host/pil_f32_powf: tests/pil/pil_host.c tests/pil/pil_run.c $(PIL_F32_SRC) $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) $(PIL_HOST_CFLAGS) -include firmware/core/variants/fmath_f32_powf.h $(filter %.c,$^) -lm -o $@
-
-$(CROSS_DIR)/host/pil_q31: tests/pil/pil_host.c tests/pil/pil_run.c $(PIL_Q31_SRC) $(CROSS_HDRS)
-	@mkdir -p $(dir $@)
-	$(CC) $(PIL_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
-
-PIL_HOST = $(CROSS_DIR)/host/pil_f32 $(CROSS_DIR)/host/pil_f32_powf $(CROSS_DIR)/host/pil_q31 \
-           $(CROSS_DIR)/host/fw_f32 $(CROSS_DIR)/host/fw_q31
-
-pil: cross $(PIL_HOST) $(BUILD)/mil
-	BUILD=$(BUILD) tests/pil/run_pil.sh
-	BUILD=$(BUILD) tests/pil/run_fw.sh

@@ -1,12 +1,13 @@
 /* fw_main.c - the firmware image for QEMU (mps2-an386 M4F float, microbit M0
  * fixed): the 5 ms SysTick ISR runs the app's period (fw_stub_period: bus
  * stand-in, app_poll, app_step); main only sleeps. After FW_PERIODS periods
- * it reports over semihosting and exits, for tests/pil/run_fw.sh to compare
- * with the host build of the same code (tests/pil/fw_host.c).
+ * it reports over semihosting and exits, to be compared with a host build of
+ * the same code (fw_stub_period in a plain loop).
  * The law (float or fixed) and the board clock come from the files the
  * Makefile links: fw_law_*.c and board_*.c. */
 #include <stdint.h>
 
+#include "../../config/fw_calib.h"
 #include "board.h"
 #include "fw_stub.h"
 #include "semihost.h"
@@ -44,7 +45,7 @@ int main(void)
         sh_write0("# ERROR: configuration rejected\n");
         sh_exit(1);
     }
-    SYST_RVR = board_cpu_hz / 200u - 1u; /* 5 ms */
+    SYST_RVR = (board_cpu_hz / 1000000u) * fw_calib_te_us - 1u; /* the calibration's period */
     SYST_CVR = 0u;
     SYST_CSR = 7u; /* processor clock, interrupt, enable */
     while (g_periods < FW_PERIODS) {

@@ -3,7 +3,9 @@
 
 #include <string.h>
 
+#include "../../config/fw_calib.h"
 #include "../../core/iwip_err.h"
+#include "../../protocol/crc32.h"
 #include "../../protocol/e2e.h"
 #include "../../protocol/gen/iwip.h"
 
@@ -15,19 +17,7 @@ int fw_stub_init(fw_stub_t *s, const law_t *law)
     e2e_rx_init(&s->cmd_e2e, 14u);
     s->crc = 0xFFFFFFFFu;
     s->lcg = 1u;
-    app_cfg_t cfg;
-    app_cfg_default(&cfg);
-    cfg.law = *law;
-    return app_init(&s->app, &cfg, can_loopback_port(&s->bus.b));
-}
-
-static uint32_t crc32_u32(uint32_t crc, uint32_t v)
-{
-    for (unsigned i = 0; i < 32u; i++) {
-        const uint32_t bit = (crc ^ (v >> i)) & 1u;
-        crc = (crc >> 1) ^ (bit ? 0xEDB88320u : 0u);
-    }
-    return crc;
+    return app_init(&s->app, &fw_calib_app, *law, can_loopback_port(&s->bus.b));
 }
 
 /* 2 deg, then a triangle of +-1.5 deg over 2 s, plus a +-1e-4 rad LCG dither */
@@ -70,7 +60,7 @@ void fw_stub_period(fw_stub_t *s)
         }
         s->commands++;
         s->last_c2 = m.torque_cmd;
-        s->crc = crc32_u32(s->crc, (uint32_t)m.torque_cmd);
+        s->crc = crc32_update_u32(s->crc, (uint32_t)m.torque_cmd);
     }
     s->k++;
 }

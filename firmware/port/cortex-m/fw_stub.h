@@ -2,7 +2,7 @@
  * plant node, one call per 5 ms period (QEMU models no CAN controller).
  *
  * fw_stub_period() is what the SysTick ISR of fw_main.c runs, and what the
- * host build (tests/pil/fw_host.c) runs in a plain loop: the stand-in puts a
+ * host build of the same code runs in a plain loop: the stand-in puts a
  * SYNC and an E2E-protected encoder frame on the bus (a deterministic angle
  * pattern, not a plant model), then app_poll() and app_step() run as on
  * hardware, and every torque command the app sends is checked (E2E) and

@@ -6,9 +6,9 @@
  *       -semihosting-config enable=on,target=native,arg=pil,arg=VEC,arg=OUT
  *
  * VEC is read and OUT written on the host through semihosting (SYS_OPEN,
- * SYS_READ, SYS_WRITE), in blocks, so RAM stays small; tests/pil/pil_host.c
- * is the host side of the same replay (tests/pil/pil_run.c), and the two OUT
- * files must be identical.
+ * SYS_READ, SYS_WRITE), in blocks, so RAM stays small; the same replay loop
+ * (pil_run.c) built for the host is the reference, and the two OUT files
+ * must be identical.
  *
  * Cost: SysTick runs free on the processor clock (no interrupt) and is read
  * just before and after each law step. Under "-icount shift=0" QEMU advances
@@ -18,7 +18,7 @@
  * subtracted). These are QEMU instruction counts, not cycles of silicon. */
 #include <stdint.h>
 
-#include "../../../tests/pil/pil_run.h"
+#include "pil_run.h"
 #include "semihost.h"
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)

@@ -2,9 +2,10 @@
  *
  * The same app (firmware/app) as on a microcontroller; only the scheduler
  * differs: in lockstep each SYNC frame triggers one app_step, in real time a
- * 5 ms timerfd does (optionally under SCHED_FIFO). The controller calibration
- * is read from the [controller] section of the scenario file, as a target
- * would have it compiled in. */
+ * 5 ms timerfd does (optionally under SCHED_FIFO). Its calibration is a
+ * calibration file (firmware/config), read at start-up as a target has it
+ * compiled in: --calib, or the one a scenario names in its [firmware]
+ * section (the only part of a scenario the firmware reads). */
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE
 #endif
@@ -13,15 +14,16 @@
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
 
-#include "../../../host_sim/law_select.h"
-#include "../../../host_sim/scenario.h"
 #include "../../app/app.h"
+#include "../../config/calib_ini.h"
+#include "../../config/json_out.h"
 #include "../../protocol/iwip_msg.h"
 #include "can_socketcan.h"
 #include "rt_stats.h"
@@ -36,12 +38,13 @@ static void on_signal(int sig)
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: iwip-fw [options] SCENARIO\n"
+            "usage: iwip-fw [options] [SCENARIO]\n"
             "\n"
-            "The IWIP controller firmware as a SIL process on a SocketCAN bus. It takes its\n"
-            "calibration from SCENARIO's [controller] section, consumes SYNC, SIM_Encoder,\n"
-            "SIM_MotorStatus and TOOL_FwControl, and sends FW_MotorCmd, telemetry, EMCY and\n"
-            "its heartbeat (see firmware/protocol/iwip.dbc).\n"
+            "The IWIP controller firmware as a SIL process on a SocketCAN bus. Its calibration\n"
+            "is --calib, or the one SCENARIO names ([firmware] calibration; nothing else of\n"
+            "the scenario is read). It consumes SYNC, SIM_Encoder, SIM_MotorStatus and\n"
+            "TOOL_FwControl, and sends FW_MotorCmd, telemetry, EMCY and its heartbeat (see\n"
+            "firmware/protocol/iwip.dbc).\n"
             "\n"
             "options:\n"
             "  -i, --iface IF          CAN interface (default vcan0)\n"
@@ -54,22 +57,63 @@ static void usage(FILE *f)
             "  -n, --steps N           stop after N steps (default: run until the simulator\n"
             "                          reports Stopped in its heartbeat)\n"
             "  -j, --json FILE         write counters (and realtime jitter) as JSON\n"
-            "  -D, --scenario-dir DIR  where scenario names are looked up (default scenarios)\n"
-            "  -S, --set SEC.KEY=VAL   override a scenario key (repeatable), e.g.\n"
-            "                          controller.arithmetic=fixed for the fixed-point core\n"
+            "  -c, --calib NAME|PATH   the calibration (a name is looked up in the calibration\n"
+            "                          directory)\n"
+            "  -C, --calib-dir DIR     calibration directory (default $IWIP_CALIB_DIR or\n"
+            "                          firmware/config)\n"
+            "  -D, --scenario-dir DIR  where scenario names are looked up (default\n"
+            "                          $IWIP_SCENARIO_DIR or scenarios)\n"
+            "  -S, --set calib.KEY=VAL override a calibration key (repeatable), e.g.\n"
+            "                          calib.arithmetic=fixed for the fixed-point core\n"
             "  -q, --quiet             no summary on stderr\n"
             "  -h, --help\n"
             "\n"
             "exit status: 0 done (simulator stopped, step limit, or SIGTERM), 2 bad arguments\n"
-            "or scenario, 3 CAN error (no SocketCAN, no such interface), 4 simulator silent,\n"
+            "or calibration, 3 CAN error (no SocketCAN, no such interface), 4 simulator silent,\n"
             "130 SIGINT.\n");
 }
 
 typedef struct {
-    const char *iface, *json, *dir;
+    const char *iface, *json, *dir, *calib, *calib_dir;
     int realtime, fifo, quiet;
     long idle_ms, steps;
 } opts_t;
+
+static const char *env_or(const char *name, const char *dflt)
+{
+    const char *v = getenv(name);
+    return (v != NULL && v[0] != '\0') ? v : dflt;
+}
+
+/* The calibration a scenario names: its [firmware] calibration, resolved
+ * against the scenario's directory and the calibration directory. */
+static int scenario_calibration(const char *arg, const opts_t *o, char *out, size_t len,
+                                char err[INI_KEYS_ERR_LEN])
+{
+    typedef struct {
+        char calibration[INI_KEYS_TEXT_LEN];
+    } fw_section_t;
+    static const ini_key_t k_keys[] = {{"firmware", "calibration", IK_TEXT,
+                                        offsetof(fw_section_t, calibration), 0, 0, IK_REQUIRED,
+                                        NULL, "", ""}};
+    static fw_section_t sec;
+    int line[1] = {0};
+    ini_keys_t t = {k_keys, 1u, &sec, line, true};
+    char path[4096], base[4096];
+    if (ini_keys_resolve(arg, o->dir, NULL, "scenario", path, sizeof path, err) != 0 ||
+        ini_keys_load(&t, path, err) != 0 || ini_keys_require(&t, path, err) != 0) {
+        return -1;
+    }
+    const char *slash = strrchr(path, '/');
+    (void)snprintf(base, sizeof base, "%.*s", slash != NULL ? (int)(slash - path) : 1,
+                   slash != NULL ? path : ".");
+    char e2[INI_KEYS_ERR_LEN];
+    if (ini_keys_resolve(sec.calibration, o->calib_dir, base, "calibration", out, len, e2) != 0) {
+        (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", path, line[0], e2);
+        return -1;
+    }
+    return 0;
+}
 
 static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
 {
@@ -91,15 +135,19 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
             s->st.rx_dropped, s->st.rx_malformed, s->st.tx_frames, s->st.tx_dropped);
 }
 
-static void json(const opts_t *o, const app_t *a, const can_socketcan_t *s, rt_stats_t *rt)
+static void json(const opts_t *o, const calib_file_t *cal, const app_t *a,
+                 const can_socketcan_t *s, rt_stats_t *rt)
 {
     FILE *f = fopen(o->json, "w");
     if (f == NULL) {
         fprintf(stderr, "iwip-fw: %s: %s\n", o->json, strerror(errno));
         return;
     }
+    fprintf(f, "{\"calibration\": ");
+    json_str(f, cal->path);
+    fprintf(f, ", \"calibration_cvn\": \"0x%08x\", ", (unsigned)calib_cvn(&cal->c));
     fprintf(f,
-            "{\"steps\": %u, \"state\": %d, \"faults\": %u, \"rx_sync\": %u, \"rx_encoder\": %u, "
+            "\"steps\": %u, \"state\": %d, \"faults\": %u, \"rx_sync\": %u, \"rx_encoder\": %u, "
             "\"rx_motor\": %u, \"rx_unknown\": %u, \"rx_bad_dlc\": %u, \"rx_bad_crc\": %u, "
             "\"rx_repeated\": %u, \"rx_wrong_seq\": %u, \"rx_lost\": %u, \"port_rx\": %u, "
             "\"port_rx_dropped\": %u, \"port_rx_malformed\": %u, \"port_tx\": %u, "
@@ -135,86 +183,141 @@ static int sim_stopped(const can_frame_t *f)
     return f->id == IWIP_SIM_HEARTBEAT_FRAME_ID && f->dlc == 1u && f->data[0] == NMT_STOPPED;
 }
 
-int main(int argc, char **argv)
+#define FW_MAX_SETS 256
+
+typedef struct {
+    opts_t o;
+    const char *scenario;      /* NULL: --calib only */
+    const char *sets[FW_MAX_SETS];
+    int nsets;
+} args_t;
+
+static int parse_long(const char *arg, long lo, long hi, long *out)
+{
+    char *end = NULL;
+    const long v = strtol(arg, &end, 10);
+    if (end == arg || *end != '\0' || v < lo || v > hi) {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* @retval -1 go on  @retval >= 0 exit with it */
+static int parse_args(args_t *a, int argc, char **argv)
 {
     static const struct option lo[] = {
         {"iface", required_argument, NULL, 'i'}, {"mode", required_argument, NULL, 'm'},
         {"fifo", required_argument, NULL, 'f'}, {"idle-timeout", required_argument, NULL, 't'},
         {"steps", required_argument, NULL, 'n'}, {"json", required_argument, NULL, 'j'},
         {"scenario-dir", required_argument, NULL, 'D'}, {"quiet", no_argument, NULL, 'q'},
-        {"set", required_argument, NULL, 'S'}, {"help", no_argument, NULL, 'h'},
+        {"set", required_argument, NULL, 'S'}, {"calib", required_argument, NULL, 'c'},
+        {"calib-dir", required_argument, NULL, 'C'}, {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    const char *sets[64];
-    int nsets = 0;
-    opts_t o = {"vcan0", NULL, "scenarios", 0, 0, 0, 2000, -1};
+    const opts_t dflt = {"vcan0", NULL, env_or("IWIP_SCENARIO_DIR", "scenarios"), NULL,
+                         env_or("IWIP_CALIB_DIR", CALIB_DIR_DEFAULT), 0, 0, 0, 2000, -1};
+    opts_t *o = &a->o;
+    long v = 0;
     int c;
-    char *end;
-    while ((c = getopt_long(argc, argv, "i:m:f:t:n:j:D:S:qh", lo, NULL)) != -1) {
+    *o = dflt;
+    while ((c = getopt_long(argc, argv, "i:m:f:t:n:j:D:S:c:C:qh", lo, NULL)) != -1) {
         switch (c) {
-        case 'i': o.iface = optarg; break;
+        case 'i': o->iface = optarg; break;
         case 'm':
-            if (strcmp(optarg, "lockstep") == 0) {
-                o.realtime = 0;
-            } else if (strcmp(optarg, "realtime") == 0) {
-                o.realtime = 1;
-            } else {
+            if (strcmp(optarg, "lockstep") != 0 && strcmp(optarg, "realtime") != 0) {
                 fprintf(stderr, "iwip-fw: --mode: '%s' is not lockstep or realtime\n", optarg);
                 return 2;
             }
+            o->realtime = strcmp(optarg, "realtime") == 0;
             break;
         case 'f':
-            o.fifo = (int)strtol(optarg, &end, 10);
-            if (*end != '\0' || o.fifo < 1 || o.fifo > 99) {
+            if (parse_long(optarg, 1, 99, &v) != 0) {
                 fprintf(stderr, "iwip-fw: --fifo: priority must be 1..99\n");
                 return 2;
             }
+            o->fifo = (int)v;
             break;
         case 't':
-            o.idle_ms = strtol(optarg, &end, 10);
-            if (*end != '\0' || o.idle_ms < 1) {
+            if (parse_long(optarg, 1, 86400000L, &o->idle_ms) != 0) {
                 fprintf(stderr, "iwip-fw: --idle-timeout: expected milliseconds > 0\n");
                 return 2;
             }
             break;
         case 'n':
-            o.steps = strtol(optarg, &end, 10);
-            if (*end != '\0' || o.steps < 1) {
+            if (parse_long(optarg, 1, 2147483647L, &o->steps) != 0) {
                 fprintf(stderr, "iwip-fw: --steps: expected a count > 0\n");
                 return 2;
             }
             break;
-        case 'j': o.json = optarg; break;
-        case 'D': o.dir = optarg; break;
+        case 'j': o->json = optarg; break;
+        case 'D': o->dir = optarg; break;
         case 'S':
-            if (nsets == 64) {
-                fprintf(stderr, "iwip-fw: too many --set options (max 64)\n");
+            if (strncmp(optarg, "calib.", 6) != 0) {
+                fprintf(stderr, "iwip-fw: --set %s: the firmware takes only calib.KEY=VALUE "
+                        "(the other sections are the simulator's)\n", optarg);
                 return 2;
             }
-            sets[nsets++] = optarg;
+            if (a->nsets == FW_MAX_SETS) {
+                fprintf(stderr, "iwip-fw: more than %d --set options\n", FW_MAX_SETS);
+                return 2;
+            }
+            a->sets[a->nsets++] = optarg;
             break;
-        case 'q': o.quiet = 1; break;
+        case 'c': o->calib = optarg; break;
+        case 'C': o->calib_dir = optarg; break;
+        case 'q': o->quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
     }
-    if (optind != argc - 1) {
-        fprintf(stderr, "iwip-fw: expected exactly one SCENARIO (try --help)\n");
+    if (optind < argc - 1 || (optind == argc && o->calib == NULL)) {
+        fprintf(stderr, "iwip-fw: expected a SCENARIO or --calib (try --help)\n");
         return 2;
     }
-    char path[4096], err[SCENARIO_ERR_LEN];
-    static scenario_t sc;
-    if (scenario_open(&sc, argv[optind], o.dir, sets, nsets, path, sizeof path, err) != 0) {
+    a->scenario = (optind < argc) ? argv[optind] : NULL;
+    return -1;
+}
+
+/* --calib, or the scenario's; then the overrides; then the checks, once. */
+static int load_calibration(const args_t *a, calib_file_t *cal, char err[INI_KEYS_ERR_LEN])
+{
+    char path[4096];
+    int rc = (a->o.calib != NULL)
+                 ? ini_keys_resolve(a->o.calib, a->o.calib_dir, NULL, "calibration", path,
+                                    sizeof path, err)
+                 : scenario_calibration(a->scenario, &a->o, path, sizeof path, err);
+    if (rc == 0) {
+        rc = calib_ini_load(cal, path, err);
+    }
+    for (int i = 0; rc == 0 && i < a->nsets; i++) {
+        rc = calib_ini_set(cal, a->sets[i] + 6, "--set", err);
+    }
+    return (rc == 0) ? calib_ini_check(cal, err) : rc;
+}
+
+int main(int argc, char **argv)
+{
+    static args_t args;
+    int prc = parse_args(&args, argc, argv);
+    if (prc >= 0) {
+        return prc;
+    }
+    const opts_t o = args.o;
+    char err[INI_KEYS_ERR_LEN];
+    static calib_file_t cal;
+    if (load_calibration(&args, &cal, err) != 0) {
         fprintf(stderr, "iwip-fw: %s\n", err);
         return 2;
     }
     app_cfg_t cfg;
-    app_cfg_default(&cfg);
-    static law_storage_t law;
-    if (law_select(&cfg.law, &law, &sc) != 0) {
-        fprintf(stderr, "iwip-fw: %s: controller configuration rejected by the %s core (EINVAL)\n",
-                path, law_select_name(&sc));
+    calib_app_cfg(&cal.c, &cfg);
+    law_t law;
+    static calib_law_storage_t store;
+    if (calib_law_bind(&cal.c, &law, &store) != 0) {
+        fprintf(stderr, "iwip-fw: %s: the calibration is rejected by its core\n", cal.path);
         return 2;
     }
+    const double te = cal.c.te_s;
 
     static can_socketcan_t sock;
     if (can_socketcan_open(&sock, o.iface) != 0) {
@@ -230,8 +333,8 @@ int main(int argc, char **argv)
     (void)port.ops->set_filters(port.ctx, flt, nids + 1u);
 
     static app_t app;
-    if (app_init(&app, &cfg, port) != 0) {
-        fprintf(stderr, "iwip-fw: %s: controller configuration rejected\n", path);
+    if (app_init(&app, &cfg, law, port) != 0) {
+        fprintf(stderr, "iwip-fw: %s: app configuration rejected\n", cal.path);
         return 2;
     }
     struct sigaction sa;
@@ -252,11 +355,11 @@ int main(int argc, char **argv)
             }
         }
         tfd = timerfd_create(CLOCK_MONOTONIC, 0);
-        const long ns = (long)(sc.te * 1e9);
+        const long ns = (long)(te * 1e9);
         struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L},
                                  {ns / 1000000000L, ns % 1000000000L}};
         timerfd_settime(tfd, 0, &its, NULL);
-        rt_stats_init(&rt, sc.te);
+        rt_stats_init(&rt, te);
     }
     uint64_t last_heard = rt_now_ns(), last_hb = 0;
     int started = 0, done = 0;
@@ -281,7 +384,7 @@ int main(int argc, char **argv)
                     /* the 5 ms clock is disciplined by the bus SYNC, as a CANopen
                      * synchronous device's is: every SYNC re-arms it to fire half a
                      * period later; without SYNCs it free-runs at Te */
-                    const long ns = (long)(sc.te * 1e9);
+                    const long ns = (long)(te * 1e9);
                     struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
                     timerfd_settime(tfd, 0, &its, NULL);
                 }
@@ -335,7 +438,7 @@ int main(int argc, char **argv)
         summary(&app, &sock, stderr);
     }
     if (o.json != NULL) {
-        json(&o, &app, &sock, o.realtime ? &rt : NULL);
+        json(&o, &cal, &app, &sock, o.realtime ? &rt : NULL);
     }
     can_socketcan_close(&sock);
     if (g_stop == SIGINT) {

@@ -19,7 +19,7 @@
  * lock-free ring, never touches app state); CAN1_TX, CAN1_SCE 2; the step
  * context (SysTick 2 in real time, PendSV and SysTick 3 in lockstep) is the
  * only one that touches app state, so app_rx and app_step never race.
- * No malloc, no stdio. Calibration: stm32_calib (generated from a scenario).
+ * No malloc, no stdio. Calibration: fw_calib_* (generated from a calibration file, fw_calib.h).
  *
  * LD2 (PA5): off/slow blink (1 Hz) INIT, fast (4 Hz) WARMUP/RUN, on FAULT;
  * a 10 Hz flicker while bxCAN cannot start (no transceiver / bus not idle). */
@@ -30,7 +30,7 @@
 #include "../../protocol/iwip_msg.h"
 #include "can_bxcan.h"
 #include "clock.h"
-#include "stm32_calib.h"
+#include "../../config/fw_calib.h"
 #include "stm32f4_regs.h"
 #include "../../app/law_f32.h"
 
@@ -38,7 +38,8 @@
 #define STM32_CAN_PINS BXCAN_PINS_PA11_PA12 /* or BXCAN_PINS_PB8_PB9 */
 #endif
 #define CAN_BITRATE 1000000u
-#define TE_TICKS (CLOCK_HCLK_HZ / 200u) /* 5 ms = 840000 HCLK cycles (< 2^24) */
+/* the calibration's period in HCLK cycles (5 ms: 840000, < 2^24) */
+#define TE_TICKS ((CLOCK_HCLK_HZ / 1000000u) * fw_calib_te_us)
 #define PRIO_CAN_RX 1u
 #define PRIO_CAN_TX 2u
 #ifdef STM32_LOCKSTEP
@@ -51,7 +52,7 @@
 
 static can_bxcan_t g_can;
 static app_t g_app;
-static ctrl_f32_t g_ctrl; /* the float core's state, behind cfg.law */
+static ctrl_f32_t g_ctrl; /* the float core's state, behind the app's law */
 static uint32_t g_ticks;
 static volatile uint8_t g_rephased;
 
@@ -198,10 +199,9 @@ int main(void)
     }
     const can_port_t port = can_bxcan_port(&g_can);
 
-    app_cfg_t cfg;
-    app_cfg_default(&cfg);
-    const int law_rc = law_f32_init(&cfg.law, &g_ctrl, &stm32_calib);
-    if (law_rc != IWIP_OK || app_init(&g_app, &cfg, port) != IWIP_OK) {
+    law_t law;
+    const int law_rc = law_f32_init(&law, &g_ctrl, &fw_calib_law_f32);
+    if (law_rc != IWIP_OK || app_init(&g_app, &fw_calib_app, law, port) != IWIP_OK) {
         /* the generator already ran ctrl_f32_init on the host; cannot happen */
         led_set(1);
         for (;;) {

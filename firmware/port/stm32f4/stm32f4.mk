@@ -1,21 +1,25 @@
 # stm32f4.mk - the IWIP firmware for an STM32F446 (NUCLEO-F446RE) with bxCAN1:
 # the image flashed for hardware in the loop (hil/README.md).
 # From the repo root, stand-alone:
-#     make -f firmware/port/stm32f4/stm32f4.mk hil-fw [STM32_SCENARIO=paper_sine]
+#     make -f firmware/port/stm32f4/stm32f4.mk hil-fw [STM32_CALIB=paper] [STM32_CALIB_SET="alpha=700"]
 # or from the top-level Makefile:
 #     include firmware/port/stm32f4/stm32f4.mk
 #
 #   hil-fw              $(BUILD)/cross/stm32f4/iwip-fw.elf/.bin (real time: 5 ms SysTick,
 #                       SYNC-disciplined) and iwip-fw-lockstep.elf/.bin (one step per
-#                       SYNC), calibration from STM32_SCENARIO; prints arm-none-eabi-size
+#                       SYNC), calibration STM32_CALIB (a name in firmware/config or a path)
+#                       with the overrides STM32_CALIB_SET; prints arm-none-eabi-size
 #   stm32-timing-test   host test of the bxCAN bit-timing computation
 #
 # Needs Debian's gcc-arm-none-eabi, libnewlib-arm-none-eabi (nano.specs) and,
 # for the host calibration generator, gcc and libinih-dev.
-# Every variable is STM32_-prefixed (BUILD, CC and CROSS_PREFIX excepted) so
-# that including this file changes nothing else.
+# Every variable is STM32_-prefixed (BUILD, CC, CROSS_PREFIX and those of
+# firmware/config/config.mk excepted) so that including this file changes
+# nothing else.
 
 STM32_PREV_GOAL    := $(.DEFAULT_GOAL)
+
+include firmware/config/config.mk
 
 BUILD              ?= build
 CROSS_PREFIX       ?= arm-none-eabi-
@@ -23,8 +27,8 @@ STM32_CC           ?= $(CROSS_PREFIX)gcc
 STM32_OBJCOPY      ?= $(CROSS_PREFIX)objcopy
 STM32_SIZE         ?= $(CROSS_PREFIX)size
 STM32_HOST_CC      ?= $(CC)
-STM32_SCENARIO     ?= paper_sine
-STM32_SCENARIO_DIR ?= scenarios
+STM32_CALIB        ?= paper
+STM32_CALIB_SET    ?=
 # BXCAN_PINS_PA11_PA12 (CN10 pins 14/12) or BXCAN_PINS_PB8_PB9 (Arduino D15/D14)
 STM32_CAN_PINS     ?= BXCAN_PINS_PA11_PA12
 
@@ -33,7 +37,7 @@ STM32_DIR     = $(BUILD)/cross/stm32f4
 STM32_ARCH   := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 STM32_CFLAGS := $(STM32_ARCH) -std=c99 -O2 -g -ffp-contract=off -fno-math-errno -Wall -Wextra -Werror \
                 -ffunction-sections -fdata-sections -fstack-usage \
-                -Ifirmware/core -I$(STM32_PORT) -DSTM32_CAN_PINS=$(STM32_CAN_PINS)
+                -Ifirmware/core -Ifirmware/config -I$(STM32_PORT) -DSTM32_CAN_PINS=$(STM32_CAN_PINS)
 STM32_LDFLAGS = $(STM32_ARCH) --specs=nano.specs --specs=nosys.specs -nostartfiles \
                 -T $(STM32_PORT)/stm32f446re.ld -Wl,--gc-sections
 STM32_LIBS   := -lm
@@ -46,7 +50,7 @@ STM32_APP_SRC   = firmware/app/app.c firmware/app/law_f32.c
 STM32_PORT_SRC  = $(STM32_PORT)/startup_stm32f446.c $(STM32_PORT)/clock.c \
                   $(STM32_PORT)/can_bxcan.c $(STM32_PORT)/bxcan_timing.c
 STM32_SRC       = $(STM32_CORE_SRC) $(STM32_PROTO_SRC) $(STM32_APP_SRC) $(STM32_PORT_SRC)
-STM32_HDRS      = $(wildcard firmware/core/*.h firmware/hal/*.h firmware/app/*.h \
+STM32_HDRS      = $(wildcard firmware/core/*.h firmware/hal/*.h firmware/app/*.h firmware/config/*.h \
                   firmware/protocol/*.h firmware/protocol/gen/*.h $(STM32_PORT)/*.h)
 STM32_OBJ       = $(patsubst %.c,$(STM32_DIR)/obj/%.o,$(STM32_SRC))
 STM32_DEPS      = $(STM32_HDRS) $(STM32_PORT)/stm32f4.mk
@@ -56,7 +60,7 @@ STM32_DEPS      = $(STM32_HDRS) $(STM32_PORT)/stm32f4.mk
 hil-fw: $(STM32_DIR)/iwip-fw.elf $(STM32_DIR)/iwip-fw.bin \
         $(STM32_DIR)/iwip-fw-lockstep.elf $(STM32_DIR)/iwip-fw-lockstep.bin
 	$(STM32_SIZE) $(STM32_DIR)/iwip-fw.elf $(STM32_DIR)/iwip-fw-lockstep.elf
-	@echo "calibration: $$(sed -n 's/^const char stm32_calib_scenario\[\] = "\(.*\)";/\1/p' $(STM32_DIR)/calib.c)"
+	@echo "calibration: $$(sed -n 's/^const char fw_calib_source\[\] = "\(.*\)";/\1/p' $(STM32_DIR)/calib.c)"
 
 $(STM32_DIR)/obj/%.o: %.c $(STM32_DEPS)
 	@mkdir -p $(dir $@)
@@ -70,21 +74,9 @@ $(STM32_DIR)/obj/hil_main_lockstep.o: $(STM32_PORT)/hil_main.c $(STM32_DEPS)
 	@mkdir -p $(dir $@)
 	$(STM32_CC) $(STM32_CFLAGS) -DSTM32_LOCKSTEP -c $< -o $@
 
-# calibration: the scenario's [controller] section, generated on the host
-$(STM32_DIR)/gen_calib: host_sim/gen_calib.c host_sim/scenario.c host_sim/plant.c \
-                        $(wildcard firmware/core/*.c) $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_HOST_CC) -std=c99 -D_DEFAULT_SOURCE -O2 -Wall -Wextra -Werror -Ifirmware/core \
-	  host_sim/gen_calib.c host_sim/scenario.c host_sim/plant.c \
-	  $(wildcard firmware/core/*.c) -linih -lm -o $@
-
-# regenerated on every run, replaced only when it changed (so a different
-# STM32_SCENARIO relinks and the same one does not)
-stm32-calib-refresh: $(STM32_DIR)/gen_calib
-	@$(STM32_DIR)/gen_calib --name stm32_calib $(STM32_SCENARIO) $(STM32_SCENARIO_DIR) > $(STM32_DIR)/calib.c.tmp
-	@cmp -s $(STM32_DIR)/calib.c.tmp $(STM32_DIR)/calib.c 2>/dev/null || \
-	  mv $(STM32_DIR)/calib.c.tmp $(STM32_DIR)/calib.c
-	@rm -f $(STM32_DIR)/calib.c.tmp
+# calibration: a calibration file, generated on the host (config.mk)
+stm32-calib-refresh: $(GEN_CALIB)
+	$(call calib-refresh,$(STM32_DIR)/calib.c,-C $(CALIB_DIR) $(STM32_CALIB) $(STM32_CALIB_SET))
 
 $(STM32_DIR)/calib.c: stm32-calib-refresh ;
 

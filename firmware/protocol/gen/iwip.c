@@ -57,6 +57,14 @@ static inline uint8_t pack_left_shift_u32(
     return (uint8_t)((uint8_t)(value << shift) & mask);
 }
 
+static inline uint8_t pack_left_shift_u64(
+    uint64_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint8_t)((uint8_t)(value << shift) & mask);
+}
+
 static inline uint8_t pack_right_shift_u16(
     uint16_t value,
     uint8_t shift,
@@ -67,6 +75,14 @@ static inline uint8_t pack_right_shift_u16(
 
 static inline uint8_t pack_right_shift_u32(
     uint32_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint8_t)((uint8_t)(value >> shift) & mask);
+}
+
+static inline uint8_t pack_right_shift_u64(
+    uint64_t value,
     uint8_t shift,
     uint8_t mask)
 {
@@ -87,6 +103,14 @@ static inline uint32_t unpack_left_shift_u32(
     uint8_t mask)
 {
     return (uint32_t)((uint32_t)(value & mask) << shift);
+}
+
+static inline uint64_t unpack_left_shift_u64(
+    uint8_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint64_t)((uint64_t)(value & mask) << shift);
 }
 
 static inline uint8_t unpack_right_shift_u8(
@@ -111,6 +135,14 @@ static inline uint32_t unpack_right_shift_u32(
     uint8_t mask)
 {
     return (uint32_t)((uint32_t)(value & mask) >> shift);
+}
+
+static inline uint64_t unpack_right_shift_u64(
+    uint8_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint64_t)((uint64_t)(value & mask) >> shift);
 }
 
 int iwip_sync_pack(
@@ -1398,6 +1430,251 @@ bool iwip_fw_tlm_state_tlm_faults_is_in_phys_range(double value)
     return ((value >= 0.0) && (value <= 65535.0));
 }
 
+int iwip_fw_calib_info_pack(
+    uint8_t *dst_p,
+    const struct iwip_fw_calib_info_t *src_p,
+    size_t size)
+{
+    uint64_t calib_inertia;
+    uint64_t calib_mlg;
+    uint64_t calib_ref_amplitude;
+    uint64_t calib_wheel_inertia;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u8(src_p->calib_index, 0u, 0xffu);
+
+    switch (src_p->calib_index) {
+
+    case 0:
+        dst_p[1] |= pack_left_shift_u32(src_p->calib_cvn, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u32(src_p->calib_cvn, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u32(src_p->calib_cvn, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u32(src_p->calib_cvn, 24u, 0xffu);
+        break;
+
+    case 1:
+        calib_mlg = (uint64_t)src_p->calib_mlg;
+        dst_p[1] |= pack_left_shift_u64(calib_mlg, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(calib_mlg, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(calib_mlg, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(calib_mlg, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(calib_mlg, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(calib_mlg, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(calib_mlg, 48u, 0xffu);
+        break;
+
+    case 2:
+        calib_inertia = (uint64_t)src_p->calib_inertia;
+        dst_p[1] |= pack_left_shift_u64(calib_inertia, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(calib_inertia, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(calib_inertia, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(calib_inertia, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(calib_inertia, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(calib_inertia, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(calib_inertia, 48u, 0xffu);
+        break;
+
+    case 3:
+        calib_wheel_inertia = (uint64_t)src_p->calib_wheel_inertia;
+        dst_p[1] |= pack_left_shift_u64(calib_wheel_inertia, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(calib_wheel_inertia, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(calib_wheel_inertia, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(calib_wheel_inertia, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(calib_wheel_inertia, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(calib_wheel_inertia, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(calib_wheel_inertia, 48u, 0xffu);
+        break;
+
+    case 4:
+        calib_ref_amplitude = (uint64_t)src_p->calib_ref_amplitude;
+        dst_p[1] |= pack_left_shift_u64(calib_ref_amplitude, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(calib_ref_amplitude, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(calib_ref_amplitude, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(calib_ref_amplitude, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(calib_ref_amplitude, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(calib_ref_amplitude, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(calib_ref_amplitude, 48u, 0xffu);
+        break;
+
+    default:
+        break;
+    }
+
+    return (8);
+}
+
+int iwip_fw_calib_info_unpack(
+    struct iwip_fw_calib_info_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint64_t calib_inertia;
+    uint64_t calib_mlg;
+    uint64_t calib_ref_amplitude;
+    uint64_t calib_wheel_inertia;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->calib_index = unpack_right_shift_u8(src_p[0], 0u, 0xffu);
+
+    switch (dst_p->calib_index) {
+
+    case 0:
+        dst_p->calib_cvn = unpack_right_shift_u32(src_p[1], 0u, 0xffu);
+        dst_p->calib_cvn |= unpack_left_shift_u32(src_p[2], 8u, 0xffu);
+        dst_p->calib_cvn |= unpack_left_shift_u32(src_p[3], 16u, 0xffu);
+        dst_p->calib_cvn |= unpack_left_shift_u32(src_p[4], 24u, 0xffu);
+        break;
+
+    case 1:
+        calib_mlg = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        calib_mlg |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((calib_mlg & (1ull << 55)) != 0ull) {
+            calib_mlg |= 0xff00000000000000ull;
+        }
+
+        dst_p->calib_mlg = (int64_t)calib_mlg;
+        break;
+
+    case 2:
+        calib_inertia = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        calib_inertia |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((calib_inertia & (1ull << 55)) != 0ull) {
+            calib_inertia |= 0xff00000000000000ull;
+        }
+
+        dst_p->calib_inertia = (int64_t)calib_inertia;
+        break;
+
+    case 3:
+        calib_wheel_inertia = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        calib_wheel_inertia |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((calib_wheel_inertia & (1ull << 55)) != 0ull) {
+            calib_wheel_inertia |= 0xff00000000000000ull;
+        }
+
+        dst_p->calib_wheel_inertia = (int64_t)calib_wheel_inertia;
+        break;
+
+    case 4:
+        calib_ref_amplitude = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        calib_ref_amplitude |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((calib_ref_amplitude & (1ull << 55)) != 0ull) {
+            calib_ref_amplitude |= 0xff00000000000000ull;
+        }
+
+        dst_p->calib_ref_amplitude = (int64_t)calib_ref_amplitude;
+        break;
+
+    default:
+        break;
+    }
+
+    return (0);
+}
+
+int iwip_fw_calib_info_init(struct iwip_fw_calib_info_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct iwip_fw_calib_info_t));
+
+    return 0;
+}
+
+bool iwip_fw_calib_info_calib_index_is_in_range(uint8_t value)
+{
+    return (value <= 4u);
+}
+
+bool iwip_fw_calib_info_calib_index_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 4.0));
+}
+
+bool iwip_fw_calib_info_calib_cvn_is_in_range(uint32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_fw_calib_info_calib_cvn_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 4294967295.0));
+}
+
+bool iwip_fw_calib_info_calib_mlg_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_fw_calib_info_calib_mlg_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_fw_calib_info_calib_inertia_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_fw_calib_info_calib_inertia_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_fw_calib_info_calib_wheel_inertia_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_fw_calib_info_calib_wheel_inertia_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_fw_calib_info_calib_ref_amplitude_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_fw_calib_info_calib_ref_amplitude_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
 int iwip_sim_truth_pack(
     uint8_t *dst_p,
     const struct iwip_sim_truth_t *src_p,
@@ -1570,6 +1847,225 @@ bool iwip_sim_truth2_truth_c1_is_in_range(int32_t value)
 bool iwip_sim_truth2_truth_c1_is_in_phys_range(double value)
 {
     return ((value >= -21.47483648) && (value <= 21.47483647));
+}
+
+int iwip_sim_plant_info_pack(
+    uint8_t *dst_p,
+    const struct iwip_sim_plant_info_t *src_p,
+    size_t size)
+{
+    uint64_t plant_inertia;
+    uint64_t plant_mlg;
+    uint64_t plant_theta1_bias;
+    uint64_t plant_wheel_inertia;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u8(src_p->plant_index, 0u, 0xffu);
+
+    switch (src_p->plant_index) {
+
+    case 0:
+        plant_mlg = (uint64_t)src_p->plant_mlg;
+        dst_p[1] |= pack_left_shift_u64(plant_mlg, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_mlg, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_mlg, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_mlg, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_mlg, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_mlg, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_mlg, 48u, 0xffu);
+        break;
+
+    case 1:
+        plant_inertia = (uint64_t)src_p->plant_inertia;
+        dst_p[1] |= pack_left_shift_u64(plant_inertia, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_inertia, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_inertia, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_inertia, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_inertia, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_inertia, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_inertia, 48u, 0xffu);
+        break;
+
+    case 2:
+        plant_wheel_inertia = (uint64_t)src_p->plant_wheel_inertia;
+        dst_p[1] |= pack_left_shift_u64(plant_wheel_inertia, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_wheel_inertia, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_wheel_inertia, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_wheel_inertia, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_wheel_inertia, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_wheel_inertia, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_wheel_inertia, 48u, 0xffu);
+        break;
+
+    case 3:
+        plant_theta1_bias = (uint64_t)src_p->plant_theta1_bias;
+        dst_p[1] |= pack_left_shift_u64(plant_theta1_bias, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_theta1_bias, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_theta1_bias, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_theta1_bias, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_theta1_bias, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_theta1_bias, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_theta1_bias, 48u, 0xffu);
+        break;
+
+    default:
+        break;
+    }
+
+    return (8);
+}
+
+int iwip_sim_plant_info_unpack(
+    struct iwip_sim_plant_info_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint64_t plant_inertia;
+    uint64_t plant_mlg;
+    uint64_t plant_theta1_bias;
+    uint64_t plant_wheel_inertia;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->plant_index = unpack_right_shift_u8(src_p[0], 0u, 0xffu);
+
+    switch (dst_p->plant_index) {
+
+    case 0:
+        plant_mlg = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_mlg |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_mlg & (1ull << 55)) != 0ull) {
+            plant_mlg |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_mlg = (int64_t)plant_mlg;
+        break;
+
+    case 1:
+        plant_inertia = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_inertia |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_inertia & (1ull << 55)) != 0ull) {
+            plant_inertia |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_inertia = (int64_t)plant_inertia;
+        break;
+
+    case 2:
+        plant_wheel_inertia = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_wheel_inertia |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_wheel_inertia & (1ull << 55)) != 0ull) {
+            plant_wheel_inertia |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_wheel_inertia = (int64_t)plant_wheel_inertia;
+        break;
+
+    case 3:
+        plant_theta1_bias = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_theta1_bias |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_theta1_bias & (1ull << 55)) != 0ull) {
+            plant_theta1_bias |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_theta1_bias = (int64_t)plant_theta1_bias;
+        break;
+
+    default:
+        break;
+    }
+
+    return (0);
+}
+
+int iwip_sim_plant_info_init(struct iwip_sim_plant_info_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct iwip_sim_plant_info_t));
+
+    return 0;
+}
+
+bool iwip_sim_plant_info_plant_index_is_in_range(uint8_t value)
+{
+    return (value <= 3u);
+}
+
+bool iwip_sim_plant_info_plant_index_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 3.0));
+}
+
+bool iwip_sim_plant_info_plant_mlg_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_mlg_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_inertia_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_inertia_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_wheel_inertia_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_wheel_inertia_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_theta1_bias_is_in_range(int64_t value)
+{
+    return ((value >= -1000000000000000ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_theta1_bias_is_in_phys_range(double value)
+{
+    return ((value >= -1000.0) && (value <= 1000.0));
 }
 
 int iwip_fw_heartbeat_pack(

@@ -59,8 +59,10 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA_FRAME_ID (0x303u)
 #define IWIP_FW_TLM_SIGMA2_FRAME_ID (0x304u)
 #define IWIP_FW_TLM_STATE_FRAME_ID (0x305u)
+#define IWIP_FW_CALIB_INFO_FRAME_ID (0x306u)
 #define IWIP_SIM_TRUTH_FRAME_ID (0x380u)
 #define IWIP_SIM_TRUTH2_FRAME_ID (0x381u)
+#define IWIP_SIM_PLANT_INFO_FRAME_ID (0x382u)
 #define IWIP_FW_HEARTBEAT_FRAME_ID (0x701u)
 #define IWIP_SIM_HEARTBEAT_FRAME_ID (0x702u)
 
@@ -79,8 +81,10 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA_LENGTH (8u)
 #define IWIP_FW_TLM_SIGMA2_LENGTH (8u)
 #define IWIP_FW_TLM_STATE_LENGTH (8u)
+#define IWIP_FW_CALIB_INFO_LENGTH (8u)
 #define IWIP_SIM_TRUTH_LENGTH (8u)
 #define IWIP_SIM_TRUTH2_LENGTH (8u)
+#define IWIP_SIM_PLANT_INFO_LENGTH (8u)
 #define IWIP_FW_HEARTBEAT_LENGTH (1u)
 #define IWIP_SIM_HEARTBEAT_LENGTH (1u)
 
@@ -99,8 +103,10 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA_IS_EXTENDED (0)
 #define IWIP_FW_TLM_SIGMA2_IS_EXTENDED (0)
 #define IWIP_FW_TLM_STATE_IS_EXTENDED (0)
+#define IWIP_FW_CALIB_INFO_IS_EXTENDED (0)
 #define IWIP_SIM_TRUTH_IS_EXTENDED (0)
 #define IWIP_SIM_TRUTH2_IS_EXTENDED (0)
+#define IWIP_SIM_PLANT_INFO_IS_EXTENDED (0)
 #define IWIP_FW_HEARTBEAT_IS_EXTENDED (0)
 #define IWIP_SIM_HEARTBEAT_IS_EXTENDED (0)
 
@@ -115,8 +121,10 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA_CYCLE_TIME_MS (5u)
 #define IWIP_FW_TLM_SIGMA2_CYCLE_TIME_MS (5u)
 #define IWIP_FW_TLM_STATE_CYCLE_TIME_MS (5u)
+#define IWIP_FW_CALIB_INFO_CYCLE_TIME_MS (100u)
 #define IWIP_SIM_TRUTH_CYCLE_TIME_MS (5u)
 #define IWIP_SIM_TRUTH2_CYCLE_TIME_MS (5u)
+#define IWIP_SIM_PLANT_INFO_CYCLE_TIME_MS (100u)
 #define IWIP_FW_HEARTBEAT_CYCLE_TIME_MS (100u)
 #define IWIP_SIM_HEARTBEAT_CYCLE_TIME_MS (100u)
 
@@ -170,8 +178,10 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA_NAME "FW_TlmSigma"
 #define IWIP_FW_TLM_SIGMA2_NAME "FW_TlmSigma2"
 #define IWIP_FW_TLM_STATE_NAME "FW_TlmState"
+#define IWIP_FW_CALIB_INFO_NAME "FW_CalibInfo"
 #define IWIP_SIM_TRUTH_NAME "SIM_Truth"
 #define IWIP_SIM_TRUTH2_NAME "SIM_Truth2"
+#define IWIP_SIM_PLANT_INFO_NAME "SIM_PlantInfo"
 #define IWIP_FW_HEARTBEAT_NAME "FW_Heartbeat"
 #define IWIP_SIM_HEARTBEAT_NAME "SIM_Heartbeat"
 
@@ -217,10 +227,21 @@ extern "C" {
 #define IWIP_FW_TLM_STATE_TLM_FW_STATE_NAME "TlmFwState"
 #define IWIP_FW_TLM_STATE_TLM_SYNC_NAME "TlmSync"
 #define IWIP_FW_TLM_STATE_TLM_FAULTS_NAME "TlmFaults"
+#define IWIP_FW_CALIB_INFO_CALIB_INDEX_NAME "CalibIndex"
+#define IWIP_FW_CALIB_INFO_CALIB_CVN_NAME "CalibCvn"
+#define IWIP_FW_CALIB_INFO_CALIB_MLG_NAME "CalibMlg"
+#define IWIP_FW_CALIB_INFO_CALIB_INERTIA_NAME "CalibInertia"
+#define IWIP_FW_CALIB_INFO_CALIB_WHEEL_INERTIA_NAME "CalibWheelInertia"
+#define IWIP_FW_CALIB_INFO_CALIB_REF_AMPLITUDE_NAME "CalibRefAmplitude"
 #define IWIP_SIM_TRUTH_TRUTH_THETA1_NAME "TruthTheta1"
 #define IWIP_SIM_TRUTH_TRUTH_THETA1_DOT_NAME "TruthTheta1Dot"
 #define IWIP_SIM_TRUTH2_TRUTH_WHEEL_SPEED_NAME "TruthWheelSpeed"
 #define IWIP_SIM_TRUTH2_TRUTH_C1_NAME "TruthC1"
+#define IWIP_SIM_PLANT_INFO_PLANT_INDEX_NAME "PlantIndex"
+#define IWIP_SIM_PLANT_INFO_PLANT_MLG_NAME "PlantMlg"
+#define IWIP_SIM_PLANT_INFO_PLANT_INERTIA_NAME "PlantInertia"
+#define IWIP_SIM_PLANT_INFO_PLANT_WHEEL_INERTIA_NAME "PlantWheelInertia"
+#define IWIP_SIM_PLANT_INFO_PLANT_THETA1_BIAS_NAME "PlantTheta1Bias"
 #define IWIP_FW_HEARTBEAT_FW_NMT_STATE_NAME "FwNmtState"
 #define IWIP_SIM_HEARTBEAT_SIM_NMT_STATE_NAME "SimNmtState"
 
@@ -636,6 +657,57 @@ struct iwip_fw_tlm_state_t {
 };
 
 /**
+ * Signals in message FW_CalibInfo.
+ *
+ * What the firmware runs: its calibration's verification number (CVN, docs/calibration.md) and its model of the plant and reference amplitude, one entry per heartbeat period (CalibIndex 0..4 in turn), so that a log says which calibration made it.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct iwip_fw_calib_info_t {
+    /**
+     * Range: 0..4 (0..4 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t calib_index;
+
+    /**
+     * Range: 0..4294967295 (0..4294967295 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint32_t calib_cvn;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 N.m)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t calib_mlg;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 kg.m^2)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t calib_inertia;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 kg.m^2)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t calib_wheel_inertia;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 rad)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t calib_ref_amplitude;
+};
+
+/**
  * Signals in message SIM_Truth.
  *
  * Simulator ground truth (not available on hardware), for logging and reports.
@@ -679,6 +751,50 @@ struct iwip_sim_truth2_t {
      * Offset: 0
      */
     int32_t truth_c1;
+};
+
+/**
+ * Signals in message SIM_PlantInfo.
+ *
+ * The simulated plant's true parameters of this run (not available on hardware), one entry per heartbeat period (PlantIndex 0..3 in turn).
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct iwip_sim_plant_info_t {
+    /**
+     * Range: 0..3 (0..3 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t plant_index;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 N.m)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_mlg;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 kg.m^2)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_inertia;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 kg.m^2)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_wheel_inertia;
+
+    /**
+     * Range: -1000000000000000..1000000000000000 (-1000..1000 rad)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_theta1_bias;
 };
 
 /**
@@ -2134,6 +2250,175 @@ bool iwip_fw_tlm_state_tlm_faults_is_in_range(uint16_t value);
 bool iwip_fw_tlm_state_tlm_faults_is_in_phys_range(double value);
 
 /**
+ * Pack message FW_CalibInfo.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int iwip_fw_calib_info_pack(
+    uint8_t *dst_p,
+    const struct iwip_fw_calib_info_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message FW_CalibInfo.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int iwip_fw_calib_info_unpack(
+    struct iwip_fw_calib_info_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from FW_CalibInfo.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int iwip_fw_calib_info_init(struct iwip_fw_calib_info_t *msg_p);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_index_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_index_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_cvn_is_in_range(uint32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_cvn_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_mlg_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_mlg_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_inertia_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_inertia_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_wheel_inertia_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_wheel_inertia_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_ref_amplitude_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_calib_info_calib_ref_amplitude_is_in_phys_range(double value);
+
+/**
  * Pack message SIM_Truth.
  *
  * @param[out] dst_p Buffer to pack the message into.
@@ -2294,6 +2579,153 @@ bool iwip_sim_truth2_truth_c1_is_in_range(int32_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_sim_truth2_truth_c1_is_in_phys_range(double value);
+
+/**
+ * Pack message SIM_PlantInfo.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int iwip_sim_plant_info_pack(
+    uint8_t *dst_p,
+    const struct iwip_sim_plant_info_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message SIM_PlantInfo.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int iwip_sim_plant_info_unpack(
+    struct iwip_sim_plant_info_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from SIM_PlantInfo.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int iwip_sim_plant_info_init(struct iwip_sim_plant_info_t *msg_p);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_index_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_index_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_mlg_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_mlg_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_inertia_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_inertia_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_wheel_inertia_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_wheel_inertia_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_theta1_bias_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_theta1_bias_is_in_phys_range(double value);
 
 /**
  * Pack message FW_Heartbeat.

@@ -2,7 +2,7 @@
  * float configuration is converted with ctrl_q31_cfg_from_f32 on each side
  * (host and target), then the record of a step is the command as sent and
  * the core's Q-format telemetry. */
-#include "../../firmware/app/law_q31.h"
+#include "../../app/law_q31.h"
 #include "pil_vec.h"
 
 const uint32_t pil_law_arithmetic = 1u;

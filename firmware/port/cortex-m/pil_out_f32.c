@@ -1,6 +1,6 @@
 /* pil_out_f32.c - PIL glue for the float core (law_f32): the record of a step
  * is the command as sent and the IEEE bits of the core's telemetry. */
-#include "../../firmware/app/law_f32.h"
+#include "../../app/law_f32.h"
 #include "pil_vec.h"
 
 const uint32_t pil_law_arithmetic = 0u;

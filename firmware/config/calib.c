@@ -1,0 +1,161 @@
+/* calib.c - the calibration's key table, defaults, checks and conversions. */
+#include "calib.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "../core/ctrl_q31.h"
+#include "../core/iwip_err.h"
+#include "../protocol/crc32.h"
+
+#define DEG (M_PI / 180.0)
+
+const char *const calib_law_names[] = {"hosm", NULL};
+const char *const calib_arith_names[] = {"float", "fixed", NULL};
+const char *const calib_mode_names[] = {"plain", "observer", NULL};
+
+const ini_key_t calib_keys[CALIB_NKEYS] = {
+#define CALIB_KEY(...) IK_ENTRY(calib_t, __VA_ARGS__)
+    CALIB_FIELDS(CALIB_KEY)
+#undef CALIB_KEY
+};
+
+void calib_defaults(calib_t *c)
+{
+    memset(c, 0, sizeof *c);
+#define CALIB_DEF(...) IK_DEFAULT(c, __VA_ARGS__)
+    CALIB_FIELDS(CALIB_DEF)
+#undef CALIB_DEF
+}
+
+void calib_keys_bind(ini_keys_t *t, calib_t *c, int line[CALIB_NKEYS])
+{
+    t->keys = calib_keys;
+    t->nkeys = CALIB_NKEYS;
+    t->target = c;
+    t->line = line;
+    t->only_known_sections = false;
+}
+
+void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
+{
+    ctrl_f32_cfg_default(o, (float)c->te_s);
+    o->inertia = (float)c->inertia_kgm2;
+    o->model_a = (float)(c->mlg_nm / c->inertia_kgm2);
+    o->c2_max = (float)c->c2_max_nm;
+    o->diff.L = (float)c->L;
+    o->diff.lambda0 = (float)c->lambda0;
+    o->diff.lambda1 = (float)c->lambda1;
+    o->diff.lambda2 = (float)c->lambda2;
+    o->diff.eps = (float)c->eps;
+    o->diff.substeps = (uint16_t)c->diff_substeps;
+    o->diff.taylor = c->taylor;
+    o->diff.filter = (uint8_t)c->filter_order;
+    o->diff.mode = (enum red_mode)c->diff_mode;
+    o->qc.alpha = (float)c->alpha;
+    o->qc.t0 = (float)c->t0_s;
+    o->ref.offset = (float)(c->offset_deg * DEG);
+    o->ref.amplitude = (float)(c->amplitude_deg * DEG);
+    o->ref.freq = (float)(1.0 / c->period_s);
+    o->ref.phase = (float)(c->phase_deg * DEG);
+    o->ref.step_time = (float)c->step_time_s;
+    o->ref.step = (float)(c->step_deg * DEG);
+}
+
+/* x / scale to the nearest integer; the table's ranges keep it in uint32 */
+static uint32_t raw_u32(double x, double scale)
+{
+    return (uint32_t)llround(x / scale);
+}
+
+int64_t calib_info_raw(double x)
+{
+    return (int64_t)llround(x / 1e-12);
+}
+
+void calib_app_cfg(const calib_t *c, app_cfg_t *o)
+{
+    memset(o, 0, sizeof *o);
+    o->enc_timeout = (uint16_t)c->enc_timeout_periods;
+    o->heartbeat_steps = (uint16_t)c->heartbeat_periods;
+    o->enc_jump_max = raw_u32(c->enc_jump_max_rad, 1e-8);
+    o->enc_theta_max = raw_u32(c->enc_theta_max_deg * DEG, 1e-8);
+    o->torque_max_raw = raw_u32(c->torque_max_nm, 1e-8);
+    o->cmd_absurd_raw = raw_u32(c->cmd_absurd_nm, 1e-8);
+    o->wheel_speed_max = raw_u32(c->wheel_speed_max_rad_s, 0.002);
+    o->mot_timeout = (uint16_t)c->mot_timeout_periods;
+    o->info.cvn = calib_cvn(c);
+    o->info.mlg = calib_info_raw(c->mlg_nm);
+    o->info.inertia = calib_info_raw(c->inertia_kgm2);
+    o->info.wheel_inertia = calib_info_raw(c->wheel_inertia_kgm2);
+    o->info.amplitude = calib_info_raw(c->amplitude_deg * DEG);
+}
+
+static int bad(char *err, const char *origin, int idx, const char *what)
+{
+    (void)snprintf(err, INI_KEYS_ERR_LEN, "%s: [%s] %s: %s", origin, calib_keys[idx].section,
+                   calib_keys[idx].key, what);
+    return ini_keys_one_line(-2, err);
+}
+
+int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN])
+{
+    if (c->law != CALIB_LAW_HOSM) {
+        return bad(err, origin, CALIB_IDX_law, "unknown law");
+    }
+    if (!(c->inertia_kgm2 > 0.0) || !(c->mlg_nm > 0.0) || !(c->wheel_inertia_kgm2 > 0.0)) {
+        return bad(err, origin, CALIB_IDX_inertia_kgm2, "the model needs I, i2 and mlg > 0");
+    }
+    ctrl_f32_cfg_t f;
+    calib_ctrl_f32_cfg(c, &f);
+    ctrl_f32_t probe;
+    if (ctrl_f32_init(&probe, &f) != IWIP_OK) {
+        return bad(err, origin, CALIB_IDX_law, "the float core rejects this calibration");
+    }
+    if (c->arithmetic == CALIB_ARITH_FIXED) {
+        ctrl_q31_cfg_t q;
+        ctrl_q31_t qprobe;
+        if (ctrl_q31_cfg_from_f32(&q, &f) != IWIP_OK || ctrl_q31_init(&qprobe, &q) != IWIP_OK) {
+            return bad(err, origin, CALIB_IDX_arithmetic,
+                       "a value does not fit the fixed-point core's formats");
+        }
+    }
+    return 0;
+}
+
+int calib_law_bind(const calib_t *c, law_t *law, calib_law_storage_t *st)
+{
+    ctrl_f32_cfg_t f;
+    calib_ctrl_f32_cfg(c, &f);
+    if (c->law != CALIB_LAW_HOSM) {
+        return IWIP_EINVAL;
+    }
+    if (c->arithmetic == CALIB_ARITH_FIXED) {
+        ctrl_q31_cfg_t q;
+        const int rc = ctrl_q31_cfg_from_f32(&q, &f);
+        return (rc == IWIP_OK) ? law_q31_init(law, &st->q31, &q) : rc;
+    }
+    return law_f32_init(law, &st->f32, &f);
+}
+
+uint32_t calib_cvn(const calib_t *c)
+{
+    /* calib_app_cfg calls this: keep it independent of app_cfg_t */
+    uint32_t crc = 0xFFFFFFFFu;
+    for (unsigned i = 0; i < CALIB_NKEYS; i++) {
+        const void *p = (const char *)c + calib_keys[i].off;
+        uint64_t v = 0u;
+        switch (calib_keys[i].type) {
+        case IK_REAL: memcpy(&v, p, sizeof v); break;
+        case IK_UINT: v = *(const unsigned *)p; break;
+        case IK_BOOL: v = *(const bool *)p ? 1u : 0u; break;
+        case IK_ENUM: v = (uint64_t)(int64_t)*(const int *)p; break;
+        default: break;
+        }
+        crc = crc32_update_u32(crc, (uint32_t)(v & 0xFFFFFFFFu));
+        crc = crc32_update_u32(crc, (uint32_t)(v >> 32));
+    }
+    return crc ^ 0xFFFFFFFFu;
+}

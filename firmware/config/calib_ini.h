@@ -1,0 +1,44 @@
+/* calib_ini.h - a calibration file on the host: load it (inih, through the
+ * field list's key table), override single keys, check, write it back.
+ *
+ * A calibration file is INI: sections [law], [model], [hosm], [reference],
+ * [app]; the keys, units, defaults and ranges are CALIB_FIELDS (calib.h) and
+ * docs/calibration.md. Keys are unique across sections, so an override names
+ * the key alone ("alpha=700", from --set calib.alpha=700). Errors are one line
+ * "FILE:LINE: [section] key: problem", as for scenario files. */
+#ifndef CALIB_INI_H
+#define CALIB_INI_H
+
+#include <stdio.h>
+
+#include "calib.h"
+
+#define CALIB_DIR_DEFAULT "firmware/config"
+
+typedef struct {
+    calib_t c;
+    int line[CALIB_NKEYS];  /* where each key was set (ini_keys_t.line) */
+    char path[4096];        /* the file */
+} calib_file_t;
+
+/* Defaults, then the file; every required key must be given.
+ * @retval 0  @retval -1 cannot open or read  @retval -2 bad content */
+int calib_ini_load(calib_file_t *f, const char *path, char err[INI_KEYS_ERR_LEN]);
+
+/* "key=value" (key alone, any section). origin names it in messages.
+ * @retval 0  @retval -2 unknown key or bad value */
+int calib_ini_set(calib_file_t *f, const char *assignment, const char *origin,
+                  char err[INI_KEYS_ERR_LEN]);
+
+/* calib_check on the loaded and overridden values, naming the file. */
+int calib_ini_check(const calib_file_t *f, char err[INI_KEYS_ERR_LEN]);
+
+/* Every key, canonical form (calib_ini_load of it gives the same values).
+ * @retval 0  @retval -1 write error */
+int calib_ini_write(FILE *out, const calib_file_t *f);
+
+/* The calibration as JSON members ("key": value, ...), one per line with
+ * `indent`, no braces, no trailing comma. Reals as %.17g, enums by name. */
+void calib_ini_json(FILE *out, const calib_file_t *f, const char *indent);
+
+#endif /* CALIB_INI_H */

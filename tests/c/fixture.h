@@ -1,0 +1,17 @@
+/* fixture.h - the paper calibration (firmware/config/paper.ini) as the tests'
+ * one fixture: loaded through the product's own loader, so a test and a MIL
+ * run configure the firmware from the same file. */
+#ifndef FIXTURE_H
+#define FIXTURE_H
+
+#include "../../firmware/config/calib.h"
+
+#define FIXTURE_PAPER "firmware/config/paper.ini"
+
+/* The paper calibration (fails the test if it does not load). */
+const calib_t *fixture_paper(void);
+
+/* Its app configuration. */
+void fixture_app_cfg(app_cfg_t *cfg);
+
+#endif /* FIXTURE_H */
