@@ -149,6 +149,33 @@ def write_baseline(path, counts):
             f.write("%s %s %s %d\n" % (key + (counts[key],)))
 
 
+LAYER_INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^">]*)[">]')
+LAYER_OUTSIDE = ("host_sim/", "tests/")
+
+
+def layering(top):
+    """Dependencies run one way: nothing under firmware/ includes a header of the
+    simulator or the tests, and no build rule under firmware/ names their files.
+    Returns (file, line, text) of each violation; these are never baselined."""
+    bad = []
+    for d, _, files in os.walk(os.path.join(ROOT, top)):
+        for name in files:
+            path = os.path.join(d, name)
+            if not name.endswith((".c", ".h", ".mk")):
+                continue
+            with open(path, encoding="utf-8", errors="replace") as f:
+                for n, line in enumerate(f, 1):
+                    if name.endswith(".mk"):
+                        code = line.split("#", 1)[0]
+                        hit = any(o in code for o in LAYER_OUTSIDE)
+                    else:
+                        m = LAYER_INCLUDE.match(line)
+                        hit = m is not None and any(o in m.group(1) for o in LAYER_OUTSIDE)
+                    if hit:
+                        bad.append((rel(path), n, line.strip()))
+    return bad
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--build", default=os.environ.get("BUILD", "build"))
@@ -166,6 +193,12 @@ def main():
     args = ap.parse_args()
     os.chdir(ROOT)
     t0 = time.time()
+    layer_bad = layering(args.top)
+    for f, n, text in layer_bad:
+        print("%s:%d: layering: the firmware depends on the simulator or the tests: %s" % (f, n, text))
+    if layer_bad:
+        sys.exit("lint: FAILED: %d layering violation(s): firmware/ must not include or build "
+                 "anything from host_sim/ or tests/" % len(layer_bad))
     tools = args.tools.split(",")
     found = []
     timing = {}
