@@ -373,10 +373,22 @@ void scenario_record_json(FILE *f, const scenario_t *s, const plant_truth_t *t, 
     fprintf(f, "%s},\n", in);
 }
 
+/* A path on one comment line: control characters (a newline would end the
+ * comment and break the CSV) and blanks (the record's field separator) as '?'. */
+static void put_path(FILE *f, const char *p)
+{
+    for (; *p != '\0'; p++) {
+        const unsigned char ch = (unsigned char)*p;
+        fputc((ch <= 0x20u || ch == 0x7Fu) ? '?' : (int)ch, f);
+    }
+}
+
 void scenario_record_comment(FILE *f, const scenario_t *s, const plant_truth_t *t)
 {
     const calib_t *c = &s->calib.c;
-    fprintf(f, "# scenario: %s seed=%llu\n", s->path, (unsigned long long)s->seed);
+    fputs("# scenario: ", f);
+    put_path(f, s->path);
+    fprintf(f, " seed=%llu\n", (unsigned long long)s->seed);
     char a[32], b[32], w[32], d[32];
     ini_keys_real_str(a, sizeof a, t->p.mlg);
     ini_keys_real_str(b, sizeof b, t->p.inertia);
@@ -384,7 +396,9 @@ void scenario_record_comment(FILE *f, const scenario_t *s, const plant_truth_t *
     ini_keys_real_str(d, sizeof d, t->theta1_bias / DEG);
     fprintf(f, "# plant: params=%s mlg_nm=%s inertia_kgm2=%s wheel_inertia_kgm2=%s "
                "theta1_bias_deg=%s\n", t->p.name, a, b, w, d);
-    fprintf(f, "# calibration: %s cvn=0x%08x", s->calib.path, (unsigned)calib_cvn(c));
+    fputs("# calibration: ", f);
+    put_path(f, s->calib.path);
+    fprintf(f, " cvn=0x%08x", (unsigned)calib_cvn(c));
     ini_keys_t k;
     calib_keys_bind(&k, (calib_t *)c, (int *)s->calib.line);
     char v[INI_KEYS_TEXT_LEN + 8];

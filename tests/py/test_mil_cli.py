@@ -173,3 +173,19 @@ def test_json_to_stdout_reports_write_errors():
     r = subprocess.run([mil_path(), "paper_nominal", "-q", "-d", "0.5", "-j", "-"],
                        stdout=open("/dev/full", "w"), stderr=subprocess.PIPE, text=True, cwd=ROOT)
     assert r.returncode == 3 and "write failed" in r.stderr
+
+
+def test_odd_paths_keep_json_valid_and_the_trace_readable(tmp_path):
+    """A scenario path with a quote, a backslash, a blank and a newline: the JSON
+    is valid and names it exactly; the trace's record line stays one line."""
+    d = tmp_path / 'we"ird\\ dir'
+    d.mkdir()
+    scn = d / "a\nb.ini"
+    scn.write_text(open(os.path.join(ROOT, "scenarios", "paper_nominal.ini")).read())
+    out = tmp_path / "t.csv"
+    r = subprocess.run([mil_path(), str(scn), "-q", "-d", "0.5", "--trace", str(out), "-j", "-"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["scenario"] == str(scn)
+    assert len(trace.load(str(out))) == 100
+    assert trace.record(str(out))["plant"]["mlg_nm"] == 0.3549
