@@ -74,7 +74,6 @@ def test_60s_realtime_run_at_full_rate_loses_no_frame(tmp_path):
     """iwip-log and candump on the same bus during a 60 s real-time run: the
     logger's count equals candump's, id by id."""
     import signal
-    import time
     from collections import Counter
 
     from conftest import run_pair
@@ -90,7 +89,11 @@ def test_60s_realtime_run_at_full_rate_loses_no_frame(tmp_path):
     logger = subprocess.Popen([sys.executable, "-m", "iwip_tools.log", "-i", "socketcan",
                                "-c", IFACE, str(logf)], cwd=ROOT, env=TOOLS_ENV,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(5.0)  # python and can take seconds to import under emulation
+    # python and can take 5-13 s to import under emulation: start the run only once
+    # the logger says it is recording (a fixed sleep let a slow start miss the
+    # firmware's first frames, which candump, already up, did see)
+    first = logger.stderr.readline()
+    assert "recording" in first, first
     sim, fw, err, _ = run_pair("paper_nominal", sim_args=["--duration", "60"], mode="realtime",
                                timeout=300)
     assert sim.returncode == 0, err
