@@ -105,9 +105,6 @@ int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN]
     if (c->law != CALIB_LAW_HOSM) {
         return bad(err, origin, CALIB_IDX_law, "unknown law");
     }
-    if (!(c->inertia_kgm2 > 0.0) || !(c->mlg_nm > 0.0) || !(c->wheel_inertia_kgm2 > 0.0)) {
-        return bad(err, origin, CALIB_IDX_inertia_kgm2, "the model needs I, i2 and mlg > 0");
-    }
     ctrl_f32_cfg_t f;
     calib_ctrl_f32_cfg(c, &f);
     ctrl_f32_t probe;
@@ -119,7 +116,9 @@ int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN]
         ctrl_q31_t qprobe;
         if (ctrl_q31_cfg_from_f32(&q, &f) != IWIP_OK || ctrl_q31_init(&qprobe, &q) != IWIP_OK) {
             return bad(err, origin, CALIB_IDX_arithmetic,
-                       "a value does not fit the fixed-point core's formats");
+                       "fixed: a value does not fit the fixed-point core's Q formats (alpha, L, "
+                       "c2_max_nm, the model and the reference are converted; the README's "
+                       "\"Fixed point\" table gives the ranges)");
         }
     }
     return 0;

@@ -317,6 +317,64 @@ static int handler(void *user, const char *section, const char *name, const char
     return 1;
 }
 
+static int reader_fail(parse_t *p, const char *fmt, const char *a)
+{
+    p->stop = 1;
+    p->err_line = (int)p->line + 1;
+    return fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL, fmt, a);
+}
+
+/* What inih would accept but this format does not: a section line must be
+ * exactly "[name]" (and a comment), the section must be one the table knows
+ * (inih never reports an empty section), and a key line separates with '='
+ * (inih also takes ':'). The line is str[0..n), leading blanks removed. */
+static int line_ok(parse_t *p, const char *str, unsigned n)
+{
+    char buf[INI_KEYS_MAX_LINE + 2u];
+    memcpy(buf, str, n);
+    buf[n] = '\0';
+    while (n > 0u && (buf[n - 1u] == ' ' || buf[n - 1u] == '\t' || buf[n - 1u] == '\r')) {
+        buf[--n] = '\0';
+    }
+    if (n == 0u || buf[0] == '#' || buf[0] == ';') {
+        return 1;
+    }
+    if (buf[0] == '[') {
+        const char *close = strchr(buf, ']');
+        if (close == NULL) {
+            return 1; /* inih's own syntax error */
+        }
+        const char *rest = close + 1;
+        while (*rest == ' ' || *rest == '\t') {
+            rest++;
+        }
+        if (*rest != '\0' && *rest != ';' && *rest != '#') {
+            (void)reader_fail(p, "text after the section name: '%.60s'", rest);
+            return 0;
+        }
+        char sec[96];
+        const size_t len = (size_t)(close - buf - 1);
+        if (len == 0u || len >= sizeof sec) {
+            (void)reader_fail(p, "bad section name '%.60s'", buf);
+            return 0;
+        }
+        memcpy(sec, buf + 1, len);
+        sec[len] = '\0';
+        if (!p->t->only_known_sections && !section_known(p->t, sec)) {
+            (void)reader_fail(p, "unknown section [%.60s]", sec);
+            return 0;
+        }
+        return 1;
+    }
+    const char *eq = strchr(buf, '=');
+    const char *colon = strchr(buf, ':');
+    if (colon != NULL && (eq == NULL || colon < eq)) {
+        (void)reader_fail(p, "expected key = value, not key: value ('%.60s')", buf);
+        return 0;
+    }
+    return 1;
+}
+
 /* inih's reader: one line per call, bounded, leading blanks removed; stops
  * (returns NULL, which inih takes as the end) after the first error. */
 static char *reader(char *str, int num, void *stream)
@@ -325,33 +383,41 @@ static char *reader(char *str, int num, void *stream)
     if (p->stop) {
         return NULL;
     }
-    const unsigned max = (num > 2 && (unsigned)(num - 2) < INI_KEYS_MAX_LINE) ? (unsigned)(num - 2)
-                                                                             : INI_KEYS_MAX_LINE;
+    if (num < (int)INI_KEYS_MAX_LINE + 2) {
+        /* an inih built with a smaller line buffer than Debian's */
+        (void)reader_fail(p, "the INI library's line buffer is too small%s", "");
+        return NULL;
+    }
     unsigned n = 0, len = 0;
-    int c, lead = 1;
+    int c, lead = 1, cr = 0;
     while ((c = getc(p->f)) != EOF) {
         if (++p->bytes > INI_KEYS_MAX_BYTES) {
-            p->stop = 1;
-            p->err_line = (int)p->line + 1;
             (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL,
                        "file larger than %u bytes", INI_KEYS_MAX_BYTES);
+            p->stop = 1;
+            p->err_line = (int)p->line + 1;
             return NULL;
         }
         if (c == '\0') {
-            p->stop = 1;
-            p->err_line = (int)p->line + 1;
-            (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL,
-                       "NUL byte (not a text file)");
+            (void)reader_fail(p, "NUL byte (not a text file)%s", "");
             return NULL;
         }
         if (c == '\n') {
             break;
         }
-        if (++len > max) {
+        if (cr) { /* a CR not followed by LF counts as a character */
+            len++;
+            cr = 0;
+        }
+        if (c == '\r') {
+            cr = 1; /* a CRLF line end is not part of the line */
+            continue;
+        }
+        if (++len > INI_KEYS_MAX_LINE) {
+            (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL,
+                       "line longer than %u characters", INI_KEYS_MAX_LINE);
             p->stop = 1;
             p->err_line = (int)p->line + 1;
-            (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL,
-                       "line longer than %u characters", max);
             return NULL;
         }
         if (lead && (c == ' ' || c == '\t')) {
@@ -362,11 +428,11 @@ static char *reader(char *str, int num, void *stream)
     }
     if (c == EOF && (ferror(p->f) || (n == 0u && len == 0u))) {
         if (ferror(p->f)) {
-            p->stop = 1;
-            p->err_line = (int)p->line + 1;
-            (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL, "read error: %s",
-                       strerror(errno));
+            (void)reader_fail(p, "read error: %s", strerror(errno));
         }
+        return NULL;
+    }
+    if (!line_ok(p, str, n)) {
         return NULL;
     }
     str[n++] = '\n';
@@ -387,6 +453,24 @@ int ini_keys_check_file(const char *path, char err[INI_KEYS_ERR_LEN])
         return ini_keys_one_line(-1, err);
     }
     return 0;
+}
+
+const char *ini_keys_env_or(const char *name, const char *dflt)
+{
+    const char *v = getenv(name);
+    return (v != NULL && v[0] != '\0') ? v : dflt;
+}
+
+void ini_keys_dir_of(const char *path, char *out, size_t len)
+{
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL) {
+        (void)snprintf(out, len, ".");
+    } else if (slash == path) {
+        (void)snprintf(out, len, "/");
+    } else {
+        (void)snprintf(out, len, "%.*s", (int)(slash - path), path);
+    }
 }
 
 int ini_keys_resolve(const char *arg, const char *dir, const char *base, const char *what,
@@ -449,21 +533,24 @@ int ini_keys_load(ini_keys_t *t, const char *path, char err[INI_KEYS_ERR_LEN])
 int ini_keys_set(ini_keys_t *t, int idx, const char *value, const char *origin,
                  char err[INI_KEYS_ERR_LEN])
 {
-    /* as a file's line would give it: without the blanks around it */
-    char v[INI_KEYS_TEXT_LEN + 64];
+    /* as a file's line would give it: without the blanks around it, and no
+     * longer than a line may be */
+    char v[INI_KEYS_MAX_LINE + 1u];
     while (*value == ' ' || *value == '\t') {
         value++;
     }
     size_t n = strlen(value);
-    if (n >= sizeof v) {
-        n = sizeof v - 1u; /* longer than any key accepts: parse_into refuses it */
-    }
-    memcpy(v, value, n);
-    while (n > 0u && (v[n - 1u] == ' ' || v[n - 1u] == '\t')) {
+    while (n > 0u && (value[n - 1u] == ' ' || value[n - 1u] == '\t')) {
         n--;
     }
-    v[n] = '\0';
     err[0] = '\0';
+    if (n >= sizeof v) {
+        (void)fail(err, origin, 0, &t->keys[idx], NULL, NULL, "value longer than %u characters",
+                   INI_KEYS_MAX_LINE);
+        return ini_keys_one_line(-2, err);
+    }
+    memcpy(v, value, n);
+    v[n] = '\0';
     if (parse_into(t, idx, v, err, origin, 0) != 0) {
         return ini_keys_one_line(-2, err);
     }

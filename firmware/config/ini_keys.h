@@ -11,7 +11,10 @@
  *   - a file larger than INI_KEYS_MAX_BYTES, or one with a NUL byte, is an
  *     error (an endless input such as /dev/zero ends at the bound);
  *   - leading blanks are insignificant (inih would join an indented line to
- *     the key above as a continuation);
+ *     the key above as a continuation), and a CRLF line end is a line end;
+ *   - a section line is exactly "[name]" (a comment may follow) naming a
+ *     section the table knows, even when it holds no key (inih reports
+ *     neither); keys separate from values with '=' only (inih also takes ':');
  *   - parsing stops at the first error, and the error names the line;
  *   - numbers are decimal only: a real is [sign] digits [. digits] [e [sign]
  *     digits], an integer is digits; hexadecimal, inf, nan are refused for
@@ -146,6 +149,12 @@ int ini_keys_one_line(int rc, char err[INI_KEYS_ERR_LEN]);
  * `what` names the kind in messages ("scenario", "calibration"). */
 int ini_keys_resolve(const char *arg, const char *dir, const char *base, const char *what,
                      char *out, size_t out_len, char err[INI_KEYS_ERR_LEN]);
+
+/* getenv(name) if set and not empty, else dflt. */
+const char *ini_keys_env_or(const char *name, const char *dflt);
+
+/* The directory part of a path ("." for a bare name, "/" for a root file). */
+void ini_keys_dir_of(const char *path, char *out, size_t len);
 
 /* Is `path` usable as an input file? 0, or -1 with a reason in err (it does
  * not exist, is a directory). FIFOs and devices are accepted: the size bound

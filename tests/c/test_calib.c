@@ -99,10 +99,23 @@ START_TEST(test_check_rejects_what_a_core_rejects)
     c.arithmetic = CALIB_ARITH_FIXED;
     c.filter_order = 1; /* the fixed core has no filtering differentiator */
     ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
-    ck_assert_msg(strstr(err, "x.ini: [law] arithmetic: a value does not fit") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "x.ini: [law] arithmetic: fixed: a value does not fit") != NULL,
+                  "%s", err);
     c = *fixture_paper();
-    c.mlg_nm = 0.0;
+    c.arithmetic = CALIB_ARITH_FIXED;
+    c.alpha = -1e6; /* beyond Q8.23 once multiplied by the step */
     ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    c = *fixture_paper();
+    c.law = 7; /* no such law */
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    ck_assert_msg(strstr(err, "[law] law: unknown law") != NULL, "%s", err);
+    /* and the overrides are named when they took part */
+    calib_file_t f;
+    ck_assert_int_eq(calib_ini_load(&f, FIXTURE_PAPER, err), 0);
+    ck_assert_int_eq(calib_ini_set(&f, "calib.arithmetic=fixed", "--set", err), 0);
+    ck_assert_int_eq(calib_ini_set(&f, "calib.alpha=-1e6", "--set", err), 0);
+    ck_assert_int_eq(calib_ini_check(&f, err), -2);
+    ck_assert_msg(strstr(err, "paper.ini with its overrides: [law] arithmetic") != NULL, "%s", err);
 }
 END_TEST
 
