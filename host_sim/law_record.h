@@ -1,5 +1,5 @@
 /* law_record.h - a law that records what the app feeds the real one: the
- * processor-in-the-loop vector of a MIL run (tests/pil/pil_vec.h). */
+ * processor-in-the-loop vector of a MIL run (firmware/port/cortex-m/pil_vec.h). */
 #ifndef LAW_RECORD_H
 #define LAW_RECORD_H
 

@@ -5,6 +5,7 @@
  * SIL run see exactly the same quantised values. */
 #include <errno.h>
 #include <getopt.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,7 +34,8 @@ static void usage(FILE *f)
             "scenario names ([firmware] calibration) unless --calib says otherwise.\n"
             "\n"
             "options:\n"
-            "  -o, --trace FILE       write the per-step trace CSV to FILE\n"
+            "  -o, --trace FILE       write the per-step trace CSV to FILE ('-' = stdout, -q\n"
+            "                         implied)\n"
             "  -s, --seed N           override [noise] seed\n"
             "  -d, --duration S       override [run] duration_s\n"
             "  -S, --set SEC.KEY=VAL  override a scenario key, or calib.KEY=VAL a key of the\n"
@@ -43,7 +45,8 @@ static void usage(FILE *f)
             "                         calibration directory)\n"
             "  -C, --calib-dir DIR    where calibration names are looked up (default:\n"
             "                         $IWIP_CALIB_DIR or ./firmware/config)\n"
-            "  -j, --json FILE        also write the summary as JSON ('-' = stdout)\n"
+            "  -j, --json FILE        also write the summary as JSON ('-' = stdout, which then\n"
+            "                         carries the JSON alone: -q is implied)\n"
             "  -P, --pil-vec FILE     record what the control law was fed (a processor-in-\n"
             "                         the-loop vector, firmware/port/cortex-m/pil_vec.h)\n"
             "  -D, --scenario-dir DIR where names are looked up (default: $IWIP_SCENARIO_DIR\n"
@@ -109,6 +112,15 @@ static int parse_args(mil_args_t *a, int argc, char **argv)
         fprintf(stderr, "mil: expected exactly one SCENARIO (try --help)\n");
         return 2;
     }
+    const int trace_out = a->trace != NULL && strcmp(a->trace, "-") == 0;
+    const int json_out = a->json != NULL && strcmp(a->json, "-") == 0;
+    if (trace_out && json_out) {
+        fprintf(stderr, "mil: --trace - and --json - cannot both write to stdout\n");
+        return 2;
+    }
+    if (trace_out || json_out) {
+        a->quiet = 1; /* stdout carries that file alone */
+    }
     a->scenario = argv[optind];
     return -1;
 }
@@ -143,6 +155,33 @@ static char *record_preamble(const scenario_t *sc, const plant_truth_t *t)
     scenario_record_comment(m, sc, t);
     fclose(m);
     return buf;
+}
+
+/* --dump: the scenario, its calibration named by absolute path so that the
+ * dump reads back from anywhere; --dump-calib: the calibration as loaded. */
+static int dump(const mil_args_t *a, const scenario_t *sc)
+{
+    int w;
+    if (a->dump) {
+        char abs[PATH_MAX];
+        if (realpath(sc->calib.path, abs) == NULL) {
+            fprintf(stderr, "mil: %s: %s\n", sc->calib.path, strerror(errno));
+            return 3;
+        }
+        if (calib_ini_overridden(&sc->calib)) {
+            fprintf(stderr, "mil: --dump: the calibration has --set calib.* overrides, which a "
+                            "scenario cannot hold: save them with --dump-calib and name that "
+                            "file\n");
+        }
+        w = scenario_write(stdout, sc, abs);
+    } else {
+        w = calib_ini_write(stdout, &sc->calib);
+    }
+    if (w != 0 || fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "mil: stdout: write failed\n");
+        return 3;
+    }
+    return 0;
 }
 
 /* Run the loop; 0, or 3 after an internal error (the firmware did not answer). */
@@ -190,8 +229,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (a.dump || a.dump_calib) {
-        const int w = a.dump ? scenario_write(stdout, &sc) : calib_ini_write(stdout, &sc.calib);
-        return (w == 0) ? 0 : 3;
+        return dump(&a, &sc);
     }
 
     app_cfg_t acfg;
@@ -229,6 +267,11 @@ int main(int argc, char **argv)
     static app_t app;
     if (app_init(&app, &acfg, law, can_loopback_port(&bus.b)) != 0) {
         fprintf(stderr, "mil: %s: app configuration rejected (EINVAL)\n", sc.calib.path);
+        (void)trace_close(&tr, 0);
+        if (a.vec != NULL) {
+            (void)law_record_close(&rec, a.vec);
+            (void)remove(a.vec);
+        }
         return 2;
     }
     rc = run_loop(&app, &sim, &sim_port);

@@ -5,13 +5,13 @@
 #include <string.h>
 
 /* Set A: reaction-wheel pendulum teaching kit (public MATLAB model, unattributed),
- * as listed in shared/design/PAPER.md. Motor Kt = Kb = 27.4e-3 N m/A, R = 12.1 Ohm:
+ * as docs/plant.md gives them. Motor Kt = Kb = 27.4e-3 N m/A, R = 12.1 Ohm:
  * at 12 V, stall torque Kt*12/R = 27.2 mN m and no-load speed 12/Kb = 438 rad/s.
  * Set B: Cubli 1-D (ETH), public re-implementations; body 3.34e-3 + wheel terms. */
 static const plant_params_t k_sets[] = {
-    {"A", "reaction-wheel pendulum teaching kit, public MATLAB model (PAPER.md set A)",
+    {"A", "reaction-wheel pendulum teaching kit, public MATLAB model (docs/plant.md set A)",
      4.572e-3, 2.495e-5, 0.3549, 27.4e-3 * 12.0 / 12.1, 12.0 / 27.4e-3},
-    {"B", "Cubli 1-D, ETH Zurich, public re-implementations (PAPER.md set B)",
+    {"B", "Cubli 1-D, ETH Zurich, public re-implementations (docs/plant.md set B)",
      4.81e-3, 0.57e-3, 0.478, 0.1255, 548.7},
 };
 

@@ -1,23 +1,16 @@
 /* run_args.c - shared simulator arguments. */
 #include "run_args.h"
 
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "../firmware/config/calib_ini.h"
 
-static const char *env_or(const char *name, const char *dflt)
-{
-    const char *v = getenv(name);
-    return (v != NULL && v[0] != '\0') ? v : dflt;
-}
-
 void run_args_init(run_args_t *a)
 {
     memset(a, 0, sizeof *a);
-    a->dir = env_or("IWIP_SCENARIO_DIR", "scenarios");
-    a->calib_dir = env_or("IWIP_CALIB_DIR", CALIB_DIR_DEFAULT);
+    a->dir = ini_keys_env_or("IWIP_SCENARIO_DIR", "scenarios");
+    a->calib_dir = calib_ini_dir();
 }
 
 int run_args_set(run_args_t *a, const char *assignment)
@@ -35,27 +28,42 @@ int run_args_set(run_args_t *a, const char *assignment)
     return 0;
 }
 
-static int shorthand(run_args_t *a, char *buf, size_t len, const char *prefix, const char *v)
+static int shorthand(run_args_t *a, const char *prefix, const char *v)
 {
-    if ((size_t)snprintf(buf, len, "%s%s", prefix, v) >= len) {
+    char **o = realloc(a->owned, (size_t)(a->nowned + 1) * sizeof *o);
+    if (o == NULL) {
         return -1;
     }
-    return run_args_set(a, buf);
+    a->owned = o;
+    const size_t n = strlen(prefix) + strlen(v) + 1u;
+    char *s = malloc(n);
+    if (s == NULL) {
+        return -1;
+    }
+    memcpy(s, prefix, strlen(prefix));
+    memcpy(s + strlen(prefix), v, strlen(v) + 1u);
+    a->owned[a->nowned++] = s;
+    return run_args_set(a, s);
 }
 
 int run_args_seed(run_args_t *a, const char *value)
 {
-    return shorthand(a, a->seed_set, sizeof a->seed_set, "noise.seed=", value);
+    return shorthand(a, "noise.seed=", value);
 }
 
 int run_args_duration(run_args_t *a, const char *value)
 {
-    return shorthand(a, a->dur_set, sizeof a->dur_set, "run.duration_s=", value);
+    return shorthand(a, "run.duration_s=", value);
 }
 
 void run_args_free(run_args_t *a)
 {
+    for (int i = 0; i < a->nowned; i++) {
+        free(a->owned[i]);
+    }
+    free(a->owned);
     free(a->sets);
+    a->owned = NULL;
     a->sets = NULL;
-    a->nsets = a->cap = 0;
+    a->nsets = a->cap = a->nowned = 0;
 }

@@ -11,15 +11,15 @@ typedef struct {
     const char *calib_dir;  /* --calib-dir, $IWIP_CALIB_DIR, firmware/config */
     const char **sets;
     int nsets, cap;
-    char seed_set[320], dur_set[320]; /* the shorthands' overrides */
+    char **owned;           /* the shorthands' overrides, freed by run_args_free */
+    int nowned;
 } run_args_t;
 
 void run_args_init(run_args_t *a);
 /* Append an override (the string must outlive a). @retval 0  @retval -1 out of memory */
 int run_args_set(run_args_t *a, const char *assignment);
-/* --seed N and --duration S: "noise.seed=N", "run.duration_s=S" (a repeated
- * shorthand replaces its earlier value, which is what its last override
- * would do anyway). @retval 0  @retval -1 out of memory or too long */
+/* --seed N and --duration S: "noise.seed=N", "run.duration_s=S", each a copy of
+ * its own, so that every one given is checked. @retval 0  @retval -1 out of memory */
 int run_args_seed(run_args_t *a, const char *value);
 int run_args_duration(run_args_t *a, const char *value);
 void run_args_free(run_args_t *a);

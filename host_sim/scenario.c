@@ -97,16 +97,21 @@ static int load_file(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN]
 /* One "section.key=value" for the scenario itself (not calib.). */
 static int apply_set(scenario_t *s, const char *a, char err[SCENARIO_ERR_LEN])
 {
-    char buf[INI_KEYS_TEXT_LEN + 64];
+    char section[64], key[64];
     const char *dot = strchr(a, '.');
     const char *eq = strchr(a, '=');
-    if (dot == NULL || eq == NULL || dot > eq || strlen(a) >= sizeof buf) {
+    if (dot == NULL || eq == NULL || dot > eq || dot == a || eq == dot + 1) {
         return ini_keys_errorf(err, "--set %.100s: expected section.key=value", a);
     }
-    memcpy(buf, a, strlen(a) + 1u);
-    buf[dot - a] = '\0';
-    buf[eq - a] = '\0';
-    const char *section = buf, *key = buf + (dot - a) + 1, *value = buf + (eq - a) + 1;
+    const size_t slen = (size_t)(dot - a), klen = (size_t)(eq - dot - 1);
+    if (slen >= sizeof section || klen >= sizeof key) {
+        return ini_keys_errorf(err, "--set %.100s...: no such section.key", a);
+    }
+    memcpy(section, a, slen);
+    section[slen] = '\0';
+    memcpy(key, dot + 1, klen);
+    key[klen] = '\0';
+    const char *value = eq + 1;
     if (moved_hint(section) != NULL) {
         return ini_keys_errorf(err, "--set %.100s: [%s] %s", a, section, moved_hint(section));
     }
@@ -128,62 +133,43 @@ static int apply_set(scenario_t *s, const char *a, char err[SCENARIO_ERR_LEN])
     return 0;
 }
 
-static int is_calib_set(const char *a)
+/* A scenario's location for messages: "FILE:LINE" where the key was set in the
+ * file, "--set" where an override set it, "FILE" where it was not given. */
+static void where(const scenario_t *s, int idx, char *out, size_t len)
 {
-    return strncmp(a, "calib.", 6) == 0;
-}
-
-static void dir_of(const char *path, char *out, size_t len)
-{
-    const char *slash = strrchr(path, '/');
-    if (slash == NULL) {
-        (void)snprintf(out, len, ".");
+    const int line = s->line[idx];
+    if (line > 0) {
+        (void)snprintf(out, len, "%s:%d", s->path, line);
+    } else if (line == INI_KEYS_SET_BY_OVERRIDE) {
+        (void)snprintf(out, len, "--set");
     } else {
-        (void)snprintf(out, len, "%.*s", (int)(slash - path), path);
+        (void)snprintf(out, len, "%s", s->path);
     }
 }
 
 static int open_calibration(scenario_t *s, const char *calib, const char *calib_dir,
                             const char *const *sets, int nsets, char err[SCENARIO_ERR_LEN])
 {
-    char base[4096], path[4096];
-    const char *arg = calib;
-    const char *from = "--calib";
-    if (arg == NULL) {
-        if (!given(s, SCENARIO_IDX_calibration)) {
-            return ini_keys_errorf(err, "%s: [firmware] calibration: required key is "
-                           "missing (or give --calib NAME)", s->path);
-        }
-        arg = s->k.calibration;
-        dir_of(s->path, base, sizeof base);
-        from = NULL;
+    char base[4096], at[4200], e2[SCENARIO_ERR_LEN];
+    if (calib == NULL && !given(s, SCENARIO_IDX_calibration)) {
+        return ini_keys_errorf(err, "%s: [firmware] calibration: required key is missing (or "
+                               "give --calib NAME)", s->path);
     }
-    char e2[SCENARIO_ERR_LEN];
-    if (ini_keys_resolve(arg, calib_dir, from == NULL ? base : NULL, "calibration", path,
-                         sizeof path, e2) != 0) {
-        const int line = s->line[SCENARIO_IDX_calibration];
-        if (from != NULL) {
-            (void)ini_keys_errorf(err, "--calib: %s", e2);
-        } else if (line > 0) {
-            (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", s->path, line, e2);
-        } else {
-            (void)ini_keys_errorf(err, "--set firmware.calibration: %s", e2);
-        }
+    /* a path in the scenario is relative to the scenario file; --calib's to the
+     * working directory */
+    ini_keys_dir_of(s->path, base, sizeof base);
+    const int rc = calib_ini_open(&s->calib, calib != NULL ? calib : s->k.calibration, calib_dir,
+                                  calib != NULL ? NULL : base, sets, nsets, "--set", e2);
+    if (rc == -1) {
+        where(s, SCENARIO_IDX_calibration, at, sizeof at);
+        (void)ini_keys_errorf(err, "%s: %s%s", calib != NULL ? "--calib" : at,
+                              calib != NULL ? "" : "[firmware] calibration: ", e2);
         return -1;
     }
-    int rc = calib_ini_load(&s->calib, path, err);
     if (rc != 0) {
-        return rc;
+        (void)snprintf(err, SCENARIO_ERR_LEN, "%s", e2);
     }
-    for (int i = 0; i < nsets; i++) {
-        if (is_calib_set(sets[i])) {
-            rc = calib_ini_set(&s->calib, sets[i] + 6, "--set", err);
-            if (rc != 0) {
-                return rc;
-            }
-        }
-    }
-    return 0;
+    return rc;
 }
 
 /* Every check of the merged scenario + calibration, once; then the SI values. */
@@ -198,13 +184,19 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
     for (int i = 0; i < SCENARIO_NKEYS; i++) {
         if (given(s, i) && strcmp(scenario_keys[i].section, "perturbation") == 0 &&
             !pert_key_applies(k->kind, scenario_keys[i].key)) {
-            return ini_keys_errorf(err, "%s: [perturbation] %s: does not apply to kind = %s",
-                                   s->path, scenario_keys[i].key, scenario_kind_names[k->kind]);
+            char at[4200], at_kind[4200];
+            where(s, i, at, sizeof at);
+            where(s, SCENARIO_IDX_kind, at_kind, sizeof at_kind);
+            return ini_keys_errorf(err, "%s: [perturbation] %s: does not apply to kind = %s "
+                                   "(set at %s)", at, scenario_keys[i].key,
+                                   scenario_kind_names[k->kind], at_kind);
         }
     }
     if (given(s, SCENARIO_IDX_std_rel) && given(s, SCENARIO_IDX_std_rad)) {
-        return ini_keys_errorf(err, "%s: [noise] std_rel: give either std_rad or "
-                       "std_rel, not both", s->path);
+        char at[4200];
+        where(s, SCENARIO_IDX_std_rad, at, sizeof at);
+        return ini_keys_errorf(err, "%s: [noise] std_rad: give either std_rad or std_rel, not "
+                               "both", at);
     }
     if (calib_ini_check(&s->calib, err) != 0) {
         return -2;
@@ -245,15 +237,18 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
                                                     : 0.0;
     s->seed = k->seed;
     if (s->te > s->duration) {
-        return ini_keys_errorf(err, "%s: [run] te_s: %g s is longer than duration_s "
-                       "%g s", s->path, s->te, s->duration);
+        char at[4200];
+        where(s, SCENARIO_IDX_duration_s, at, sizeof at);
+        return ini_keys_errorf(err, "%s: [run] duration_s: %g s is shorter than one period "
+                               "(te_s %g s%s)", at, s->duration, s->te,
+                               given(s, SCENARIO_IDX_te_s) ? "" : ", the calibration's");
     }
     if (c->t0_s >= s->duration) {
-        return ini_keys_errorf(err, "%s: [hosm] t0_s: %g s leaves no time to control "
-                       "(duration_s %g s of %s)", s->calib.path, c->t0_s, s->duration, s->path);
-    }
-    if (s->duration / s->te > 1e8) {
-        return ini_keys_errorf(err, "%s: [run] te_s: more than 1e8 steps", s->path);
+        char at[4200];
+        where(s, SCENARIO_IDX_duration_s, at, sizeof at);
+        return ini_keys_errorf(err, "%s: [run] duration_s: %g s leaves no time to control "
+                               "after the calibration's t0_s = %g s (%s)", at, s->duration,
+                               c->t0_s, s->calib.path);
     }
     return 0;
 }
@@ -273,7 +268,7 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
         return rc;
     }
     for (int i = 0; i < nsets; i++) {
-        if (!is_calib_set(sets[i]) && apply_set(s, sets[i], err) != 0) {
+        if (!calib_ini_is_override(sets[i]) && apply_set(s, sets[i], err) != 0) {
             return -2;
         }
     }
@@ -328,11 +323,16 @@ static bool write_applies(int idx, void *ctx)
     return true;
 }
 
-int scenario_write(FILE *f, const scenario_t *s)
+int scenario_write(FILE *f, const scenario_t *s, const char *calibration)
 {
+    static scenario_t copy;
+    copy = *s;
+    if (calibration != NULL) {
+        (void)snprintf(copy.k.calibration, sizeof copy.k.calibration, "%s", calibration);
+    }
     ini_keys_t t;
-    bind(&t, (scenario_t *)s);
-    return ini_keys_write(f, &t, write_applies, (void *)s);
+    bind(&t, &copy);
+    return ini_keys_write(f, &t, write_applies, &copy);
 }
 
 void scenario_doc(FILE *f)

@@ -118,8 +118,11 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
                   char err[SCENARIO_ERR_LEN]);
 
 /* Every key of the scenario in canonical form (the overrides applied);
- * reading it back gives the same run. @retval 0  @retval -1 write error */
-int scenario_write(FILE *f, const scenario_t *s);
+ * [firmware] calibration is `calibration` if not NULL (e.g. the absolute path
+ * of the file loaded), else the text given. Reading it back gives the same
+ * run, but for overrides of the calibration, which a scenario cannot hold
+ * (write those with calib_ini_write). @retval 0  @retval -1 write error */
+int scenario_write(FILE *f, const scenario_t *s, const char *calibration);
 
 /* The key table as Markdown (scenarios/README.md). */
 void scenario_doc(FILE *f);

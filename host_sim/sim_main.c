@@ -79,11 +79,15 @@ static void usage(FILE *f)
             "                          set-point for that step (DistApplyAt = SYNC counter), as\n"
             "                          'iwip-inject --sync' sends: deterministic injection\n"
             "  -D, --scenario-dir DIR  where names are looked up (default scenarios)\n"
+            "  -M, --allow-calibration-mismatch\n"
+            "                          go on (exit 0) when the firmware announces another\n"
+            "                          calibration (FW_CalibInfo CVN) than the scenario names;\n"
+            "                          by default that is exit 5, as the record would lie\n"
             "  -q, --quiet             no summary on stdout\n"
             "  -h, --help\n"
             "\n"
             "exit status: 0 ran (see the summary for falls), 2 bad arguments or scenario,\n"
-            "3 CAN or I/O error, 4 firmware silent (no heartbeat, or a step's command missing\n"
+            "3 CAN or I/O error, 5 the firmware runs another calibration, 4 firmware silent (no heartbeat, or a step's command missing\n"
             "past the timeout; --json is still written, with \"complete\": false), 130 SIGINT,\n"
             "143 SIGTERM.\n");
 }
@@ -119,15 +123,16 @@ int main(int argc, char **argv)
         {"torque-limit", required_argument, NULL, 'L'},
         {"speed-limit", required_argument, NULL, 'V'},
         {"calib", required_argument, NULL, 'c'}, {"calib-dir", required_argument, NULL, 'C'},
+        {"allow-calibration-mismatch", no_argument, NULL, 'M'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
     const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL;
     static run_args_t ra;
     run_args_init(&ra);
-    int realtime = 0, quiet = 0, sync_inject = 0, c;
+    int realtime = 0, quiet = 0, sync_inject = 0, allow_mismatch = 0, c;
     long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0;
     double torque_limit = INFINITY, speed_limit = INFINITY;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:L:V:qh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:L:V:Mqh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -179,6 +184,7 @@ int main(int argc, char **argv)
         }
         case 'D': ra.dir = optarg; break;
         case 'I': sync_inject = 1; break;
+        case 'M': allow_mismatch = 1; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
@@ -409,16 +415,21 @@ int main(int argc, char **argv)
             sim.n.watchdog_steps, sim.n.torque_limited, sim.n.speed_limited, sim.n.step_timeouts,
             sock.st.rx_dropped, sock.st.rx_malformed);
     if (sim.fw_cvn_seen && sim.fw_cvn != calib_cvn(&sc.calib.c)) {
-        fprintf(stderr, "iwip-sim: warning: the firmware announced calibration CVN 0x%08x, the "
-                "scenario names %s (CVN 0x%08x): the record's calibration is not the one that ran\n",
-                (unsigned)sim.fw_cvn, sc.calib.path, (unsigned)calib_cvn(&sc.calib.c));
+        fprintf(stderr, "iwip-sim: %s: the firmware announced calibration CVN 0x%08x, the "
+                "scenario names %s (CVN 0x%08x): the record's calibration is not the one that "
+                "ran%s\n", allow_mismatch ? "warning" : "error", (unsigned)sim.fw_cvn,
+                sc.calib.path, (unsigned)calib_cvn(&sc.calib.c),
+                allow_mismatch ? "" : " (status 5; --allow-calibration-mismatch to go on)");
+        if (!allow_mismatch && rc == 0) {
+            rc = 5;
+        }
     }
     metrics_summary_t s;
     metrics_summary(&sim.m, (double)sim.k * sc.te, &s);
     if (!quiet && rc == 0) {
         metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
     }
-    if (json_path != NULL && (rc == 0 || rc == 4) && sim.k > 0) {
+    if (json_path != NULL && (rc == 0 || rc == 4 || rc == 5) && sim.k > 0) {
         outfile_t o;
         if (outfile_open(&o, json_path) != 0) {
             fprintf(stderr, "iwip-sim: %s: %s\n", json_path, strerror(errno));
@@ -427,7 +438,8 @@ int main(int argc, char **argv)
             fputs("{\n", o.f);
             simnode_record_json(&sim, o.f, "  ");
             metrics_json_members(o.f, &s, "  ", 0);
-            fprintf(o.f, "  \"complete\": %s,\n", (rc == 0 && !g_stop) ? "true" : "false");
+            fprintf(o.f, "  \"complete\": %s,\n",
+                    ((rc == 0 || rc == 5) && !g_stop) ? "true" : "false");
             simnode_drive_json(&sim, o.f, "  ");
             fputs("\n}\n", o.f);
             if (outfile_close(&o, OUTFILE_COMMIT) != 0) {

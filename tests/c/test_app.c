@@ -951,7 +951,7 @@ START_TEST(test_init_rejects)
     law_t rejected = {NULL, NULL};
     ck_assert_int_eq(law_f32_init(&rejected, &k, &c), IWIP_EINVAL);
     ck_assert_int_eq(app_init(&a, &good, rejected, can_loopback_port(&lb.b)), IWIP_EINVAL);
-    /* the paper calibration's [app] keys in the app's raw units (docs/faults.md) */
+    /* the paper calibration's [app] keys in the app's raw units (README "Faults") */
     ck_assert_uint_eq(good.enc_timeout, 3u);
     ck_assert_uint_eq(good.heartbeat_steps, 20u);
     ck_assert_uint_eq(good.enc_jump_max, 5000000u);

@@ -139,7 +139,18 @@ START_TEST(test_bad_inputs)
     expect_error(variant("std_rel = 0.038", "std_rel = 0.038\nstd_rad = 0.01"), "not both");
     expect_error(variant("[run]", "[run"), "syntax error");
     expect_error(variant("[firmware]\n", "stray = 1\n[firmware]\n"), "outside any [section]");
-    expect_error(variant("duration_s = 7", "duration_s = 0.004"), "longer than duration_s");
+    expect_error(variant("duration_s = 7", "duration_s = 0.004"),
+                 ":4: [run] duration_s: 0.004 s is shorter than one period (te_s 0.005 s, the "
+                 "calibration's)");
+    expect_error(variant("value_nm = 0.005", "value_nm = 0.005\nfreq_hz = 2"),
+                 ":8: [perturbation] freq_hz: does not apply to kind = constant (set at ");
+    /* sections: exactly [name], known even when empty; '=' separates */
+    expect_error(variant("[noise]", "[nosuch]\n[noise]"), ":8: unknown section [nosuch]");
+    expect_error(variant("[noise]", "[controller]\n[noise]"),
+                 "[controller] is the firmware's calibration now");
+    expect_error(variant("[noise]", "[noise] trailing"), ":8: text after the section name");
+    expect_error(variant("[noise]", "[]\n[noise]"), ":8: bad section name '[]'");
+    expect_error(variant("seed = 9", "seed: 9"), "expected key = value, not key: value");
     expect_rc(variant("calibration = paper", "calibration = nosuch"), NULL, 0, -1,
               ":2: [firmware] calibration: nosuch: no such calibration");
     expect_error(variant("[firmware]\ncalibration = paper\n", ""),
@@ -164,6 +175,18 @@ START_TEST(test_bad_overrides)
     expect_error_sets(k_good, e, 1, "[hosm] alpha: 2e6 is out of range");
     const char *f[] = {"plant.mlg=1"};
     expect_error_sets(k_good, f, 1, "[plant] mlg: unknown key");
+    /* a value longer than a line may be is refused, not cut and misread */
+    static char longv[400];
+    memset(longv, '0', sizeof longv - 1u);
+    memcpy(longv, "calib.eps=0.", 12);
+    memcpy(longv + sizeof longv - 8u, "1e+380", 7);
+    const char *g[] = {longv};
+    expect_error_sets(k_good, g, 1, "--set: [hosm] eps: value longer than 198 characters");
+    memcpy(longv, "noise.seed=0", 12);
+    const char *h[] = {longv};
+    expect_error_sets(k_good, h, 1, "--set: [noise] seed: value longer than 198 characters");
+    const char *e2[] = {"calib.=5"};
+    expect_error_sets(k_good, e2, 1, "expected calib.KEY=VALUE");
 }
 END_TEST
 
@@ -193,7 +216,20 @@ START_TEST(test_long_line_is_an_error)
     ck_assert_int_eq(open_sets(&s, path, NULL, 0, err), -2);
     snprintf(want, sizeof want, "%s:1: line longer than 198 characters", path);
     ck_assert_msg(strstr(err, want) != NULL, "want '%s' in: %s", want, err);
-    /* exactly at the limit: fine, and the next lines keep their numbers */
+    /* one over the limit, then exactly at it (fine, and the next lines keep
+     * their numbers), also with a CRLF line end */
+    memset(pad, 'x', 197);
+    pad[197] = '\0';
+    snprintf(text, sizeof text, "#%s.\n%s", pad, k_good);
+    ck_assert_uint_eq(strchr(text, '\n') - text, 199u);
+    write_tmp(text);
+    ck_assert_int_eq(open_sets(&s, path, NULL, 0, err), -2);
+    ck_assert_msg(strstr(err, ":1: line longer than 198 characters") != NULL, "%s", err);
+    memset(pad, 'x', 196);
+    pad[196] = '\0';
+    snprintf(text, sizeof text, "#%s.\r\n%s", pad, k_good);
+    write_tmp(text);
+    ck_assert_msg(open_sets(&s, path, NULL, 0, err) == 0, "CRLF at the limit: %s", err);
     memset(pad, 'x', 196);
     pad[196] = '\0';
     snprintf(text, sizeof text, "#%s.\n%s", pad, variant("duration_s = 7", "duration_s = x"));
@@ -285,7 +321,8 @@ START_TEST(test_overrides_checked_once)
     ck_assert_msg(open_sets(&s, path, ba, 2, err) == 0, "%s", err);
     const char *bad[] = {"calib.t0_s=10", "run.duration_s=9"};
     ck_assert_int_eq(open_sets(&s, path, bad, 2, err), -2);
-    ck_assert_msg(strstr(err, "[hosm] t0_s: 10 s leaves no time to control") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "--set: [run] duration_s: 9 s leaves no time to control after the "
+                              "calibration's t0_s = 10 s") != NULL, "%s", err);
     unlink(path);
 }
 END_TEST
@@ -295,12 +332,23 @@ END_TEST
 START_TEST(test_names_are_not_shadowed)
 {
     static scenario_t s;
-    char err[SCENARIO_ERR_LEN];
-    ck_assert_int_eq(mkdir("paper_sine", 0700) == 0 || access("paper_sine", F_OK) == 0, 1);
-    const int rc = scenario_open(&s, "paper_sine", "scenarios", NULL, CALIB_DIR, NULL, 0, err);
+    char err[SCENARIO_ERR_LEN], cwd[4096], scn_dir[4200], cal_dir[4200], tmp[96];
+    ck_assert_ptr_nonnull(getcwd(cwd, sizeof cwd));
+    snprintf(scn_dir, sizeof scn_dir, "%s/scenarios", cwd);
+    snprintf(cal_dir, sizeof cal_dir, "%s/firmware/config", cwd);
+    snprintf(tmp, sizeof tmp, "/tmp/iwip_shadow_%d", (int)getpid());
+    ck_assert_int_eq(mkdir(tmp, 0700), 0);
+    ck_assert_int_eq(chdir(tmp), 0);
+    /* a directory and a file named like the scenario, in the working directory */
+    ck_assert_int_eq(mkdir("paper_sine", 0700), 0);
+    write_file("paper_noise", "not a scenario\n");
+    const int rc1 = scenario_open(&s, "paper_sine", scn_dir, NULL, cal_dir, NULL, 0, err);
+    const int rc2 = scenario_open(&s, "paper_noise", scn_dir, NULL, cal_dir, NULL, 0, err);
     rmdir("paper_sine");
-    ck_assert_msg(rc == 0, "%s", err);
-    ck_assert_str_eq(s.path, "scenarios/paper_sine.ini");
+    unlink("paper_noise");
+    ck_assert_int_eq(chdir(cwd), 0);
+    rmdir(tmp);
+    ck_assert_msg(rc1 == 0 && rc2 == 0, "%s", err);
     ck_assert_int_eq(scenario_open(&s, "/tmp", "scenarios", NULL, CALIB_DIR, NULL, 0, err), -1);
     ck_assert_msg(strstr(err, "/tmp: is a directory") != NULL, "%s", err);
     ck_assert_int_eq(scenario_open(&s, "nosuch", "scenarios", NULL, CALIB_DIR, NULL, 0, err), -1);
@@ -398,12 +446,12 @@ START_TEST(test_canonical_round_trip)
     char *t1 = NULL, *t2 = NULL;
     size_t n1 = 0, n2 = 0;
     FILE *m = open_memstream(&t1, &n1);
-    ck_assert_int_eq(scenario_write(m, &a), 0);
+    ck_assert_int_eq(scenario_write(m, &a, NULL), 0);
     fclose(m);
     write_file(tmp_path(".canon.ini"), t1);
     ck_assert_msg(open_sets(&b, tmp_path(".canon.ini"), NULL, 0, err) == 0, "%s\n%s", err, t1);
     m = open_memstream(&t2, &n2);
-    ck_assert_int_eq(scenario_write(m, &b), 0);
+    ck_assert_int_eq(scenario_write(m, &b, NULL), 0);
     fclose(m);
     ck_assert_str_eq(t1, t2);
     ck_assert_double_eq(a.noise_std, b.noise_std);

@@ -160,7 +160,7 @@ static char *canonical(const scenario_t *s, int which)
     FILE *m = open_memstream(&buf, &len);
     FUZZ_CHECK(m != NULL, "open_memstream");
     if (which == 0) {
-        FUZZ_CHECK(scenario_write(m, s) == 0, "scenario_write");
+        FUZZ_CHECK(scenario_write(m, s, NULL) == 0, "scenario_write");
     } else {
         FUZZ_CHECK(calib_ini_write(m, &s->calib) == 0, "calib_ini_write");
     }

@@ -154,17 +154,57 @@ def test_many_overrides_are_all_kept():
 def test_dump_reads_back_as_the_same_run(tmp_path):
     r = subprocess.run([mil_path(), "paper_sine", "--set", "plant.mlg_tol_rel=0.1",
                         "--set", "noise.seed=4", "--dump"], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    # the calibration is named by absolute path: the dump reads back from anywhere
+    assert f"calibration = {ROOT}/firmware/config/paper.ini\n" in r.stdout
     scn = tmp_path / "dumped.ini"
-    scn.write_text(r.stdout.replace("calibration = paper\n",
-                                    f"calibration = {ROOT}/firmware/config/paper.ini\n"))
+    scn.write_text(r.stdout)
     a = _summary("paper_sine", "--set", "plant.mlg_tol_rel=0.1", "--set", "noise.seed=4")
-    b = _summary(str(scn))
+    b = subprocess.run([mil_path(), str(scn), "-q", "-j", "-", "-D", os.path.join(ROOT, "scenarios")],
+                       capture_output=True, text=True, cwd=str(tmp_path))
+    assert b.returncode == 0, b.stderr
+    b = json.loads(b.stdout)
     for k in ("plant", "rms_err_rad", "max_wheel_speed_rad_s", "seed"):
         assert a[k] == b[k], k
-    rc = subprocess.run([mil_path(), "paper_sine", "--dump-calib"], capture_output=True, text=True,
-                        cwd=ROOT)
-    assert rc.returncode == 0 and "[hosm]\nalpha = 900\n" in rc.stdout
+    # --calib is what the dump names; calibration overrides are said to be lost
+    r = subprocess.run([mil_path(), "paper_sine", "--calib", "paper_literal", "--dump"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and "/firmware/config/paper_literal.ini\n" in r.stdout
+    r = subprocess.run([mil_path(), "paper_sine", "--set", "calib.alpha=700", "--dump"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and "--dump-calib" in r.stderr
+    rc = subprocess.run([mil_path(), "paper_sine", "--set", "calib.alpha=700", "--dump-calib"],
+                        capture_output=True, text=True, cwd=ROOT)
+    assert rc.returncode == 0 and "[hosm]\nalpha = 700\n" in rc.stdout
+
+
+def test_every_shorthand_is_checked():
+    """--seed abc --seed 5 used to run: both entries shared one buffer."""
+    for args in (("--seed", "abc", "--seed", "5"), ("--duration", "-1", "--duration", "2")):
+        rc, err = _err("paper_constant", "-q", *args)
+        assert rc == 2 and ("abc" in err or "-1" in err), (args, err)
+
+
+def test_json_to_stdout_is_json_alone():
+    r = subprocess.run([mil_path(), "paper_constant", "--set", "plant.mlg_nm=0.5", "-j", "-"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["plant"]["mlg_nm"] == 0.5
+    rc, err = _err("paper_constant", "-j", "-", "-o", "-")
+    assert rc == 2 and "cannot both" in err
+
+
+def test_a_tolerance_leaves_the_noise_alone(tmp_path):
+    """docs/plant.md: the tolerance draws use a stream of their own, so the
+    measurement noise (y - theta1, quantised to 1e-8 rad) is the same sequence."""
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    run_mil("paper_noise", "--trace", str(a))
+    run_mil("paper_noise", "--trace", str(b), "--set", "plant.mlg_tol_rel=0.2",
+            "--set", "plant.inertia_tol_rel=0.1")
+    da, db = trace.load(str(a)), trace.load(str(b))
+    assert trace.record(str(a))["plant"]["mlg_nm"] != trace.record(str(b))["plant"]["mlg_nm"]
+    assert abs(da["theta1"] - db["theta1"]).max() > 1e-4  # another plant, another motion
+    assert abs((da["y"] - da["theta1"]) - (db["y"] - db["theta1"])).max() < 2e-8
 
 
 def test_json_to_stdout_reports_write_errors():
