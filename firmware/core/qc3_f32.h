@@ -3,7 +3,7 @@
  *   N1  = |s1| + |s0|^(2/3)
  *   Psi = [s2 + 2 N1^(-1/2) (s1 + |s0|^(2/3) sign s0)] / [|s2| + 2 N1^(1/2)]
  *
- * with the denominator |s2| (the seed's |s1| is a typo, see PAPER.md).  The
+ * with the denominator |s2| (the paper's |s1| is a typo, docs/design.md).  The
  * law is applied to the control *derivative* (practical relative degree 3):
  *
  *   u' = -alpha * Psi,   u = 0 for t <= t0,

@@ -1,6 +1,6 @@
 /* red_f32.h - Levant's second-order robust exact differentiator (float build).
  *
- * Recursive form of Levant (2003), as corrected in shared/design/PAPER.md,
+ * Recursive form of Levant (2003), as docs/design.md states it (the paper's eq. (5) is garbled),
  * with e = z0 - y:
  *
  *   v0  = -lambda2 L^(1/3) |e|^(2/3)       sg(e)       + z1      z0' = v0

@@ -2,7 +2,7 @@
  *
  * The same app (firmware/app) as on a microcontroller; only the scheduler
  * differs: in lockstep each SYNC frame triggers one app_step, in real time a
- * 5 ms timerfd does (optionally under SCHED_FIFO). Its calibration is a
+ * timerfd of the calibration's period does (optionally under SCHED_FIFO). Its calibration is a
  * calibration file (firmware/config), read at start-up as a target has it
  * compiled in: --calib, or the one a scenario names in its [firmware]
  * section (the only part of a scenario the firmware reads). */
@@ -14,6 +14,7 @@
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -49,14 +50,16 @@ static void usage(FILE *f)
             "options:\n"
             "  -i, --iface IF          CAN interface (default vcan0)\n"
             "  -m, --mode MODE         lockstep (default): one step per SYNC;\n"
-            "                          realtime: one step per 5 ms timerfd tick, the timer\n"
+            "                          realtime: one step per timerfd tick of the calibration's\n"
+            "                          te_s (5 ms in paper.ini), the timer\n"
             "                          re-phased to Te/2 after each SYNC (free-running without)\n"
             "  -f, --fifo PRIO         realtime: run under SCHED_FIFO at PRIO (needs root)\n"
             "  -t, --idle-timeout MS   exit 4 when the simulator is silent this long\n"
             "                          (no SYNC in lockstep, no encoder in realtime; default 2000)\n"
             "  -n, --steps N           stop after N steps (default: run until the simulator\n"
             "                          reports Stopped in its heartbeat)\n"
-            "  -j, --json FILE         write counters (and realtime jitter) as JSON\n"
+            "  -j, --json FILE         write counters (and realtime jitter) as JSON ('-' =\n"
+            "                          stdout); a write failure is exit 3\n"
             "  -c, --calib NAME|PATH   the calibration (a name is looked up in the calibration\n"
             "                          directory)\n"
             "  -C, --calib-dir DIR     calibration directory (default $IWIP_CALIB_DIR or\n"
@@ -64,7 +67,8 @@ static void usage(FILE *f)
             "  -D, --scenario-dir DIR  where scenario names are looked up (default\n"
             "                          $IWIP_SCENARIO_DIR or scenarios)\n"
             "  -S, --set calib.KEY=VAL override a calibration key (repeatable), e.g.\n"
-            "                          calib.arithmetic=fixed for the fixed-point core\n"
+            "                          calib.arithmetic=fixed for the fixed-point core;\n"
+            "                          firmware.calibration=NAME overrides the scenario's\n"
             "  -q, --quiet             no summary on stderr\n"
             "  -h, --help\n"
             "\n"
@@ -79,40 +83,31 @@ typedef struct {
     long idle_ms, steps;
 } opts_t;
 
-static const char *env_or(const char *name, const char *dflt)
+/* The part of a scenario the firmware reads: [firmware] calibration. */
+typedef struct {
+    char calibration[INI_KEYS_TEXT_LEN];
+} fw_section_t;
+/* Read SCENARIO's [firmware] section (and --set firmware.KEY=VALUE) into sec;
+ * path receives the scenario file. -1 missing, -2 bad. */
+static int read_firmware_section(const char *arg, const char *dir, const char *const *sets,
+                                 int nsets, fw_section_t *sec, int line[1], char *path,
+                                 size_t len, char err[INI_KEYS_ERR_LEN])
 {
-    const char *v = getenv(name);
-    return (v != NULL && v[0] != '\0') ? v : dflt;
-}
-
-/* The calibration a scenario names: its [firmware] calibration, resolved
- * against the scenario's directory and the calibration directory. */
-static int scenario_calibration(const char *arg, const opts_t *o, char *out, size_t len,
-                                char err[INI_KEYS_ERR_LEN])
-{
-    typedef struct {
-        char calibration[INI_KEYS_TEXT_LEN];
-    } fw_section_t;
-    static const ini_key_t k_keys[] = {{"firmware", "calibration", IK_TEXT,
-                                        offsetof(fw_section_t, calibration), 0, 0, IK_REQUIRED,
-                                        NULL, "", ""}};
-    static fw_section_t sec;
-    int line[1] = {0};
-    ini_keys_t t = {k_keys, 1u, &sec, line, true};
-    char path[4096], base[4096];
-    if (ini_keys_resolve(arg, o->dir, NULL, "scenario", path, sizeof path, err) != 0 ||
-        ini_keys_load(&t, path, err) != 0 || ini_keys_require(&t, path, err) != 0) {
-        return -1;
+    static const ini_key_t k_fw_keys[] = {{"firmware", "calibration", IK_TEXT,
+                                           offsetof(fw_section_t, calibration), 0, 0, 0, NULL,
+                                           "", ""}};
+    ini_keys_t t = {k_fw_keys, 1u, sec, NULL, true};
+    t.line = line; /* written by the loader */
+    int rc = ini_keys_resolve(arg, dir, NULL, "scenario", path, len, err);
+    if (rc == 0) {
+        rc = ini_keys_load(&t, path, err);
     }
-    const char *slash = strrchr(path, '/');
-    (void)snprintf(base, sizeof base, "%.*s", slash != NULL ? (int)(slash - path) : 1,
-                   slash != NULL ? path : ".");
-    char e2[INI_KEYS_ERR_LEN];
-    if (ini_keys_resolve(sec.calibration, o->calib_dir, base, "calibration", out, len, e2) != 0) {
-        (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", path, line[0], e2);
-        return -1;
+    for (int i = 0; rc == 0 && i < nsets; i++) {
+        if (strncmp(sets[i], "firmware.calibration=", 21) == 0) {
+            rc = ini_keys_set(&t, 0, sets[i] + 21, "--set", err);
+        }
     }
-    return 0;
+    return rc;
 }
 
 static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
@@ -135,13 +130,15 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
             s->st.rx_dropped, s->st.rx_malformed, s->st.tx_frames, s->st.tx_dropped);
 }
 
-static void json(const opts_t *o, const calib_file_t *cal, const app_t *a,
-                 const can_socketcan_t *s, rt_stats_t *rt)
+/* @retval 0  @retval -1 the file could not be written (said on stderr) */
+static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
+                const can_socketcan_t *s, rt_stats_t *rt)
 {
-    FILE *f = fopen(o->json, "w");
+    const bool to_stdout = strcmp(o->json, "-") == 0;
+    FILE *f = to_stdout ? stdout : fopen(o->json, "w");
     if (f == NULL) {
         fprintf(stderr, "iwip-fw: %s: %s\n", o->json, strerror(errno));
-        return;
+        return -1;
     }
     fprintf(f, "{\"calibration\": ");
     json_str(f, cal->path);
@@ -174,7 +171,15 @@ static void json(const opts_t *o, const calib_file_t *cal, const app_t *a,
         rt_stats_json(rt, f);
     }
     fprintf(f, "}\n");
-    fclose(f);
+    bool bad = (fflush(f) != 0) || (ferror(f) != 0);
+    if (!to_stdout && (fclose(f) != 0)) {
+        bad = true;
+    }
+    if (bad) {
+        fprintf(stderr, "iwip-fw: %s: write failed\n", o->json);
+        return -1;
+    }
+    return 0;
 }
 
 /* Returns 1 if the frame says the simulator has stopped. */
@@ -214,8 +219,8 @@ static int parse_args(args_t *a, int argc, char **argv)
         {"set", required_argument, NULL, 'S'}, {"calib", required_argument, NULL, 'c'},
         {"calib-dir", required_argument, NULL, 'C'}, {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    const opts_t dflt = {"vcan0", NULL, env_or("IWIP_SCENARIO_DIR", "scenarios"), NULL,
-                         env_or("IWIP_CALIB_DIR", CALIB_DIR_DEFAULT), 0, 0, 0, 2000, -1};
+    const opts_t dflt = {"vcan0", NULL, ini_keys_env_or("IWIP_SCENARIO_DIR", "scenarios"), NULL,
+                         calib_ini_dir(), 0, 0, 0, 2000, -1};
     opts_t *o = &a->o;
     long v = 0;
     int c;
@@ -252,9 +257,11 @@ static int parse_args(args_t *a, int argc, char **argv)
         case 'j': o->json = optarg; break;
         case 'D': o->dir = optarg; break;
         case 'S':
-            if (strncmp(optarg, "calib.", 6) != 0) {
-                fprintf(stderr, "iwip-fw: --set %s: the firmware takes only calib.KEY=VALUE "
-                        "(the other sections are the simulator's)\n", optarg);
+            if (!calib_ini_is_override(optarg) &&
+                strncmp(optarg, "firmware.calibration=", 21) != 0) {
+                fprintf(stderr, "iwip-fw: --set %s: the firmware takes only calib.KEY=VALUE and "
+                        "firmware.calibration=NAME (the other sections are the simulator's)\n",
+                        optarg);
                 return 2;
             }
             if (a->nsets == FW_MAX_SETS) {
@@ -278,21 +285,47 @@ static int parse_args(args_t *a, int argc, char **argv)
     return -1;
 }
 
-/* --calib, or the scenario's; then the overrides; then the checks, once. */
+/* --calib, else the scenario's [firmware] calibration (a path in it relative
+ * to the scenario); then the calib.* overrides; then the checks, once. A
+ * scenario given with --calib is still read, so that a wrong one is an error. */
 static int load_calibration(const args_t *a, calib_file_t *cal, char err[INI_KEYS_ERR_LEN])
 {
+    static fw_section_t sec;
+    int line[1] = {0};
     char path[4096];
-    int rc = (a->o.calib != NULL)
-                 ? ini_keys_resolve(a->o.calib, a->o.calib_dir, NULL, "calibration", path,
-                                    sizeof path, err)
-                 : scenario_calibration(a->scenario, &a->o, path, sizeof path, err);
-    if (rc == 0) {
-        rc = calib_ini_load(cal, path, err);
+    char base[4096];
+    char e2[INI_KEYS_ERR_LEN];
+    path[0] = '\0';
+    if (a->scenario != NULL) {
+        const int rc = read_firmware_section(a->scenario, a->o.dir, a->sets, a->nsets, &sec, line,
+                                             path, sizeof path, err);
+        if (rc != 0) {
+            return rc;
+        }
+        if (a->o.calib == NULL && line[0] == 0) {
+            return ini_keys_errorf(err, "%s: [firmware] calibration: required key is missing "
+                                   "(or give --calib NAME)", path);
+        }
     }
-    for (int i = 0; rc == 0 && i < a->nsets; i++) {
-        rc = calib_ini_set(cal, a->sets[i] + 6, "--set", err);
+    ini_keys_dir_of(path, base, sizeof base);
+    const bool from_scenario = a->o.calib == NULL;
+    const int rc = calib_ini_open(cal, from_scenario ? sec.calibration : a->o.calib,
+                                  a->o.calib_dir, from_scenario ? base : NULL, a->sets, a->nsets,
+                                  "--set", e2);
+    if (rc == -1) {
+        if (from_scenario && line[0] > 0) {
+            (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", path, line[0], e2);
+        } else if (from_scenario) {
+            (void)ini_keys_errorf(err, "--set: [firmware] calibration: %s", e2);
+        } else {
+            (void)ini_keys_errorf(err, "--calib: %s", e2);
+        }
+        return -1;
     }
-    return (rc == 0) ? calib_ini_check(cal, err) : rc;
+    if (rc != 0) {
+        (void)snprintf(err, INI_KEYS_ERR_LEN, "%s", e2);
+    }
+    return rc;
 }
 
 int main(int argc, char **argv)
@@ -381,7 +414,7 @@ int main(int argc, char **argv)
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
                 if (o.realtime && k == APP_RX_SYNC) {
-                    /* the 5 ms clock is disciplined by the bus SYNC, as a CANopen
+                    /* the te_s clock is disciplined by the bus SYNC, as a CANopen
                      * synchronous device's is: every SYNC re-arms it to fire half a
                      * period later; without SYNCs it free-runs at Te */
                     const long ns = (long)(te * 1e9);
@@ -438,7 +471,9 @@ int main(int argc, char **argv)
         summary(&app, &sock, stderr);
     }
     if (o.json != NULL) {
-        json(&o, &cal, &app, &sock, o.realtime ? &rt : NULL);
+        if (json(&o, &cal, &app, &sock, o.realtime ? &rt : NULL) != 0 && rc == 0) {
+            rc = 3;
+        }
     }
     can_socketcan_close(&sock);
     if (g_stop == SIGINT) {

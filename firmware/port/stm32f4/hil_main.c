@@ -38,8 +38,10 @@
 #define STM32_CAN_PINS BXCAN_PINS_PA11_PA12 /* or BXCAN_PINS_PB8_PB9 */
 #endif
 #define CAN_BITRATE 1000000u
-/* the calibration's period in HCLK cycles (5 ms: 840000, < 2^24) */
-#define TE_TICKS ((CLOCK_HCLK_HZ / 1000000u) * fw_calib_te_us)
+/* HCLK cycles per microsecond; the calibration's period is
+ * TICKS_PER_US * fw_calib_te_us (5 ms: 840000), which must fit SysTick's 24 bits */
+#define TICKS_PER_US ((uint32_t)CLOCK_HCLK_HZ / 1000000u)
+#define TE_TICKS (TICKS_PER_US * fw_calib_te_us)
 #define PRIO_CAN_RX 1u
 #define PRIO_CAN_TX 2u
 #ifdef STM32_LOCKSTEP
@@ -191,7 +193,7 @@ int main(void)
     /* bxCAN leaves initialisation only on an idle bus with a powered
      * transceiver: retry until it does */
     while (can_bxcan_init(&g_can, CLOCK_PCLK1_HZ, CAN_BITRATE, STM32_CAN_PINS, PRIO_CAN_RX,
-                          PRIO_CAN_TX) != IWIP_OK) {
+                          PRIO_CAN_TX) != (int)IWIP_OK) {
         for (unsigned i = 0; i < 10u; i++) {
             led_set((int)(i & 1u));
             spin_ms(50u);
@@ -201,8 +203,16 @@ int main(void)
 
     law_t law;
     const int law_rc = law_f32_init(&law, &g_ctrl, &fw_calib_law_f32);
-    if (law_rc != IWIP_OK || app_init(&g_app, &fw_calib_app, law, port) != IWIP_OK) {
-        /* the generator already ran ctrl_f32_init on the host; cannot happen */
+    /* SysTick's reload is 24 bits: at 168 MHz a period of at most 99.8 ms */
+    const uint32_t te_us_max = 0xFFFFFFu / TICKS_PER_US;
+    uint8_t period_ok = 0u;
+    if ((fw_calib_te_us > 0u) && (fw_calib_te_us <= te_us_max)) {
+        period_ok = 1u;
+    }
+    if ((period_ok == 0u) || (law_rc != (int)IWIP_OK) ||
+        (app_init(&g_app, &fw_calib_app, law, port) != (int)IWIP_OK)) {
+        /* the generator already checked the calibration on the host; only a
+         * period SysTick cannot count ends here: LED steady, no torque */
         led_set(1);
         for (;;) {
             __asm__ volatile("wfi");
