@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""docs_tables.py - the key tables in the docs come from the programs that
-define the keys, never from hand: between the lines
+"""docs_tables.py - write the docs' key tables from the programs that define the keys.
+
+The key tables in the docs are never written by hand: between the lines
     <!-- BEGIN generated: NAME -->
     <!-- END generated: NAME -->
 of a Markdown file, the output of NAME's command (below) is written.
@@ -26,16 +27,31 @@ BLOCKS = {
 }
 
 
+class Failed(Exception):
+    """A command or a file failed: exit 2."""
+
+
 def render(build: str, name: str) -> str:
     _, cmd = BLOCKS[name]
     exe = os.path.join(build, cmd[0])
-    r = subprocess.run([exe, *cmd[1:]], capture_output=True, text=True, cwd=ROOT)
+    try:
+        r = subprocess.run([exe, *cmd[1:]], capture_output=True, text=True, cwd=ROOT)
+    except OSError as e:
+        raise Failed(f"{exe}: {e.strerror} (build it: make {exe})") from None
     if r.returncode != 0:
-        sys.exit(f"docs_tables: {' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
+        raise Failed(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
     return r.stdout
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except Failed as e:
+        print(f"docs_tables: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"))
     g = p.add_mutually_exclusive_group(required=True)

@@ -6,20 +6,23 @@ import subprocess
 from conftest import BUILD, ROOT
 
 
-def test_firmware_includes_and_builds_nothing_of_host_sim_or_tests():
-    r = subprocess.run(["python3", os.path.join(ROOT, "tools", "lint", "lint.py"), "--tools",
-                        "none"], capture_output=True, text=True, cwd=ROOT)
+def _layering(top):
+    return subprocess.run(["python3", os.path.join(ROOT, "tools", "lint", "lint.py"), "--tools",
+                           "none", "--top", top], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_firmware_includes_and_builds_nothing_of_host_sim_or_tests(tmp_path):
+    r = _layering("firmware")
     assert r.returncode == 0, r.stdout + r.stderr
-    # and the check bites: a planted include is reported
-    planted = os.path.join(ROOT, "firmware", "app", "zz_planted.h")
-    try:
-        with open(planted, "w") as f:
-            f.write('#include "../../host_sim/plant.h"\n')
-        r = subprocess.run(["python3", os.path.join(ROOT, "tools", "lint", "lint.py"), "--tools",
-                            "none"], capture_output=True, text=True, cwd=ROOT)
-    finally:
-        os.remove(planted)
-    assert r.returncode != 0 and "zz_planted.h:1: layering" in r.stdout
+    # and the check bites, on a copy with a planted include and a planted rule
+    (tmp_path / "app").mkdir()
+    (tmp_path / "app" / "x.h").write_text('#include "../../host_sim/plant.h"\n')
+    (tmp_path / "app" / "y.c").write_text('#include <stdio.h>\n/* tests/ in a comment is fine */\n')
+    (tmp_path / "z.mk").write_text("# tests/ in a comment\nX := tests/pil/pil_host.c\n")
+    r = _layering(str(tmp_path))
+    assert r.returncode != 0
+    assert "app/x.h:1: layering" in r.stdout and "z.mk:2: layering" in r.stdout
+    assert "y.c" not in r.stdout and "z.mk:1" not in r.stdout
 
 
 def test_iwip_fw_links_no_simulator_code():

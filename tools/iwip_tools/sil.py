@@ -155,9 +155,10 @@ def main(argv=None) -> int:
     p.add_argument("--seed", help="override [noise] seed")
     p.add_argument("--duration", help="override [run] duration_s")
     p.add_argument("--set", action="append", default=[], metavar="SEC.KEY=VAL",
-                   help="override (repeatable): calib.KEY=VAL goes to the firmware and to the "
-                        "simulator (for its record), any other SEC.KEY=VAL to the simulator "
-                        "only, e.g. calib.arithmetic=fixed, plant.mlg_scale=1.5")
+                   help="override (repeatable): calib.KEY=VAL and firmware.calibration=NAME go "
+                        "to the firmware and to the simulator (for its record), any other "
+                        "SEC.KEY=VAL to the simulator only, e.g. calib.arithmetic=fixed, "
+                        "plant.mlg_scale=1.5")
     p.add_argument("--calib", metavar="NAME|PATH",
                    help="the firmware's calibration instead of the scenario's [firmware] one")
     p.add_argument("--fifo", type=int, help="realtime: SCHED_FIFO priority for the firmware")
@@ -231,7 +232,8 @@ def main(argv=None) -> int:
         calib_args = ["--calib", a.calib] if a.calib else []
         fw_cmd += calib_args
         for s in a.set:
-            if s.startswith("calib."):
+            # the firmware's part: its calibration and the scenario's choice of it
+            if s.startswith(("calib.", "firmware.calibration=")):
                 fw_cmd += ["--set", s]
         sim_cmd = [os.path.join(BUILD, "iwip-sim"), a.scenario,
                    "--iface", a.plant_channel if use_gw else a.channel, "--mode", a.mode]

@@ -36,10 +36,11 @@ def record(path: str) -> dict:
         kind, _, rest = line.partition(": ")
         words = rest.split()
         fields: dict = {}
+        if kind in ("scenario", "calibration") and words:
+            fields["path"] = words.pop(0)  # the first word, whatever it holds ('=' too)
         for w in words:
             k, eq, v = w.partition("=")
             if not eq:
-                fields["path"] = k
                 continue
             try:
                 fields[k] = float(v)
