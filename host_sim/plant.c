@@ -5,14 +5,27 @@
 #include <string.h>
 
 /* Set A: reaction-wheel pendulum teaching kit (public MATLAB model, unattributed),
- * as docs/plant.md gives them. Motor Kt = Kb = 27.4e-3 N m/A, R = 12.1 Ohm:
- * at 12 V, stall torque Kt*12/R = 27.2 mN m and no-load speed 12/Kb = 438 rad/s.
- * Set B: Cubli 1-D (ETH), public re-implementations; body 3.34e-3 + wheel terms. */
+ * as docs/plant.md gives them; its motor Kt = Kb = 27.4e-3 N m/A, R = 12.1 Ohm
+ * at 12 V (stall torque Kt*12/R = 27.2 mN m, no-load speed 12/Kb = 438 rad/s).
+ * The kit's model gives no inductance, drive or friction: L and friction are
+ * left at "unknown" (0 = none), the current limit is the stall current, the
+ * PWM an assumed 10 bits. Set B: Cubli 1-D (ETH), public re-implementations; its motor the
+ * maxon EC 45 flat 50 W 24 V (catalogue: R 0.942 Ohm, L 0.363 mH, Kt 36
+ * mN m/A), the current limited to the Cubli's 0.1255 N m (3.486 A); bearing
+ * friction as identified by an open build with this motor and an ESCON
+ * (Coulomb 3.4e-3 N m, viscous 1.513e-5 N m s/rad), quadratic drag from a
+ * second one (1.7e-8 N m s^2/rad^2); 12-bit PWM for the voltage-mode drive. */
 static const plant_params_t k_sets[] = {
     {"A", "reaction-wheel pendulum teaching kit, public MATLAB model (docs/plant.md set A)",
-     4.572e-3, 2.495e-5, 0.3549, 27.4e-3 * 12.0 / 12.1, 12.0 / 27.4e-3},
+     4.572e-3, 2.495e-5, 0.3549,
+     {27.4e-3, 12.1, 0.0, 12.0, 12.0 / 12.1, 10u, 0.0, 0.0, 0.0, 0.1},
+     "the kit's model: Kt = Kb = 27.4 mN m/A, R = 12.1 Ohm, 12 V; no L, drive or friction "
+     "data (docs/plant.md)"},
     {"B", "Cubli 1-D, ETH Zurich, public re-implementations (docs/plant.md set B)",
-     4.81e-3, 0.57e-3, 0.478, 0.1255, 548.7},
+     4.81e-3, 0.57e-3, 0.478,
+     {36e-3, 0.942, 0.363e-3, 24.0, 0.1255 / 36e-3, 12u, 3.4e-3, 1.513e-5, 1.7e-8, 0.1},
+     "maxon EC 45 flat 50 W 24 V catalogue; current limit = the Cubli's 0.1255 N m; friction "
+     "of open Cubli builds (docs/plant.md)"},
 };
 
 const plant_params_t *plant_params_find(const char *name)
@@ -89,4 +102,113 @@ void plant_step(const plant_params_t *p, plant_state_t *x, double t, double T, u
 double plant_momentum(const plant_params_t *p, const plant_state_t *x)
 {
     return (p->inertia + p->wheel_inertia) * x->th1d + p->wheel_inertia * x->th2d;
+}
+
+double plant_energy(const plant_params_t *p, const plant_state_t *x)
+{
+    const double w = x->th1d + x->th2d;
+    return 0.5 * p->inertia * x->th1d * x->th1d + 0.5 * p->wheel_inertia * w * w +
+           p->mlg * cos(x->th1);
+}
+
+/* The state plus the energy integrals, for one RK4 over all of them. */
+typedef struct {
+    plant_state_t x;
+    double e_in, e_cu, e_fr, w_c1;
+} aug_t;
+
+static void aug_deriv(const plant_params_t *p, const drive_cmd_t *cmd, const aug_t *a, double c1,
+                      aug_t *d, motor_out_t *mo)
+{
+    motor_eval(&p->motor, cmd, a->x.th2d, mo);
+    plant_deriv(p, &a->x, c1, mo->tm - mo->tf, &d->x);
+    d->e_in = mo->v * mo->i;
+    d->e_cu = p->motor.r * mo->i * mo->i;
+    d->e_fr = mo->tf * a->x.th2d;
+    d->w_c1 = c1 * a->x.th1d;
+}
+
+static void aug_axpy(aug_t *out, const aug_t *a, double h, const aug_t *d)
+{
+    axpy(&out->x, &a->x, h, &d->x);
+    out->e_in = a->e_in + h * d->e_in;
+    out->e_cu = a->e_cu + h * d->e_cu;
+    out->e_fr = a->e_fr + h * d->e_fr;
+    out->w_c1 = a->w_c1 + h * d->w_c1;
+}
+
+static double rk4_sum(double y, double h, double k1, double k2, double k3, double k4)
+{
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+void plant_step_drive(const plant_params_t *p, plant_state_t *x, double t, double T, unsigned n,
+                      const pert_t *pert, double c1_extra, const drive_cmd_t *cmd,
+                      drive_acc_t *acc)
+{
+    if (n == 0u) {
+        n = 1u;
+    }
+    acc->max_abs_i = 0.0;
+    acc->max_abs_tm = 0.0;
+    acc->i_limit = 0u;
+    acc->v_limit = 0u;
+    if (cmd->kind == ACT_IDEAL) {
+        /* the paper's plant, bit for bit */
+        const double c2 = cmd->on ? cmd->value : 0.0;
+        plant_step(p, x, t, T, n, pert, c1_extra, c2);
+        motor_eval(&p->motor, cmd, x->th2d, &acc->end);
+        acc->max_abs_i = fabs(acc->end.i);
+        acc->max_abs_tm = fabs(c2);
+        acc->c2_mean = c2;
+        return;
+    }
+    const double h = T / (double)n;
+    aug_t a = {*x, acc->e_in, acc->e_cu, acc->e_fr, acc->w_c1};
+    double c2_sum = 0.0;
+    for (unsigned i = 0; i < n; i++) {
+        const double ti = t + (double)i * h;
+        const double c1a = pert_eval(pert, ti) + c1_extra;
+        const double c1m = pert_eval(pert, ti + 0.5 * h) + c1_extra;
+        const double c1b = pert_eval(pert, ti + h) + c1_extra;
+        aug_t k1, k2, k3, k4, tmp;
+        motor_out_t m1, m2, m3, m4;
+        aug_deriv(p, cmd, &a, c1a, &k1, &m1);
+        if (m1.i_limit || m1.v_limit) {
+            acc->sat_time += h;
+        }
+        acc->i_limit |= m1.i_limit;
+        acc->v_limit |= m1.v_limit;
+        aug_axpy(&tmp, &a, 0.5 * h, &k1);
+        aug_deriv(p, cmd, &tmp, c1m, &k2, &m2);
+        aug_axpy(&tmp, &a, 0.5 * h, &k2);
+        aug_deriv(p, cmd, &tmp, c1m, &k3, &m3);
+        aug_axpy(&tmp, &a, h, &k3);
+        aug_deriv(p, cmd, &tmp, c1b, &k4, &m4);
+        c2_sum += ((m1.tm - m1.tf) + 2.0 * (m2.tm - m2.tf) + 2.0 * (m3.tm - m3.tf) +
+                   (m4.tm - m4.tf)) / 6.0;
+        a.x.th1 = rk4_sum(a.x.th1, h, k1.x.th1, k2.x.th1, k3.x.th1, k4.x.th1);
+        a.x.th1d = rk4_sum(a.x.th1d, h, k1.x.th1d, k2.x.th1d, k3.x.th1d, k4.x.th1d);
+        a.x.th2 = rk4_sum(a.x.th2, h, k1.x.th2, k2.x.th2, k3.x.th2, k4.x.th2);
+        a.x.th2d = rk4_sum(a.x.th2d, h, k1.x.th2d, k2.x.th2d, k3.x.th2d, k4.x.th2d);
+        a.e_in = rk4_sum(a.e_in, h, k1.e_in, k2.e_in, k3.e_in, k4.e_in);
+        a.e_cu = rk4_sum(a.e_cu, h, k1.e_cu, k2.e_cu, k3.e_cu, k4.e_cu);
+        a.e_fr = rk4_sum(a.e_fr, h, k1.e_fr, k2.e_fr, k3.e_fr, k4.e_fr);
+        a.w_c1 = rk4_sum(a.w_c1, h, k1.w_c1, k2.w_c1, k3.w_c1, k4.w_c1);
+        motor_out_t me;
+        motor_eval(&p->motor, cmd, a.x.th2d, &me);
+        if (fabs(me.i) > acc->max_abs_i) {
+            acc->max_abs_i = fabs(me.i);
+        }
+        if (fabs(me.tm) > acc->max_abs_tm) {
+            acc->max_abs_tm = fabs(me.tm);
+        }
+        acc->end = me;
+    }
+    *x = a.x;
+    acc->e_in = a.e_in;
+    acc->e_cu = a.e_cu;
+    acc->e_fr = a.e_fr;
+    acc->w_c1 = a.w_c1;
+    acc->c2_mean = c2_sum / (double)n;
 }
