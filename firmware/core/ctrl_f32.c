@@ -12,32 +12,42 @@ void ctrl_f32_cfg_default(ctrl_f32_cfg_t *cfg, float dt)
     memset(cfg, 0, sizeof(*cfg));
     cfg->dt = dt;
     cfg->inertia = 1.0f;
+    cfg->act.mode = (uint8_t)ACT_MODE_TORQUE;
     red_f32_cfg_default(&cfg->diff, dt);
     cfg->qc.dt = dt;
+    cfg->mom.dt = dt;
+    cfg->mom.a = 1.0f;
 }
 
 int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg)
 {
     ctrl_f32_cfg_t k = *cfg;
     if (!isfinite(k.dt) || !(k.dt > 0.0f) || !isfinite(k.inertia) || !(k.inertia > 0.0f) ||
-        !isfinite(k.model_a) || !isfinite(k.c2_max) || k.c2_max < 0.0f) {
+        !isfinite(k.model_a)) {
         return IWIP_EINVAL;
     }
     k.diff.dt = k.dt;
     k.diff.model_a = k.model_a;
     k.qc.dt = k.dt;
-    k.qc.u_max = k.c2_max / k.inertia;
-    int rc = red_f32_init(&c->diff, &k.diff);
+    k.mom.dt = k.dt;
+    int rc = act_f32_check(&k.act);
+    if (rc == IWIP_OK) {
+        rc = red_f32_init(&c->diff, &k.diff);
+    }
     if (rc == IWIP_OK) {
         rc = qc3_f32_init(&c->qc, &k.qc);
     }
     if (rc == IWIP_OK) {
         rc = refgen_f32_init(&c->ref, &k.ref);
     }
+    if (rc == IWIP_OK) {
+        rc = mom_f32_init(&c->mom, &k.mom);
+    }
     if (rc != IWIP_OK) {
         return rc;
     }
     c->cfg = k;
+    c->inv_inertia = 1.0f / k.inertia;
     ctrl_f32_reset(c, 0.0f);
     return IWIP_OK;
 }
@@ -46,12 +56,14 @@ void ctrl_f32_reset(ctrl_f32_t *c, float y0)
 {
     red_f32_reset(&c->diff, isfinite(y0) ? y0 : 0.0f, 0.0f, 0.0f);
     qc3_f32_reset(&c->qc);
+    mom_f32_reset(&c->mom);
+    c->w = 0.0f;
     c->k = 0u;
     memset(&c->tlm, 0, sizeof(c->tlm));
     refgen_f32_eval(&c->ref, 0.0f, c->ref_next);
 }
 
-float ctrl_f32_step(ctrl_f32_t *c, float y)
+float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
 {
     ctrl_f32_tlm_t *tl = &c->tlm;
     const float dt = c->cfg.dt;
@@ -72,22 +84,37 @@ float ctrl_f32_step(ctrl_f32_t *c, float y)
 
     red_f32_step(&c->diff, y, u_prev);
 
+    if (isfinite(w)) {
+        c->w = w;
+    }
+    const float lean = mom_f32_step(&c->mom, w, tl->ref[1]);
+
     float *r1 = c->ref_next;
     refgen_f32_eval(&c->ref, (float)(c->k + 1u) * dt, r1);
-    tl->sigma[0] = c->diff.z[0] - r1[0];
+    tl->sigma[0] = c->diff.z[0] - (r1[0] + lean);
     tl->sigma[1] = c->diff.z[1] - r1[1];
     tl->sigma[2] = red_f32_accel(&c->diff, u_prev) - r1[2];
 
-    const float u = qc3_f32_step(&c->qc, tl->sigma[0], tl->sigma[1], tl->sigma[2]);
-    float c2 = -c->cfg.inertia * u;
-    if (c->cfg.c2_max > 0.0f) {
-        c2 = fm_clampf(c2, -c->cfg.c2_max, c->cfg.c2_max);
-    }
+    /* the torque the actuator can give now, as bounds on u = -C2 / I */
+    float c2_lo, c2_hi;
+    act_f32_bounds(&c->cfg.act, c->w, &c2_lo, &c2_hi);
+    const float u = qc3_f32_step(&c->qc, tl->sigma[0], tl->sigma[1], tl->sigma[2],
+                                 -c2_hi * c->inv_inertia, -c2_lo * c->inv_inertia);
+    /* within the bounds (u is; this removes the rounding of -I u); 0 while u is
+     * held at 0 in the warm-up, as the q31 core, even where 0 is out of bounds */
+    const float c2 = (c->qc.k > c->qc.k_hold) ? fm_clampf(-c->cfg.inertia * u, c2_lo, c2_hi)
+                                              : 0.0f;
     tl->psi = c->qc.psi;
     tl->u = u;
     tl->zeta_hat = red_f32_zeta(&c->diff, u_prev);
     tl->c2 = c2;
+    tl->cmd = act_f32_command(&c->cfg.act, c2, c->w);
+    tl->w = c->w;
+    tl->wheel_err = c->mom.e;
+    tl->lean = lean;
     tl->running = (c->qc.k > c->qc.k_hold) ? 1u : 0u; /* qc.k * dt > t0 */
+    tl->sat = (uint8_t)(((tl->running != 0u && c2 >= c2_hi) ? 1u : 0u) |
+                        ((tl->running != 0u && c2 <= c2_lo) ? 2u : 0u) | (c->mom.sat ? 4u : 0u));
     if (c->k < UINT32_MAX) {
         c->k++;
     }

@@ -55,8 +55,15 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     ctrl_q31_cfg_t o;
     memset(&o, 0, sizeof(o));
     /* the float checks of ctrl_f32_init / red_f32_init / qc3 / refgen */
+    const mom_f32_cfg_t *m = &f->mom;
+    if (act_f32_check(&f->act) != IWIP_OK || !isfinite(m->k_ff) || m->k_ff < 0.0f ||
+        !isfinite(m->kp) || m->kp < 0.0f || !isfinite(m->ki) || m->ki < 0.0f ||
+        !isfinite(m->a) || !(m->a > 0.0f) || m->a > 1.0f || !isfinite(m->lean_max) ||
+        m->lean_max < 0.0f || !isfinite(m->e_on) || m->e_on < 0.0f) {
+        return IWIP_EINVAL;
+    }
     if (!finite_pos(f->dt) || !finite_pos(f->inertia) || !isfinite(f->model_a) ||
-        !isfinite(f->c2_max) || f->c2_max < 0.0f || !finite_pos(d->L) || !finite_pos(d->lambda0) ||
+        !finite_pos(d->L) || !finite_pos(d->lambda0) ||
         !finite_pos(d->lambda1) || !finite_pos(d->lambda2) || !isfinite(d->eps) || d->eps < 0.0f ||
         d->substeps == 0u || (d->mode != RED_MODE_PLAIN && d->mode != RED_MODE_OBSERVER) ||
         d->filter != 0u /* filtering differentiator: float build only */ ||
@@ -73,7 +80,33 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     bad |= fit(dt, 31u, &o.dt, 1);
     bad |= fit(f->inertia, CTRL_Q31_INERTIA_FRAC, &o.inertia, 1);
     bad |= fit(f->model_a, RED_Q31_ACC_FRAC, &o.model_a, 0);
-    bad |= fit(f->c2_max, CTRL_Q31_C2_FRAC, &o.c2_max, 0);
+    {
+        /* the actuator in u = -C2 / I units (act_q31.h) */
+        const act_f32_cfg_t *a = &f->act;
+        const double in = f->inertia;
+        o.act.mode = a->mode;
+        bad |= fit((double)a->c2_max / in, RED_Q31_ACC_FRAC, &o.act.a_cap, 0);
+        if (a->mode != (uint8_t)ACT_MODE_TORQUE) {
+            const double kt = a->kt, r = a->r, vb = a->vbus;
+            bad |= fit(kt * (double)a->i_max / in, RED_Q31_ACC_FRAC, &o.act.a_lim, 1);
+            /* a0 only matters below a_lim: saturate it rather than refuse */
+            bad |= fit(fmin(kt * vb / (r * in), 255.0), RED_Q31_ACC_FRAC, &o.act.a0, 1);
+            bad |= fit(kt * kt / (r * in), RED_Q31_ACC_FRAC, &o.act.a1, 0);
+            bad |= fit(1.0 / kt, RED_Q31_ACC_FRAC, &o.act.inv_kt, 1);
+            bad |= fit(r / (kt * vb), RED_Q31_ACC_FRAC, &o.act.d_c2, 0);
+            bad |= fit(kt / vb, 31u, &o.act.d_w, 0);
+            bad |= fit(a->tc, CTRL_Q31_C2_FRAC, &o.act.tc, 0);
+            bad |= fit(a->b, 40u, &o.act.b, 0);
+            bad |= fit(a->w_c, ACT_Q31_W_FRAC, &o.act.w_c, 0);
+            bad |= fit(1.0 / in, 15u, &o.act.inv_i, 1);
+        }
+    }
+    bad |= fit(m->k_ff, 15u, &o.mom.k_ff, 0);
+    bad |= fit(m->kp, 31u, &o.mom.kp, 0);
+    bad |= fit((double)m->ki * dt, 40u, &o.mom.kidt, 0);
+    bad |= fit(m->a, 30u, &o.mom.a, 1);
+    bad |= fit(m->lean_max, RED_Q31_ANG_FRAC, &o.mom.lean_max, 0);
+    bad |= fit(m->e_on, MOM_Q31_W_FRAC, &o.mom.e_on, 0);
 
     bad |= fit(tau, 31u, &o.diff.tau, 1);
     bad |= fit(0.5 * tau * tau, 44u, &o.diff.half_tau2, 0);
@@ -102,7 +135,6 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         }
         o.qc.k0 = k0;
     }
-    o.qc.u_max = 0; /* set by ctrl_q31_init from c2_max / inertia */
 
     const double w = 6.28318530717958647692 * (double)f->ref.freq;
     bad |= fit(f->ref.offset, RED_Q31_ANG_FRAC, &o.ref.offset, 0);

@@ -29,7 +29,7 @@ float qc3_f32_psi(float s0, float s1, float s2)
 int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
 {
     if (!isfinite(cfg->dt) || !(cfg->dt > 0.0f) || !isfinite(cfg->alpha) ||
-        !isfinite(cfg->t0) || cfg->t0 < 0.0f || !isfinite(cfg->u_max) || cfg->u_max < 0.0f) {
+        !isfinite(cfg->t0) || cfg->t0 < 0.0f) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
@@ -55,7 +55,7 @@ void qc3_f32_reset(qc3_f32_t *c)
     c->psi = 0.0f;
 }
 
-float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2)
+float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float u_hi)
 {
     if (c->k < UINT32_MAX) {
         c->k++;
@@ -65,10 +65,7 @@ float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2)
         c->u = 0.0f;
         return 0.0f;
     }
-    float u = c->u - c->cfg.dt * c->cfg.alpha * c->psi;
-    if (c->cfg.u_max > 0.0f) {
-        u = fm_clampf(u, -c->cfg.u_max, c->cfg.u_max);
-    }
+    const float u = fm_clampf(c->u - c->cfg.dt * c->cfg.alpha * c->psi, u_lo, u_hi);
     c->u = u;
     return u;
 }

@@ -8,7 +8,8 @@
  *
  *   u' = -alpha * Psi,   u = 0 for t <= t0,
  *
- * and u is integrated here, with optional clamping |u| <= u_max (anti-windup).
+ * and u is integrated here, clamped each period to the bounds the caller gives
+(the torque the actuator can give now: the integral does not wind up).
  * With sigma = theta1 - theta_ref and eq. (2) as written, alpha > 0 stabilises.
  *
  * Singular points: the middle term is evaluated as 2 N1^(1/2) Psi1 with
@@ -25,7 +26,6 @@ typedef struct {
     float dt;     /* control period [s], > 0 */
     float alpha;  /* gain on u' [rad/s^3]; > 0 stabilises in this sign convention */
     float t0;     /* u is held at 0 while t <= t0 [s], >= 0 */
-    float u_max;  /* |u| clamp [rad/s^2]; 0 means no clamp */
 } qc3_f32_cfg_t;
 
 typedef struct {
@@ -41,13 +41,14 @@ typedef struct {
 float qc3_f32_psi(float s0, float s1, float s2);
 
 /* @retval IWIP_OK
- * @retval IWIP_EINVAL dt <= 0, t0 < 0, u_max < 0 or a non-finite value. */
+ * @retval IWIP_EINVAL dt <= 0, t0 < 0 or a non-finite value. */
 int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg);
 
 void qc3_f32_reset(qc3_f32_t *c);
 
 /* One period: takes sigma, sigma', sigma'' for time t = (k+1)*dt and returns
- * the control u to hold over the period. */
-float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2);
+ * the control u to hold over the period, within [u_lo, u_hi] (u_lo <= u_hi;
+ * the warm-up's 0 is not clamped). */
+float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float u_hi);
 
 #endif /* QC3_F32_H */

@@ -40,9 +40,6 @@ int32_t qc3_q31_psi(int32_t s0, int32_t s1, int32_t s2)
 
 int qc3_q31_init(qc3_q31_t *c, const qc3_q31_cfg_t *cfg)
 {
-    if (cfg->u_max < 0) {
-        return IWIP_EINVAL;
-    }
     c->cfg = *cfg;
     (void)q_gain_make(&c->g_dta, cfg->dta, 23u, 30u, 23u); /* Psi Q30 -> Q23 */
     qc3_q31_reset(c);
@@ -56,7 +53,8 @@ void qc3_q31_reset(qc3_q31_t *c)
     c->psi = 0;
 }
 
-int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2)
+int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2, int32_t u_lo,
+                     int32_t u_hi)
 {
     if (c->k < UINT32_MAX) {
         c->k++;
@@ -66,10 +64,7 @@ int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2)
         c->u = 0;
         return 0;
     }
-    int32_t u = q_sub(c->u, q_gain(c->psi, &c->g_dta));
-    if (c->cfg.u_max > 0) {
-        u = q_clamp(u, -c->cfg.u_max, c->cfg.u_max);
-    }
+    const int32_t u = q_clamp(q_sub(c->u, q_gain(c->psi, &c->g_dta)), u_lo, u_hi);
     c->u = u;
     return u;
 }

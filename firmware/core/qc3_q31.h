@@ -4,7 +4,7 @@
  *
  *   N1 = |s1| + |s0|^(2/3),  Psi1 = (s1 + |s0|^(2/3) sign s0) / N1  (0 at N1 = 0)
  *   W  = 2 N1^(1/2),         Psi  = (s2 + W Psi1) / (|s2| + W)        (0 at den = 0)
- *   u <- u - dt alpha Psi,   u = 0 while k dt <= t0,  |u| <= u_max
+ *   u <- u - dt alpha Psi,   u = 0 while k dt <= t0,  u_lo <= u <= u_hi
  *
  * Formats: s0 Q3.28 rad, s1 Q7.24 rad/s, s2 Q8.23 rad/s^2; N1, |s0|^(2/3),
  * Psi1 numerator in Q7.24 (the law adds rad^(2/3) to rad/s, as the float one);
@@ -22,7 +22,6 @@
 typedef struct {
     int32_t dta;    /* dt * alpha [rad/s^2 per step], Q8.23 (alpha > 0 stabilises) */
     uint32_t k0;    /* u is held at 0 while k <= k0 (k = steps since reset), i.e. k dt <= t0 */
-    int32_t u_max;  /* |u| clamp [rad/s^2], Q8.23; 0 means no clamp, >= 0 */
 } qc3_q31_cfg_t;
 
 typedef struct {
@@ -36,13 +35,15 @@ typedef struct {
 /* Psi(s0 Q28, s1 Q24, s2 Q23) in Q1.30; |Psi| <= 2^30 for every input. */
 int32_t qc3_q31_psi(int32_t s0, int32_t s1, int32_t s2);
 
-/* @retval IWIP_OK  @retval IWIP_EINVAL u_max < 0. */
+/* @retval IWIP_OK (every configuration is valid) */
 int qc3_q31_init(qc3_q31_t *c, const qc3_q31_cfg_t *cfg);
 
 void qc3_q31_reset(qc3_q31_t *c);
 
 /* One period: sigma, sigma', sigma'' (Q28, Q24, Q23) for t = (k+1) dt;
- * returns u (Q8.23) to hold over the period. */
-int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2);
+ * returns u (Q8.23) to hold over the period, within [u_lo, u_hi] (u_lo <=
+ * u_hi; the warm-up's 0 is not clamped). */
+int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2, int32_t u_lo,
+                     int32_t u_hi);
 
 #endif /* QC3_Q31_H */

@@ -11,7 +11,7 @@ static void cfg_paperlike(ctrl_f32_cfg_t *c)
     ctrl_f32_cfg_default(c, 0.005f);
     c->inertia = 4.572e-3f;
     c->model_a = 77.6f;
-    c->c2_max = 0.05f;
+    c->act.c2_max = 0.05f;
     c->diff.mode = RED_MODE_OBSERVER;
     c->diff.L = 20.0f;
     c->qc.alpha = 800.0f;
@@ -29,7 +29,7 @@ START_TEST(test_init_rejects_bad_config)
     c.inertia = 0.0f;
     ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
     cfg_paperlike(&c);
-    c.c2_max = -1.0f;
+    c.act.c2_max = -1.0f;
     ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_EINVAL);
     cfg_paperlike(&c);
     c.ref.amplitude = -1.0f;
@@ -48,12 +48,12 @@ START_TEST(test_warmup_then_runs_and_saturates)
     ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_OK);
     ctrl_f32_reset(&k, 0.2f);
     for (int i = 0; i < 9; i++) { /* steps k = 0..8: (k+1) dt <= 0.05 s */
-        ck_assert_float_eq(ctrl_f32_step(&k, 0.2f), 0.0f);
+        ck_assert_float_eq(ctrl_f32_step(&k, 0.2f, NAN), 0.0f);
         ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 0);
     }
     float c2 = 0.0f;
     for (int i = 0; i < 400; i++) {
-        c2 = ctrl_f32_step(&k, (i % 7 == 3) ? NAN : 0.2f);
+        c2 = ctrl_f32_step(&k, (i % 7 == 3) ? NAN : 0.2f, NAN);
         ck_assert(isfinite(c2) && fabsf(c2) <= 0.05f);
     }
     ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 1);

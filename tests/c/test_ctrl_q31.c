@@ -73,7 +73,11 @@ START_TEST(test_cfg_rejects)
     ctrl_q31_cfg_t k = q;
     k.inertia = 0;
     ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
-    k = q; k.c2_max = -1;
+    k = q; k.act.a_cap = -1;
+    ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
+    k = q; k.act.mode = 4u;
+    ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
+    k = q; k.mom.a = 0;
     ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
     k = q; k.diff.substeps = 0u;
     ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
@@ -87,14 +91,17 @@ START_TEST(test_cfg_rejects)
     ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
     k = q; k.ref.amplitude = -1;
     ck_assert_int_eq(ctrl_q31_init(&c, &k), IWIP_EINVAL);
-    qc3_q31_t qc;
-    qc3_q31_cfg_t qcc = {1, 0u, -1};
-    ck_assert_int_eq(qc3_q31_init(&qc, &qcc), IWIP_EINVAL);
-    /* c2_max: u_max = c2_max / I */
-    b = f; b.c2_max = 0.05f;
+    /* c2_max: the bound on u is a_cap = c2_max / I */
+    b = f; b.act.c2_max = 0.05f;
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_OK);
     ck_assert_int_eq(ctrl_q31_init(&c, &q), IWIP_OK);
-    ck_assert(fabs(ctrl_q31_to_double(c.cfg.qc.u_max, 23) - 0.05 / 4.572e-3) < 1e-5);
+    ck_assert(fabs(ctrl_q31_to_double(c.cfg.act.a_cap, 23) - 0.05 / 4.572e-3) < 1e-5);
+    b = f; b.act.c2_max = -1.0f;
+    ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
+    b = f; b.act.mode = (uint8_t)ACT_MODE_CURRENT; /* no motor parameters */
+    ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
+    b = f; b.mom.a = 2.0f;
+    ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
 }
 END_TEST
 
@@ -234,12 +241,12 @@ static double closed_loop(const scenario_t *sc, int fixed, double *max_th1)
             if (k == 0) {
                 ctrl_q31_reset(&cq, yq);
             }
-            c2 = ctrl_q31_to_double(ctrl_q31_step(&cq, yq, 1), CTRL_Q31_C2_FRAC);
+            c2 = ctrl_q31_to_double(ctrl_q31_step(&cq, yq, 1, 0, 0), CTRL_Q31_C2_FRAC);
         } else {
             if (k == 0) {
                 ctrl_f32_reset(&cf, (float)y);
             }
-            c2 = ctrl_f32_step(&cf, (float)y);
+            c2 = ctrl_f32_step(&cf, (float)y, NAN);
         }
         c2 = (double)llround(c2 * 1e8) * 1e-8; /* the bus command, 1e-8 N m */
         const double ref = cal->offset_deg * deg +
@@ -296,8 +303,8 @@ START_TEST(test_step_fresh_and_tlm)
     for (int k = 0; k < 40; k++) {
         const double y = y0 + 0.5 * 77.6 * 0.03 * (k * 0.005) * (k * 0.005);
         const int fresh = (k % 7) != 3;
-        const int32_t c2q = ctrl_q31_step(&cq, ctrl_q31_from_double(y, 28), fresh);
-        const float c2f = ctrl_f32_step(&cf, fresh ? (float)y : NAN);
+        const int32_t c2q = ctrl_q31_step(&cq, ctrl_q31_from_double(y, 28), fresh, 0, 0);
+        const float c2f = ctrl_f32_step(&cf, fresh ? (float)y : NAN, NAN);
         const ctrl_q31_tlm_t *tq = ctrl_q31_telemetry(&cq);
         const ctrl_f32_tlm_t *tf = ctrl_f32_telemetry(&cf);
         ck_assert_uint_eq(tq->k, (uint32_t)k);

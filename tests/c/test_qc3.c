@@ -64,18 +64,19 @@ END_TEST
 /* A positive sigma (at rest) drives u' negative, a negative one positive. */
 START_TEST(test_sign)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f, .u_max = 0.0f};
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f};
+    const float big = 1e30f;
     qc3_f32_t q;
     ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
     ck_assert(qc3_f32_psi(0.01f, 0.0f, 0.0f) > 0.0f);
-    ck_assert(qc3_f32_step(&q, 0.01f, 0.0f, 0.0f) < 0.0f);
+    ck_assert(qc3_f32_step(&q, 0.01f, 0.0f, 0.0f, -big, big) < 0.0f);
     qc3_f32_reset(&q);
-    ck_assert(qc3_f32_step(&q, -0.01f, 0.0f, 0.0f) > 0.0f);
+    ck_assert(qc3_f32_step(&q, -0.01f, 0.0f, 0.0f, -big, big) > 0.0f);
     /* the integral: n steps of Psi = 1 give u = -n dt alpha */
     qc3_f32_reset(&q);
     float u = 0.0f;
     for (int i = 0; i < 10; i++) {
-        u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f);
+        u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f, -big, big);
     }
     ck_assert_float_eq_tol(u, -10 * 0.005f * 10.0f, 1e-5f);
 }
@@ -83,18 +84,23 @@ END_TEST
 
 START_TEST(test_warmup_and_clamp)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f, .u_max = 2.0f};
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f};
     qc3_f32_t q;
     ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
     int k;
-    for (k = 1; k <= 19; k++) { /* t = k dt <= t0 */
-        ck_assert_float_eq(qc3_f32_step(&q, 1.0f, 0.0f, 0.0f), 0.0f);
+    for (k = 1; k <= 19; k++) { /* t = k dt <= t0: 0 even outside the bounds */
+        ck_assert_float_eq(qc3_f32_step(&q, 1.0f, 0.0f, 0.0f, 1.0f, 3.0f), 0.0f);
     }
     for (; k < 200; k++) {
-        const float u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f);
+        const float u = qc3_f32_step(&q, 1.0f, 0.0f, 0.0f, -2.0f, 2.0f);
         ck_assert(u >= -2.0f && u <= 2.0f);
     }
     ck_assert_float_eq(q.u, -2.0f);
+    /* asymmetric bounds, and no wind-up: the first step back leaves the bound */
+    for (; k < 300; k++) {
+        ck_assert_float_eq(qc3_f32_step(&q, 1.0f, 0.0f, 0.0f, -0.5f, 4.0f), -0.5f);
+    }
+    ck_assert(qc3_f32_step(&q, -1.0f, 0.0f, 0.0f, -0.5f, 4.0f) > -0.5f);
     c.t0 = -1.0f;
     ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_EINVAL);
     c.t0 = 0.0f;
