@@ -19,8 +19,8 @@ options:
   -t, --tool TOOL        st-flash (default if installed) or openocd
   -l, --lockstep         flash iwip-fw-lockstep (one step per SYNC; run iwip-sim in
                          lockstep) instead of iwip-fw (5 ms SysTick; iwip-sim --mode realtime)
-  -c, --calib NAME|PATH  calibration compiled in (default paper: firmware/config/
-                         paper.ini); docs/calibration.md
+  -c, --calib NAME|PATH  calibration compiled in (default cubli: firmware/config/
+                         cubli.ini, as the paper_* scenarios); docs/calibration.md
   -p, --pins PINS        PA11_PA12 (default) or PB8_PB9
   -B, --no-build         flash what is built
   -n, --dry-run          print the commands, flash nothing
@@ -31,7 +31,7 @@ exit status: 0 flashed, 1 build or flash failed, or no flashing tool
 USAGE
 }
 
-tool="" image=iwip-fw calib=paper pins=PA11_PA12 build=1 dry=0
+tool="" image=iwip-fw calib=cubli pins=PA11_PA12 build=1 dry=0
 while [ $# -gt 0 ]; do
   case "$1" in
     -t|--tool) tool=${2:?--tool needs a value}; shift 2 ;;

@@ -22,6 +22,7 @@ static int known_id(uint32_t id)
     case IWIP_FW_TLM_STATE_FRAME_ID: case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID:
     case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
     case IWIP_FW_CALIB_INFO_FRAME_ID: case IWIP_SIM_PLANT_INFO_FRAME_ID:
+    case IWIP_FW_TLM_WHEEL_FRAME_ID: case IWIP_SIM_TRUTH3_FRAME_ID:
         return 1;
     default:
         return 0;
@@ -37,10 +38,12 @@ unsigned app_rx_ids(const uint32_t **ids)
 int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
 {
     const law_ops_t *ops = law.ops;
+    const uint8_t monitored = ((cfg->wheel_speed_max > 0u) || (cfg->need_motor != 0u)) ? 1u : 0u;
     if (cfg->enc_timeout == 0u || cfg->heartbeat_steps == 0u || ops == NULL ||
         ops->reset == NULL || ops->step == NULL || ops->telemetry == NULL ||
-        (cfg->wheel_speed_max > 0u && cfg->mot_timeout == 0u) ||
-        cfg->torque_max_raw > (uint32_t)INT32_MAX) {
+        (monitored != 0u && cfg->mot_timeout == 0u) || cfg->cmd_mode < 1u ||
+        cfg->cmd_mode > 3u || cfg->cmd_max_raw > (uint32_t)INT32_MAX ||
+        (cfg->engage_raw > 0u && cfg->abort_raw > 0u && cfg->engage_raw > cfg->abort_raw)) {
         return IWIP_EINVAL;
     }
     memset(a, 0, sizeof(*a));
@@ -157,10 +160,8 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
         return APP_RX_ENCODER;
     }
     case IWIP_SIM_MOTOR_STATUS_FRAME_ID: {
-        int32_t w;
-        int16_t q;
-        uint8_t b;
-        if (msg_motor_unpack(f, &w, &q, &b) != IWIP_OK) {
+        msg_motor_t m;
+        if (msg_motor_unpack(f, &m) != IWIP_OK) {
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
@@ -168,9 +169,14 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
                          e2e_check(&a->mot_e2e, f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID))) {
             return APP_RX_BAD;
         }
-        a->wheel_speed = w;
-        a->torque = q;
-        a->motor_bits = b;
+        a->wheel_speed = m.wheel_speed;
+        a->current = m.current;
+        a->motor_bits = m.bits;
+        a->drive_mode = m.drive_mode;
+        a->have_motor = 1u;
+        if (m.drive_mode != a->cfg.cmd_mode) {
+            a->n.mode_mismatch++;
+        }
         a->mot_fresh = 1u;
         a->n.motor++;
         return APP_RX_MOTOR;
@@ -238,7 +244,8 @@ static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *caus
         uint8_t reg;
     } k[] = {{APP_FAULT_ENC_STALE, 0x8100u, 0x11u}, {APP_FAULT_ENC_INVALID, 0x7300u, 0x21u},
              {APP_FAULT_WHEEL_SPEED, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 0x8250u, 0x11u},
-             {APP_FAULT_LAW, 0x6100u, 0x01u}};
+             {APP_FAULT_LAW, 0x6100u, 0x01u}, {APP_FAULT_TILT, 0x8611u, 0x21u},
+             {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}};
     *code = 0x1000u; /* generic error: unreachable with a known flag */
     *reg = 0x01u;
     *cause = why;
@@ -272,7 +279,7 @@ static uint16_t age_inc(uint16_t age)
 
 void app_step(app_t *a)
 {
-    int32_t c2 = 0;
+    int32_t cmd = 0;
     uint8_t mode = 0u;
     uint8_t running = 0u;
     uint8_t entered = 0u; /* FAULT entered in this step */
@@ -301,6 +308,7 @@ void app_step(app_t *a)
         /* on time, or no sample: nothing to count */
     }
     const uint8_t usable = (a->enc_fresh && sync_ok) ? 1u : 0u;
+    const uint8_t mot_fresh = a->mot_fresh;
     const uint8_t bad_content = a->enc_bad_content;
     a->enc_fresh = 0u;
     a->enc_bad_content = 0u;
@@ -308,13 +316,19 @@ void app_step(app_t *a)
     a->mot_age = a->mot_fresh ? 0u : age_inc(a->mot_age);
     a->mot_fresh = 0u;
     const uint8_t speed_on = (cfg->wheel_speed_max > 0u) ? 1u : 0u;
-    const uint8_t mot_stale = (speed_on && a->mot_age > cfg->mot_timeout) ? 1u : 0u;
+    const uint8_t monitored = (speed_on || cfg->need_motor) ? 1u : 0u;
+    const uint8_t mot_stale = (monitored && a->mot_age > cfg->mot_timeout) ? 1u : 0u;
     const uint8_t overspeed =
         (speed_on && uabs32(a->wheel_speed) >= cfg->wheel_speed_max) ? 1u : 0u;
+    const uint8_t wrong_mode = (a->have_motor && a->drive_mode != cfg->cmd_mode) ? 1u : 0u;
+    const uint8_t in_engage =
+        (usable && (cfg->engage_raw == 0u || uabs32(a->enc_theta) <= cfg->engage_raw)) ? 1u : 0u;
+    /* the drive is ready for the law: fresh, in its mode (when the law needs it) */
+    const uint8_t drive_ok = (!wrong_mode && (!cfg->need_motor || mot_fresh)) ? 1u : 0u;
 
     /* 2. reset: only in FAULT, only once the causes have cleared */
     if (a->state == APP_FAULT && a->reset_request) {
-        if (usable && !mot_stale && !overspeed) {
+        if (in_engage && drive_ok && !mot_stale && !overspeed) {
             a->state = APP_INIT;
             a->faults = 0u;
             a->n.resets++;
@@ -325,8 +339,14 @@ void app_step(app_t *a)
     a->reset_request = 0u;
 
     if (a->state == APP_INIT && usable) {
-        law->ops->reset(law->self, a->enc_theta);
-        a->state = APP_WARMUP;
+        if (in_engage && drive_ok) {
+            law->ops->reset(law->self, a->enc_theta);
+            a->state = APP_WARMUP;
+        } else if (!in_engage) {
+            a->n.engage_wait++;
+        } else {
+            /* the drive is not ready: wait for it */
+        }
     }
 
     /* 3. monitors of the running loop */
@@ -347,6 +367,10 @@ void app_step(app_t *a)
         }
         why |= overspeed ? APP_FAULT_WHEEL_SPEED : 0u;
         why |= mot_stale ? APP_FAULT_MOTOR_STALE : 0u;
+        why |= wrong_mode ? APP_FAULT_DRIVE_MODE : 0u;
+        if (usable && cfg->abort_raw > 0u && uabs32(a->enc_theta) > cfg->abort_raw) {
+            why |= APP_FAULT_TILT;
+        }
         if (why != 0u) {
             enter_fault(a, why);
             entered = 1u;
@@ -354,20 +378,24 @@ void app_step(app_t *a)
     }
     if (a->state == APP_WARMUP || a->state == APP_RUN) {
         /* a missing sample (age 1..enc_timeout) is a pure prediction */
-        c2 = law->ops->step(law->self, a->enc_theta, usable);
+        const law_in_t in = {a->enc_theta, a->wheel_speed, usable, mot_fresh};
+        law_out_t out;
+        law->ops->step(law->self, &in, &out);
         running = 1u;
-        mode = 1u;
+        mode = out.mode;
+        cmd = out.cmd;
         /* law_f32 returns INT32_MIN for a non-finite command; both extremes
-         * also mean |C2| >= 21.47 N m, the int32 saturation of the law */
-        if (c2 == INT32_MIN || c2 == INT32_MAX ||
-            (cfg->cmd_absurd_raw > 0u && uabs32(c2) > cfg->cmd_absurd_raw)) {
+         * also mean |C2| >= 21.47 N m, the int32 saturation of the law; a law
+         * that commands another mode than the calibration's is broken */
+        if (out.c2 == INT32_MIN || out.c2 == INT32_MAX || out.mode != cfg->cmd_mode ||
+            (cfg->cmd_absurd_raw > 0u && uabs32(out.c2) > cfg->cmd_absurd_raw)) {
             enter_fault(a, APP_FAULT_LAW);
             entered = 1u;
-            c2 = 0;
+            cmd = 0;
             mode = 0u;
             running = 0u;
-        } else if (cfg->torque_max_raw > 0u && uabs32(c2) > cfg->torque_max_raw) {
-            c2 = (c2 < 0) ? -(int32_t)cfg->torque_max_raw : (int32_t)cfg->torque_max_raw;
+        } else if (cfg->cmd_max_raw > 0u && uabs32(cmd) > cfg->cmd_max_raw) {
+            cmd = (cmd < 0) ? -(int32_t)cfg->cmd_max_raw : (int32_t)cfg->cmd_max_raw;
             a->n.torque_clamped++;
         }
     }
@@ -378,7 +406,7 @@ void app_step(app_t *a)
     }
 
     can_frame_t f[IWIP_TLM_FRAMES];
-    msg_cmd_pack(&f[0], c2, mode, a->sync, &a->cmd_alive);
+    msg_cmd_pack(&f[0], mode, cmd, a->sync, &a->cmd_alive);
     send(a, &f[0]); /* the command first: it is the latency-critical frame */
     if (entered) {
         /* one EMCY per fault entry, and the NMT state at once, not up to

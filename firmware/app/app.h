@@ -21,18 +21,26 @@
  * A period without a usable sample is "missing" (the law predicts); more than
  * enc_timeout consecutive ones is a fault.
  *
- * State machine:  INIT --first usable encoder sample--> WARMUP --t > t0--> RUN
+ * State machine:
+ *   INIT --a usable encoder sample inside the engage angle (|Theta1| <=
+ *        engage; and, when the law needs the drive, a fresh motor status in
+ *        the calibration's mode)--> WARMUP --t > t0--> RUN
  *   WARMUP/RUN --more than enc_timeout periods without a usable sample-->
  *        FAULT (ENC_STALE, or ENC_INVALID if the last period's sample was
  *        rejected for its content)
- *   WARMUP/RUN --|wheel speed| >= wheel_speed_max, or motor status older than
- *        mot_timeout periods (both only with wheel_speed_max > 0)--> FAULT
+ *   WARMUP/RUN --a usable sample beyond the abort angle--> FAULT (TILT)
+ *   WARMUP/RUN --|wheel speed| >= wheel_speed_max (with wheel_speed_max > 0),
+ *        or motor status older than mot_timeout periods (with wheel_speed_max
+ *        > 0 or need_motor)--> FAULT
+ *   WARMUP/RUN --a motor status in another mode than the calibration's-->
+ *        FAULT (DRIVE_MODE)
  *   WARMUP/RUN --law command non-finite or |C2| > cmd_absurd--> FAULT (LAW)
  *   FAULT --TOOL_FwControl FwCommand=1 in a period with a usable encoder
- *        sample (and, with the speed limit on, a fresh in-limit motor status)-->
- *        INIT --same step--> WARMUP (law restarted from that sample, u = 0
- *        until t0 again). A reset in any other case is refused (reset_rejected).
- * In INIT and FAULT the command is torque off (CmdMode 0, C2 = 0). Entering
+ *        sample inside the engage angle (and, with the motor monitored, a
+ *        fresh in-limit motor status in the right mode)--> INIT --same
+ *        step--> WARMUP (law restarted from that sample, u = 0 until t0
+ *        again). A reset in any other case is refused (reset_rejected).
+ * In INIT and FAULT the command is drive off (CmdMode 0, no value). Entering
  * FAULT sends one FW_Emcy (code per cause, below) and at once a heartbeat
  * NMT stopped (then every heartbeat_steps). Each periodic heartbeat is
  * followed by one FW_CalibInfo entry (cfg.info, entries in turn). */
@@ -64,6 +72,8 @@ enum app_rx_kind {
  *   WHEEL_SPEED  0x8400 velocity/speed monitoring (402) reg 0x21
  *   MOTOR_STALE  0x8250 RPDO timeout (CiA 301)          reg 0x11
  *   LAW          0x6100 internal software               reg 0x01
+ *   TILT         0x8611 following error (CiA 402)       reg 0x21
+ *   DRIVE_MODE   0x6320 parameter error                 reg 0x21
  * If several are detected in the same step, the EMCY carries the code of the
  * first in this list and all flags. */
 enum {
@@ -71,7 +81,9 @@ enum {
     APP_FAULT_ENC_INVALID = 1u << 1, /* encoder samples arrive but are implausible */
     APP_FAULT_WHEEL_SPEED = 1u << 2, /* |WheelSpeed| >= wheel_speed_max */
     APP_FAULT_MOTOR_STALE = 1u << 3, /* no valid SIM_MotorStatus for > mot_timeout periods */
-    APP_FAULT_LAW = 1u << 4          /* law command non-finite or absurd */
+    APP_FAULT_LAW = 1u << 4,         /* law command non-finite or absurd */
+    APP_FAULT_TILT = 1u << 5,        /* |Theta1| beyond the abort angle */
+    APP_FAULT_DRIVE_MODE = 1u << 6   /* the drive reports another mode than the calibration's */
 };
 
 /* What the firmware says of its calibration on the bus (FW_CalibInfo, one
@@ -98,13 +110,20 @@ typedef struct {
                                * one; 0 = no check (5000000 = 0.05 rad, README) */
     uint32_t enc_theta_max;   /* largest plausible |Theta1| [1e-8 rad]; 0 = no check
                                * (157079633 = pi/2: beyond it the pendulum has fallen) */
-    uint32_t torque_max_raw;  /* app clamp of |TorqueCmd| [1e-8 N m]; 0 = none beyond
-                               * the law's own c2_max (0) */
+    uint32_t cmd_max_raw;     /* app clamp of |command| in the mode's raw unit (TorqueCmd
+                               * 1e-8 N m, CurrentCmd 1e-6 A, DutyCmd 1e-9); 0 = none
+                               * beyond the law's own limits */
     uint32_t cmd_absurd_raw;  /* |law command| above this is a LAW fault [1e-8 N m];
                                * 0 = only a non-finite/int32-saturated one (1e8 = 1 N m) */
     uint32_t wheel_speed_max; /* |WheelSpeed| limit [0.002 rad/s], trips at >=; 0 = off (0) */
     uint16_t mot_timeout;     /* M: periods without a valid SIM_MotorStatus before
-                               * MOTOR_STALE, only with wheel_speed_max > 0 (10) */
+                               * MOTOR_STALE, with wheel_speed_max > 0 or need_motor (10) */
+    uint8_t cmd_mode;         /* the drive's mode, FW_MotorCmd.CmdMode = the
+                               * SIM_MotorStatus.DriveMode it must report (1 torque) */
+    uint8_t need_motor;       /* the law uses the wheel speed (a motor drive mode or the
+                               * momentum loop): the motor status is monitored */
+    uint32_t engage_raw;      /* |Theta1| to engage or reset [1e-8 rad]; 0 = any */
+    uint32_t abort_raw;       /* |Theta1| beyond this is a TILT fault [1e-8 rad]; 0 = off */
     app_calib_info_t info;    /* announced on the bus, not used by the loop */
 } app_cfg_t;
 
@@ -121,7 +140,9 @@ typedef struct {
     uint32_t enc_stale;         /* current run of periods without a usable sample */
     uint32_t enc_stale_max;     /* longest such run seen in WARMUP/RUN */
     uint32_t mot_stale_max;     /* longest run without a valid motor status (WARMUP/RUN) */
-    uint32_t torque_clamped;    /* periods in which torque_max_raw limited the command */
+    uint32_t torque_clamped;    /* periods in which cmd_max_raw limited the command */
+    uint32_t engage_wait;       /* INIT periods with a usable sample outside the engage angle */
+    uint32_t mode_mismatch;     /* motor status frames in another mode than cmd_mode */
     uint32_t fault_entries;     /* transitions into FAULT */
     uint32_t resets, reset_rejected; /* FwCommand=1 in FAULT: accepted / refused */
 } app_counters_t;
@@ -143,8 +164,10 @@ typedef struct {
     uint32_t ref_step;         /* n.steps when it was accepted */
     uint16_t enc_age;          /* steps since the last usable sample */
     int32_t wheel_speed;       /* latest motor status [0.002 rad/s] */
-    int16_t torque;            /* [1e-5 N m] */
+    int16_t current;           /* [1e-3 A] */
     uint8_t motor_bits;
+    uint8_t drive_mode;        /* its DriveMode */
+    uint8_t have_motor;        /* a motor status was received */
     uint8_t mot_fresh;         /* a valid motor status arrived since the last step */
     uint16_t mot_age;          /* steps since the last valid motor status */
     e2e_rx_t enc_e2e, mot_e2e;
@@ -160,8 +183,8 @@ typedef struct {
 /* Start the app with its configuration, a bound control law (law_f32_init,
  * law_q31_init, ...) and its CAN port; sends the boot-up heartbeat.
  * @retval IWIP_OK  @retval IWIP_EINVAL the law has no ops, enc_timeout 0,
- * heartbeat_steps 0, mot_timeout 0 with wheel_speed_max > 0, or
- * torque_max_raw > INT32_MAX. */
+ * heartbeat_steps 0, mot_timeout 0 with the motor monitored, cmd_mode not 1..3,
+ * cmd_max_raw > INT32_MAX, or engage_raw > abort_raw with both set. */
 int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port);
 enum app_rx_kind app_rx(app_t *a, const can_frame_t *f);
 void app_step(app_t *a);

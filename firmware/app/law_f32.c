@@ -57,21 +57,33 @@ static void f32_reset(void *self, int32_t theta)
     ctrl_f32_reset((ctrl_f32_t *)self, theta_rad(theta));
 }
 
-static int32_t f32_step(void *self, int32_t theta, int fresh)
+static void f32_step(void *self, const law_in_t *in, law_out_t *out)
 {
-    /* a missing sample is a NaN for the float core: pure prediction */
-    const float x = ctrl_f32_step((ctrl_f32_t *)self, fresh ? theta_rad(theta) : NAN) * 1e8f;
+    ctrl_f32_t *c = (ctrl_f32_t *)self;
+    /* a missing sample is a NaN for the float core: pure prediction (the
+     * angle), the last value (the wheel speed) */
+    const float w = in->wheel_fresh ? (float)in->wheel_speed * 0.002f : NAN;
+    const float x = ctrl_f32_step(c, in->theta_fresh ? theta_rad(in->theta) : NAN, w) * 1e8f;
     /* the common case in one compare: |C2| < 0.084 N m, rounded as law_f32_q32 */
     if (fabsf(x) < 8388608.0f) {
-        return (int32_t)((x < 0.0f) ? x - 0.5f : x + 0.5f);
-    }
-    if (!(x == x)) {
+        out->c2 = (int32_t)((x < 0.0f) ? x - 0.5f : x + 0.5f);
+    } else if (!(x == x)) {
         /* a diverged core (NaN state): INT32_MIN, which the app takes as a law
          * fault (app.c), never the silent 0 that law_f32_q32 makes of a NaN;
          * an infinity saturates to an extreme, a law fault too */
-        return INT32_MIN;
+        out->c2 = INT32_MIN;
+    } else {
+        out->c2 = law_f32_q32(x, 1.0f);
     }
-    return law_f32_q32(x, 1.0f);
+    out->mode = c->cfg.act.mode;
+    const float cmd = c->tlm.cmd;
+    if (out->mode == (uint8_t)ACT_MODE_CURRENT) {
+        out->cmd = law_f32_q32(cmd, 1e6f);
+    } else if (out->mode == (uint8_t)ACT_MODE_DUTY) {
+        out->cmd = law_f32_q32(cmd, 1e9f);
+    } else {
+        out->cmd = out->c2;
+    }
 }
 
 static uint8_t f32_telemetry(const void *self, msg_tlm_t *o)
@@ -88,6 +100,9 @@ static uint8_t f32_telemetry(const void *self, msg_tlm_t *o)
     o->sigma2 = law_f32_q32(t->sigma[2], 1e6f);
     o->zeta = law_f32_q32(t->zeta_hat, 1e6f);
     o->psi = law_f32_q16(t->psi, 32768.0f);
+    o->lean = law_f32_q32(t->lean, 1e8f);
+    o->wheel_err = law_f32_q32(t->wheel_err, 1e4f);
+    o->sat = t->sat;
     return t->running;
 }
 

@@ -31,10 +31,28 @@ static void q31_reset(void *self, int32_t theta)
     ctrl_q31_reset((ctrl_q31_t *)self, law_q31_theta(theta));
 }
 
-static int32_t q31_step(void *self, int32_t theta, int fresh)
+int32_t law_q31_wheel(int32_t raw)
 {
-    const int32_t c2 = ctrl_q31_step((ctrl_q31_t *)self, law_q31_theta(theta), fresh);
-    return law_q31_rescale(c2, 3200000000u, 32u); /* Q27 N m -> 1e-8 N m: 1e8/2^27 */
+    /* 2^19 * 0.002 = 1048.576 ~ 2199023256 / 2^21 (relative error 2e-10) */
+    return law_q31_rescale(raw, 2199023256u, 21u);
+}
+
+static void q31_step(void *self, const law_in_t *in, law_out_t *out)
+{
+    ctrl_q31_t *c = (ctrl_q31_t *)self;
+    const int32_t c2 = ctrl_q31_step(c, law_q31_theta(in->theta), in->theta_fresh,
+                                     law_q31_wheel(in->wheel_speed), in->wheel_fresh);
+    out->c2 = law_q31_rescale(c2, 3200000000u, 32u); /* Q27 N m -> 1e-8 N m: 1e8/2^27 */
+    out->mode = c->cfg.act.mode;
+    if (out->mode == (uint8_t)ACT_MODE_CURRENT) {
+        /* Q19 A -> 1e-6 A: 1e6/2^19 = 15625 2^18 / 2^31, exact */
+        out->cmd = law_q31_rescale(c->tlm.cmd, 4096000000u, 31u);
+    } else if (out->mode == (uint8_t)ACT_MODE_DUTY) {
+        /* Q30 -> 1e-9: 1e9/2^30 = 4e9 / 2^32, exact */
+        out->cmd = law_q31_rescale(c->tlm.cmd, 4000000000u, 32u);
+    } else {
+        out->cmd = out->c2;
+    }
 }
 
 static uint8_t q31_telemetry(const void *self, msg_tlm_t *o)
@@ -55,6 +73,9 @@ static uint8_t q31_telemetry(const void *self, msg_tlm_t *o)
     o->zeta = law_q31_rescale(t->zeta_hat, acc, 32u);
     const int32_t p = law_q31_rescale(t->psi, 1u, 15u); /* Q30 -> Q15 */
     o->psi = (int16_t)(p > INT16_MAX ? INT16_MAX : (p < INT16_MIN ? INT16_MIN : p));
+    o->lean = law_q31_rescale(t->lean, ang, 32u);
+    o->wheel_err = law_q31_rescale(t->wheel_err, 2621440000u, 37u); /* Q19 -> 1e-4: 1e4 2^18/2^37 */
+    o->sat = t->sat;
     return t->running;
 }
 

@@ -15,6 +15,7 @@
 const char *const calib_law_names[] = {"hosm", NULL};
 const char *const calib_arith_names[] = {"float", "fixed", NULL};
 const char *const calib_mode_names[] = {"plain", "observer", NULL};
+const char *const calib_drive_names[] = {"torque", "current", "duty", NULL};
 
 const ini_key_t calib_keys[CALIB_NKEYS] = {
 #define CALIB_KEY(...) IK_ENTRY(calib_t, __VA_ARGS__)
@@ -44,7 +45,17 @@ void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
     ctrl_f32_cfg_default(o, (float)c->te_s);
     o->inertia = (float)c->inertia_kgm2;
     o->model_a = (float)(c->mlg_nm / c->inertia_kgm2);
-    o->c2_max = (float)c->c2_max_nm;
+    o->act.mode = (uint8_t)(c->drive + 1);
+    o->act.c2_max = (float)c->c2_max_nm;
+    if (c->drive != CALIB_DRIVE_TORQUE) {
+        o->act.kt = (float)c->kt_nm_per_a;
+        o->act.r = (float)c->resistance_ohm;
+        o->act.vbus = (float)c->vbus_v;
+        o->act.i_max = (float)c->current_max_a;
+        o->act.tc = (float)c->friction_coulomb_nm;
+        o->act.b = (float)c->friction_viscous_nms;
+        o->act.w_c = (float)c->friction_speed_rad_s;
+    }
     o->diff.L = (float)c->L;
     o->diff.lambda0 = (float)c->lambda0;
     o->diff.lambda1 = (float)c->lambda1;
@@ -62,6 +73,18 @@ void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
     o->ref.phase = (float)(c->phase_deg * DEG);
     o->ref.step_time = (float)c->step_time_s;
     o->ref.step = (float)(c->step_deg * DEG);
+    if (c->omega_n_rad_s > 0.0) {
+        /* the loop's poles at wn, damping zeta, on the model's
+         * i2 q'' + mlg kp q' + mlg ki q = d (mom_f32.h) */
+        const double wn = c->omega_n_rad_s, i2 = c->wheel_inertia_kgm2, mlg = c->mlg_nm;
+        const double w_ref = 2.0 * M_PI / c->period_s;
+        o->mom.kp = (float)(2.0 * c->zeta * wn * i2 / mlg);
+        o->mom.ki = (float)(wn * wn * i2 / mlg);
+        o->mom.k_ff = (float)(mlg / (i2 * w_ref * w_ref) + c->inertia_kgm2 / i2 + 1.0);
+        o->mom.a = (c->filter_s > 0.0) ? (float)(1.0 - exp(-c->te_s / c->filter_s)) : 1.0f;
+        o->mom.lean_max = (float)(c->lean_max_deg * DEG);
+        o->mom.e_on = (float)c->engage_rad_s;
+    }
 }
 
 /* x / scale to the nearest integer; the table's ranges keep it in uint32 */
@@ -82,7 +105,21 @@ void calib_app_cfg(const calib_t *c, app_cfg_t *o)
     o->heartbeat_steps = (uint16_t)c->heartbeat_periods;
     o->enc_jump_max = raw_u32(c->enc_jump_max_rad, 1e-8);
     o->enc_theta_max = raw_u32(c->enc_theta_max_deg * DEG, 1e-8);
-    o->torque_max_raw = raw_u32(c->torque_max_nm, 1e-8);
+    o->cmd_mode = (uint8_t)(c->drive + 1);
+    o->need_motor = (c->drive != CALIB_DRIVE_TORQUE || c->omega_n_rad_s > 0.0) ? 1u : 0u;
+    o->engage_raw = raw_u32(c->engage_deg * DEG, 1e-8);
+    o->abort_raw = raw_u32(c->abort_deg * DEG, 1e-8);
+    if (c->drive == CALIB_DRIVE_CURRENT) {
+        double i = c->current_max_a;
+        if (c->torque_max_nm > 0.0 && c->torque_max_nm / c->kt_nm_per_a < i) {
+            i = c->torque_max_nm / c->kt_nm_per_a;
+        }
+        o->cmd_max_raw = raw_u32(i, 1e-6);
+    } else if (c->drive == CALIB_DRIVE_DUTY) {
+        o->cmd_max_raw = 1000000000u; /* |duty| <= 1 */
+    } else {
+        o->cmd_max_raw = raw_u32(c->torque_max_nm, 1e-8);
+    }
     o->cmd_absurd_raw = raw_u32(c->cmd_absurd_nm, 1e-8);
     o->wheel_speed_max = raw_u32(c->wheel_speed_max_rad_s, 0.002);
     o->mot_timeout = (uint16_t)c->mot_timeout_periods;
@@ -104,6 +141,22 @@ int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN]
 {
     if (c->law != CALIB_LAW_HOSM) {
         return bad(err, origin, CALIB_IDX_law, "unknown law");
+    }
+    if (c->drive != CALIB_DRIVE_TORQUE) {
+        static const int k_motor[] = {CALIB_IDX_kt_nm_per_a, CALIB_IDX_resistance_ohm,
+                                      CALIB_IDX_vbus_v, CALIB_IDX_current_max_a};
+        for (unsigned i = 0; i < sizeof k_motor / sizeof k_motor[0]; i++) {
+            const double v = *(const double *)((const char *)c + calib_keys[k_motor[i]].off);
+            if (!(v > 0.0)) {
+                return bad(err, origin, k_motor[i], "required (> 0) with drive = current or duty");
+            }
+        }
+    }
+    if (c->engage_deg > 0.0 && c->abort_deg > 0.0 && c->engage_deg > c->abort_deg) {
+        return bad(err, origin, CALIB_IDX_engage_deg, "larger than abort_deg");
+    }
+    if (c->omega_n_rad_s > 0.0 && !(c->lean_max_deg > 0.0)) {
+        return bad(err, origin, CALIB_IDX_lean_max_deg, "must be > 0 with the momentum loop on");
     }
     ctrl_f32_cfg_t f;
     calib_ctrl_f32_cfg(c, &f);

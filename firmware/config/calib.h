@@ -31,6 +31,8 @@
 
 enum calib_law { CALIB_LAW_HOSM = 0 };
 enum calib_arith { CALIB_ARITH_FLOAT = 0, CALIB_ARITH_FIXED = 1 };
+/* the drive's mode; + 1 is the bus's CmdMode (enum act_mode) */
+enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_DUTY = 2 };
 
 /* X(section, key, type, default, lo, hi, flags, names, unit, doc) (ini_keys.h)
  * type: REAL (double), UINT (unsigned), BOOL (bool), ENUM (int, index into names) */
@@ -62,6 +64,31 @@ enum calib_arith { CALIB_ARITH_FLOAT = 0, CALIB_ARITH_FIXED = 1 };
     X(hosm, filter_order, UINT, 0, 0, 1, 0, NULL, "", "1 = Levant-Livne filtering differentiator") \
     X(hosm, c2_max_nm, REAL, 0, 0, 20, 0, NULL, "N m",                                             \
       "the law's torque clamp, also bounds the integrated u; 0 = none")                             \
+    X(actuator, drive, ENUM, CALIB_DRIVE_TORQUE, 0, 0, 0, calib_drive_names, "",                   \
+      "the command the drive takes: torque (an ideal drive, N m), current (a torque-mode drive: "   \
+      "C2 / Kt), duty (a PWM drive: (R C2 / Kt + Kt w) / vbus)")                                    \
+    X(actuator, kt_nm_per_a, REAL, 0, 0, 10, 0, NULL, "N m/A",                                     \
+      "the model's torque constant (= back-EMF constant); current and duty only")                  \
+    X(actuator, resistance_ohm, REAL, 0, 0, 1000, 0, NULL, "Ohm",                                  \
+      "the model's terminal resistance; current and duty only")                                    \
+    X(actuator, vbus_v, REAL, 0, 0, 1000, 0, NULL, "V", "the supply voltage; current and duty only") \
+    X(actuator, current_max_a, REAL, 0, 0, 1000, 0, NULL, "A",                                     \
+      "the current the law may ask (the drive's limit, or lower); current and duty only")          \
+    X(actuator, friction_coulomb_nm, REAL, 0, 0, 1, 0, NULL, "N m",                                \
+      "the model of the wheel bearing's Coulomb friction, compensated; 0 = none")                  \
+    X(actuator, friction_viscous_nms, REAL, 0, 0, 0.001, 0, NULL, "N m s/rad",                     \
+      "its viscous friction, compensated; 0 = none")                                                \
+    X(actuator, friction_speed_rad_s, REAL, 1, 0.001, 100, 0, NULL, "rad/s",                       \
+      "the Coulomb term changes sign over this speed (the wheel speed's resolution or more)")       \
+    X(momentum, omega_n_rad_s, REAL, 0, 0, 10, 0, NULL, "rad/s",                                   \
+      "the momentum loop's natural frequency: the lean that brings the wheel speed back to 0; "   \
+      "0 = off (docs/design.md)")                                                                   \
+    X(momentum, zeta, REAL, 1, 0.1, 10, 0, NULL, "", "its damping")                                \
+    X(momentum, lean_max_deg, REAL, 5, 0, 30, 0, NULL, "deg", "the largest lean it may add")       \
+    X(momentum, engage_rad_s, REAL, 0, 0, 4000, 0, NULL, "rad/s",                                  \
+      "it engages when the wheel speed error first reaches this, and stays on; 0 = at once")       \
+    X(momentum, filter_s, REAL, 1, 0, 100, 0, NULL, "s",                                           \
+      "time constant of the filter on its proportional term; 0 = none")                            \
     X(reference, amplitude_deg, REAL, 5, 0, 30, 0, NULL, "deg", "sine amplitude")                   \
     X(reference, period_s, REAL, 3, 0.01, 1e4, 0, NULL, "s", "sine period")                         \
     X(reference, offset_deg, REAL, 0, -30, 30, 0, NULL, "deg", "constant offset")                   \
@@ -75,13 +102,19 @@ enum calib_arith { CALIB_ARITH_FLOAT = 0, CALIB_ARITH_FIXED = 1 };
     X(app, enc_theta_max_deg, REAL, 90, 0, 180, 0, NULL, "deg",                                    \
       "largest plausible |angle|; 0 = no check")                                                   \
     X(app, torque_max_nm, REAL, 0, 0, 20, 0, NULL, "N m",                                          \
-      "the app's clamp of the command, unseen by the law; 0 = none")                                \
+      "the app's clamp of the command, unseen by the law (drive = current: as a current "          \
+      "torque_max_nm / Kt, and never above current_max_a); 0 = none")                              \
+    X(app, engage_deg, REAL, 0, 0, 90, 0, NULL, "deg",                                             \
+      "the law engages (and a fault resets) only with |angle| <= this; 0 = at any angle")          \
+    X(app, abort_deg, REAL, 0, 0, 180, 0, NULL, "deg",                                             \
+      "|angle| beyond this is the safe state (EMCY 0x8611); 0 = off")                              \
     X(app, cmd_absurd_nm, REAL, 1, 0, 20, 0, NULL, "N m",                                          \
       "a law command above this is a law fault; 0 = only non-finite")                               \
     X(app, wheel_speed_max_rad_s, REAL, 0, 0, 16000, 0, NULL, "rad/s",                             \
       "|wheel speed| at which the app enters the safe state; 0 = off")                              \
     X(app, mot_timeout_periods, UINT, 10, 1, 1000, 0, NULL, "periods",                             \
-      "M: periods without a motor status before the safe state (with the speed limit)")             \
+      "M: periods without a motor status before the safe state (with the speed limit, a motor "    \
+      "drive or the momentum loop)")                                                                \
     X(app, heartbeat_periods, UINT, 20, 1, 65535, 0, NULL, "periods", "heartbeat period")
 
 typedef struct {
@@ -98,6 +131,7 @@ enum {
 extern const char *const calib_law_names[];
 extern const char *const calib_arith_names[];
 extern const char *const calib_mode_names[];
+extern const char *const calib_drive_names[];
 extern const ini_key_t calib_keys[CALIB_NKEYS];
 
 /* The defaults of every key (the model keys 0: they are required). */

@@ -28,17 +28,21 @@
 /* X(member path, kind): F float, U unsigned, L int64, B bool, E enum red_mode, I int32; the
  * float core's list is CTRL_F32_CFG_FIELDS (ctrl_f32.h, shared with the PIL vector) */
 #define Q31_FIELDS(X)                                                                             \
-    X(dt, I) X(inertia, I) X(model_a, I) X(c2_max, I)                                            \
+    X(dt, I) X(inertia, I) X(model_a, I)                                                         \
+    X(act.mode, U) X(act.a_cap, I) X(act.a_lim, I) X(act.a0, I) X(act.a1, I) X(act.inv_kt, I)     \
+    X(act.d_c2, I) X(act.d_w, I) X(act.tc, I) X(act.b, I) X(act.w_c, I) X(act.inv_i, I)          \
     X(diff.tau, I) X(diff.half_tau2, I) X(diff.l13, I) X(diff.l12, I) X(diff.tl1, I)              \
     X(diff.eps_ang, I) X(diff.eps_rate, I) X(diff.eps_acc, I) X(diff.substeps, U)                 \
     X(diff.taylor, B) X(diff.mode, E) X(diff.model_a, I) X(diff.filter, U)                        \
-    X(qc.dta, I) X(qc.k0, U) X(qc.u_max, I)                                                       \
+    X(qc.dta, I) X(qc.k0, U)                                                                      \
     X(ref.offset, I) X(ref.amplitude, I) X(ref.amp_w, I) X(ref.amp_w2, I) X(ref.dphase, U)        \
-    X(ref.phase0, U) X(ref.step_k, U) X(ref.step, I)
+    X(ref.phase0, U) X(ref.step_k, U) X(ref.step, I)                                              \
+    X(mom.k_ff, I) X(mom.kp, I) X(mom.kidt, I) X(mom.a, I) X(mom.lean_max, I) X(mom.e_on, I)
 
 #define APP_FIELDS(X)                                                                             \
     X(enc_timeout, U) X(heartbeat_steps, U) X(enc_jump_max, U) X(enc_theta_max, U)                \
-    X(torque_max_raw, U) X(cmd_absurd_raw, U) X(wheel_speed_max, U) X(mot_timeout, U)            \
+    X(cmd_max_raw, U) X(cmd_absurd_raw, U) X(wheel_speed_max, U) X(mot_timeout, U)               \
+    X(cmd_mode, U) X(need_motor, U) X(engage_raw, U) X(abort_raw, U)                              \
     X(info.cvn, U) X(info.mlg, L) X(info.inertia, L) X(info.wheel_inertia, L)                     \
     X(info.amplitude, L)
 

@@ -12,10 +12,15 @@ static void frame(can_frame_t *f, uint32_t id, int len)
     f->dlc = (uint8_t)((len > 0) ? len : 0);
 }
 
-void msg_cmd_pack(can_frame_t *f, int32_t c2, uint8_t mode, uint16_t sync, uint8_t *alive)
+void msg_cmd_pack(can_frame_t *f, uint8_t mode, int32_t value, uint16_t sync, uint8_t *alive)
 {
     struct iwip_fw_motor_cmd_t m = {0};
-    m.torque_cmd = c2;
+    switch (mode) {
+    case 1u: m.torque_cmd = value; break;
+    case 2u: m.current_cmd = value; break;
+    case 3u: m.duty_cmd = value; break;
+    default: break; /* off: no value */
+    }
     m.cmd_mode = mode;
     m.cmd_sync = (uint16_t)(sync & 0x0FFFu);
     frame(f, IWIP_FW_MOTOR_CMD_FRAME_ID, iwip_fw_motor_cmd_pack(f->data, &m, sizeof f->data));
@@ -30,13 +35,15 @@ void msg_tlm_pack(can_frame_t f[IWIP_TLM_FRAMES], const msg_tlm_t *t, uint8_t fw
     struct iwip_fw_tlm_z2_u_t c = {t->z2, t->u};
     struct iwip_fw_tlm_sigma_t d = {t->sigma[0], t->sigma[1]};
     struct iwip_fw_tlm_sigma2_t e = {t->sigma2, t->zeta};
-    struct iwip_fw_tlm_state_t s = {t->psi, fw_state, sync, faults};
+    struct iwip_fw_tlm_state_t s = {t->psi, fw_state, sync, faults, t->sat};
+    struct iwip_fw_tlm_wheel_t w = {t->lean, t->wheel_err};
     frame(&f[0], IWIP_FW_TLM_REF_FRAME_ID, iwip_fw_tlm_ref_pack(f[0].data, &a, 8u));
     frame(&f[1], IWIP_FW_TLM_Z01_FRAME_ID, iwip_fw_tlm_z01_pack(f[1].data, &b, 8u));
     frame(&f[2], IWIP_FW_TLM_Z2_U_FRAME_ID, iwip_fw_tlm_z2_u_pack(f[2].data, &c, 8u));
     frame(&f[3], IWIP_FW_TLM_SIGMA_FRAME_ID, iwip_fw_tlm_sigma_pack(f[3].data, &d, 8u));
     frame(&f[4], IWIP_FW_TLM_SIGMA2_FRAME_ID, iwip_fw_tlm_sigma2_pack(f[4].data, &e, 8u));
-    frame(&f[5], IWIP_FW_TLM_STATE_FRAME_ID, iwip_fw_tlm_state_pack(f[5].data, &s, 8u));
+    frame(&f[5], IWIP_FW_TLM_WHEEL_FRAME_ID, iwip_fw_tlm_wheel_pack(f[5].data, &w, 8u));
+    frame(&f[6], IWIP_FW_TLM_STATE_FRAME_ID, iwip_fw_tlm_state_pack(f[6].data, &s, 8u));
 }
 
 void msg_heartbeat_pack(can_frame_t *f, uint32_t id, uint8_t nmt_state)
@@ -80,16 +87,17 @@ int msg_encoder_unpack(const can_frame_t *f, int32_t *theta1, uint16_t *sync, ui
     return IWIP_OK;
 }
 
-int msg_motor_unpack(const can_frame_t *f, int32_t *wheel_speed, int16_t *torque, uint8_t *bits)
+int msg_motor_unpack(const can_frame_t *f, msg_motor_t *out)
 {
     struct iwip_sim_motor_status_t m;
     if (f->dlc != IWIP_SIM_MOTOR_STATUS_LENGTH ||
         iwip_sim_motor_status_unpack(&m, f->data, f->dlc) != 0) {
         return IWIP_EBADMSG;
     }
-    *wheel_speed = m.wheel_speed;
-    *torque = m.applied_torque;
-    *bits = m.motor_status_bits;
+    out->wheel_speed = m.wheel_speed;
+    out->current = m.motor_current;
+    out->bits = m.motor_status_bits;
+    out->drive_mode = m.drive_mode;
     return IWIP_OK;
 }
 

@@ -18,7 +18,7 @@
 /* CANopen NMT states carried by the heartbeats */
 enum { NMT_BOOTUP = 0, NMT_STOPPED = 4, NMT_OPERATIONAL = 5, NMT_PREOPERATIONAL = 127 };
 
-#define IWIP_TLM_FRAMES 6u
+#define IWIP_TLM_FRAMES 7u
 
 /* Controller telemetry in the raw units of the FW_Tlm* signals (iwip.dbc). */
 typedef struct {
@@ -29,12 +29,16 @@ typedef struct {
     int32_t sigma2;   /* 1e-6 rad/s^2 */
     int32_t zeta;     /* 1e-6 rad/s^2 */
     int16_t psi;      /* 2^-15 */
+    int32_t lean;     /* TlmLean 1e-8 rad */
+    int32_t wheel_err; /* TlmWheelErr 1e-4 rad/s */
+    uint8_t sat;      /* TlmSat bits */
 } msg_tlm_t;
 
 /* --- sent by the firmware ------------------------------------------------ */
-/* c2: TorqueCmd raw, 1e-8 N m */
-void msg_cmd_pack(can_frame_t *f, int32_t c2, uint8_t mode, uint16_t sync, uint8_t *alive);
-/* Six telemetry frames, FW_TlmState last (a receiver may take it as "step done"). */
+/* FW_MotorCmd: mode 0 off (value ignored), 1 TorqueCmd (1e-8 N m), 2
+ * CurrentCmd (1e-6 A), 3 DutyCmd (1e-9) */
+void msg_cmd_pack(can_frame_t *f, uint8_t mode, int32_t value, uint16_t sync, uint8_t *alive);
+/* Seven telemetry frames, FW_TlmState last (a receiver may take it as "step done"). */
 void msg_tlm_pack(can_frame_t f[IWIP_TLM_FRAMES], const msg_tlm_t *t, uint8_t fw_state,
                   uint16_t sync, uint16_t faults);
 void msg_heartbeat_pack(can_frame_t *f, uint32_t id, uint8_t nmt_state);
@@ -48,8 +52,15 @@ void msg_calib_info_pack(can_frame_t *f, uint8_t index, uint32_t cvn, int64_t va
 /* @retval 0  @retval IWIP_EBADMSG wrong DLC for this id */
 /* theta1: 1e-8 rad */
 int msg_encoder_unpack(const can_frame_t *f, int32_t *theta1, uint16_t *sync, uint8_t *status);
-/* wheel_speed: 0.002 rad/s; torque: 1e-5 N m */
-int msg_motor_unpack(const can_frame_t *f, int32_t *wheel_speed, int16_t *torque, uint8_t *bits);
+/* SIM_MotorStatus raw: WheelSpeed 0.002 rad/s, MotorCurrent 1e-3 A, the
+ * status bits, DriveMode. */
+typedef struct {
+    int32_t wheel_speed;
+    int16_t current;
+    uint8_t bits;
+    uint8_t drive_mode;
+} msg_motor_t;
+int msg_motor_unpack(const can_frame_t *f, msg_motor_t *m);
 int msg_sync_unpack(const can_frame_t *f, uint16_t *counter);
 int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command);
 

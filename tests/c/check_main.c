@@ -9,6 +9,7 @@ int main(void)
     srunner_add_suite(sr, qc3_suite());
     srunner_add_suite(sr, ctrl_suite());
     srunner_add_suite(sr, plant_suite());
+    srunner_add_suite(sr, motor_suite());
     srunner_add_suite(sr, scenario_suite());
     srunner_add_suite(sr, app_suite());
     srunner_add_suite(sr, fmath_suite());
@@ -17,6 +18,9 @@ int main(void)
     srunner_add_suite(sr, ctrl_q31_suite());
     srunner_add_suite(sr, law_suite());
     srunner_add_suite(sr, calib_suite());
+    srunner_add_suite(sr, act_suite());
+    srunner_add_suite(sr, feasible_suite());
+    srunner_add_suite(sr, simnode_suite());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
     srunner_free(sr);

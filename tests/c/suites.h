@@ -6,6 +6,7 @@ Suite *red_suite(void);
 Suite *qc3_suite(void);
 Suite *ctrl_suite(void);
 Suite *plant_suite(void);
+Suite *motor_suite(void);
 Suite *scenario_suite(void);
 Suite *app_suite(void);
 Suite *fmath_suite(void);
@@ -14,4 +15,7 @@ Suite *qmath_suite(void);
 Suite *ctrl_q31_suite(void);
 Suite *law_suite(void);
 Suite *calib_suite(void);
+Suite *act_suite(void);
+Suite *feasible_suite(void);
+Suite *simnode_suite(void);
 #endif

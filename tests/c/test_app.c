@@ -29,22 +29,28 @@ typedef struct {
 
 static rig_t g;
 
-/* a fake law: returns g_fake_c2, counts its calls */
+/* a fake law: returns g_fake_c2 (as its torque and, in torque mode, its
+ * command), counts its calls, keeps its last input */
 static int32_t g_fake_c2;
+static uint8_t g_fake_mode = 1u;
 static unsigned g_fake_steps, g_fake_resets, g_fake_fresh;
+static law_in_t g_fake_in;
+static uint8_t g_drive_mode = 1u; /* the DriveMode the fake drive reports */
 static void fake_reset(void *self, int32_t theta)
 {
     (void)self;
     (void)theta;
     g_fake_resets++;
 }
-static int32_t fake_step(void *self, int32_t theta, int fresh)
+static void fake_step(void *self, const law_in_t *in, law_out_t *out)
 {
     (void)self;
-    (void)theta;
     g_fake_steps++;
-    g_fake_fresh += fresh ? 1u : 0u;
-    return g_fake_c2;
+    g_fake_fresh += in->theta_fresh ? 1u : 0u;
+    g_fake_in = *in;
+    out->c2 = g_fake_c2;
+    out->cmd = g_fake_c2;
+    out->mode = g_fake_mode;
 }
 static uint8_t fake_telemetry(const void *self, msg_tlm_t *t)
 {
@@ -73,8 +79,11 @@ static void rig_init_ex(int kind, void (*tweak)(app_cfg_t *), float inertia_scal
 {
     memset(&g, 0, sizeof g);
     g.kind = kind;
+    g_drive_mode = 1u;
     g_fake_c2 = 0;
+    g_fake_mode = 1u;
     g_fake_steps = g_fake_resets = g_fake_fresh = 0u;
+    memset(&g_fake_in, 0, sizeof g_fake_in);
     can_loopback_init(&g.bus);
     g.sim = can_loopback_port(&g.bus.a);
     app_cfg_t cfg;
@@ -133,7 +142,11 @@ static can_frame_t encoder_frame(float theta)
 
 static void send_motor(int32_t wheel_speed)
 {
-    struct iwip_sim_motor_status_t m = {wheel_speed, 0, 1u, 0u, 0u};
+    struct iwip_sim_motor_status_t m;
+    memset(&m, 0, sizeof m);
+    m.wheel_speed = wheel_speed;
+    m.motor_status_bits = 1u;
+    m.drive_mode = g_drive_mode;
     can_frame_t f = {IWIP_SIM_MOTOR_STATUS_FRAME_ID, 8u, {0}};
     iwip_sim_motor_status_pack(f.data, &m, 8u);
     e2e_protect(f.data, IWIP_SIM_MOTOR_STATUS_FRAME_ID, &g.mot_alive);
@@ -185,6 +198,11 @@ static obs_t step_now(void)
     while (can_port_recv(&g.sim, &f) == IWIP_OK) {
         if (f.id == IWIP_FW_MOTOR_CMD_FRAME_ID) {
             ck_assert_int_eq(iwip_fw_motor_cmd_unpack(&o.cmd, f.data, f.dlc), 0);
+            if (o.cmd.cmd_mode == 0u) {
+                /* drive off carries no value: the value's bytes are 0 */
+                ck_assert_uint_eq((unsigned)(f.data[0] | f.data[1] | f.data[2] | f.data[3]), 0u);
+                o.cmd.torque_cmd = 0;
+            }
             ncmd++;
         } else if (f.id == IWIP_FW_TLM_STATE_FRAME_ID) {
             struct iwip_fw_tlm_state_t t;
@@ -827,7 +845,7 @@ END_TEST
 
 static void tweak_clamp(app_cfg_t *c)
 {
-    c->torque_max_raw = 2700000u; /* 0.027 N m */
+    c->cmd_max_raw = 2700000u; /* 0.027 N m */
 }
 
 START_TEST(test_torque_clamp_at_the_limit)
@@ -943,7 +961,7 @@ START_TEST(test_init_rejects)
     cfg.wheel_speed_max = 0u; /* mot_timeout unused without a speed limit */
     ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_OK);
     cfg = good;
-    cfg.torque_max_raw = (uint32_t)INT32_MAX + 1u;
+    cfg.cmd_max_raw = (uint32_t)INT32_MAX + 1u;
     ck_assert_int_eq(app_init(&a, &cfg, law, can_loopback_port(&lb.b)), IWIP_EINVAL);
     const law_t unbound = {NULL, NULL};
     ck_assert_int_eq(app_init(&a, &good, unbound, can_loopback_port(&lb.b)), IWIP_EINVAL);
@@ -956,7 +974,7 @@ START_TEST(test_init_rejects)
     ck_assert_uint_eq(good.heartbeat_steps, 20u);
     ck_assert_uint_eq(good.enc_jump_max, 5000000u);
     ck_assert_uint_eq(good.enc_theta_max, 157079633u);
-    ck_assert_uint_eq(good.torque_max_raw, 0u);
+    ck_assert_uint_eq(good.cmd_max_raw, 0u);
     ck_assert_uint_eq(good.cmd_absurd_raw, 100000000u);
     ck_assert_uint_eq(good.wheel_speed_max, 0u);
     ck_assert_uint_eq(good.mot_timeout, 10u);
@@ -987,6 +1005,359 @@ START_TEST(test_loopback_full_queue)
 }
 END_TEST
 
+/* ---- engage and abort angles, drive mode, motor status, command clamp ---- */
+
+/* one period with an encoder sample of raw angle th (1e-8 rad) and, if
+ * motor, a motor status (g_drive_mode, wheel speed ws) */
+static obs_t period_raw(int32_t th, int motor, int32_t ws)
+{
+    if (motor) {
+        send_motor(ws);
+    }
+    const can_frame_t e = encoder_frame_raw(th, g.k, 1u);
+    send(&e);
+    return step_now();
+}
+
+static void tweak_envelope(app_cfg_t *c)
+{
+    c->engage_raw = 5000000u; /* 0.05 rad */
+    c->abort_raw = 20000000u; /* 0.2 rad */
+}
+
+/* INIT waits (motor off, the law not started, n.engage_wait counting) while
+ * the usable sample is beyond the engage angle; a sample exactly at it
+ * engages. Both signs. */
+START_TEST(test_engage_angle)
+{
+    const int32_t sgn = _i == 0 ? 1 : -1;
+    rig_init_ex(LAW_FAKE, tweak_envelope, 1.0f);
+    g_fake_c2 = 1234;
+    for (int i = 1; i <= 5; i++) {
+        const obs_t o = period_raw(sgn * (5000000 + 1), 0, 0);
+        ck_assert_uint_eq(o.state, APP_INIT);
+        ck_assert_uint_eq(o.cmd.cmd_mode, 0u);
+        ck_assert_uint_eq(g.app.n.engage_wait, (unsigned)i);
+    }
+    /* further out too (within the jump bound of 0.05 rad a period) */
+    ck_assert_uint_eq(period_raw(sgn * 9000000, 0, 0).state, APP_INIT);
+    ck_assert_uint_eq(period_raw(sgn * 5000001, 0, 0).state, APP_INIT);
+    ck_assert_uint_eq(g_fake_resets, 0u);
+    ck_assert_uint_eq(g_fake_steps, 0u);
+    ck_assert_uint_eq(g.app.n.engage_wait, 7u);
+    /* no sample: not an engage wait */
+    (void)step_now();
+    ck_assert_uint_eq(g.app.n.engage_wait, 7u);
+    const obs_t o = period_raw(sgn * 5000000, 0, 0);
+    ck_assert_uint_eq(o.state, APP_RUN); /* the fake law is past t0 at once */
+    ck_assert_uint_eq(o.cmd.cmd_mode, 1u);
+    ck_assert_int_eq(o.cmd.torque_cmd, 1234);
+    ck_assert_uint_eq(g_fake_resets, 1u);
+    ck_assert_uint_eq(g.app.n.engage_wait, 7u);
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
+}
+END_TEST
+
+/* A usable sample beyond the abort angle in RUN: FAULT TILT, EMCY 0x8611
+ * (register 0x21), motor off, NMT stopped; exactly at the angle runs on. A
+ * reset is refused outside the engage angle and accepted inside it. */
+START_TEST(test_abort_angle_tilt_and_reset)
+{
+    const int32_t sgn = _i == 0 ? 1 : -1;
+    rig_init_ex(LAW_FAKE, tweak_envelope, 1.0f);
+    g_fake_c2 = 777;
+    for (int i = 0; i < 3; i++) {
+        ck_assert_uint_eq(period_raw(sgn * 3000000, 0, 0).state, APP_RUN);
+    }
+    /* ramp out within the jump bound: 0.07, 0.11, 0.15, 0.19, exactly 0.2 */
+    const int32_t ramp[] = {7000000, 11000000, 15000000, 19000000, 20000000};
+    for (unsigned i = 0; i < 5; i++) {
+        const obs_t o = period_raw(sgn * ramp[i], 0, 0);
+        ck_assert_uint_eq(o.state, APP_RUN);
+        ck_assert_int_eq(o.cmd.torque_cmd, 777);
+        ck_assert_int_eq(o.n_emcy, 0);
+    }
+    const unsigned steps = g_fake_steps;
+    obs_t o = period_raw(sgn * 20000001, 0, 0);
+    assert_safe(&o, APP_FAULT_TILT, 0x8611u);
+    ck_assert_uint_eq(o.emcy.emcy_error_register, 0x21u);
+    ck_assert_uint_eq(g.app.fault_cause, APP_FAULT_TILT);
+    ck_assert_uint_eq(g_fake_steps, steps); /* the law was not stepped in the fault step */
+    /* latched on the way back */
+    const int32_t back[] = {16000000, 12000000, 8000000};
+    for (unsigned i = 0; i < 3; i++) {
+        o = period_raw(sgn * back[i], 0, 0);
+        ck_assert_uint_eq(o.state, APP_FAULT);
+        ck_assert_uint_eq(o.cmd.cmd_mode, 0u);
+    }
+    /* a reset with a usable sample outside the engage angle: refused */
+    send_reset();
+    o = period_raw(sgn * 5000001, 0, 0);
+    ck_assert_uint_eq(o.state, APP_FAULT);
+    ck_assert_uint_eq(g.app.n.reset_rejected, 1u);
+    ck_assert_uint_eq(g.app.n.resets, 0u);
+    /* inside (at) it: accepted, the law restarted */
+    send_reset();
+    o = period_raw(sgn * 5000000, 0, 0);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(o.faults, 0u);
+    ck_assert_uint_eq(o.cmd.cmd_mode, 1u);
+    ck_assert_uint_eq(g.app.n.resets, 1u);
+    ck_assert_uint_eq(g_fake_resets, 2u);
+    ck_assert_uint_eq(g.app.n.engage_wait, 0u); /* FAULT periods are not engage waits */
+}
+END_TEST
+
+/* abort_raw 0 is off: any accepted angle runs (enc_theta_max still applies) */
+START_TEST(test_abort_off_by_default)
+{
+    rig_init_ex(LAW_FAKE, NULL, 1.0f);
+    ck_assert_uint_eq(g.app.cfg.abort_raw, 0u);
+    ck_assert_uint_eq(g.app.cfg.engage_raw, 0u);
+    int32_t th = 140000000; /* 1.4 rad: engages (engage_raw 0 = any angle) */
+    ck_assert_uint_eq(period_raw(th, 0, 0).state, APP_RUN);
+    for (int i = 0; i < 3; i++) {
+        th += 5000000;
+        ck_assert_uint_eq(period_raw(th, 0, 0).state, APP_RUN);
+    }
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
+}
+END_TEST
+
+static void tweak_current(app_cfg_t *c)
+{
+    c->cmd_mode = ACT_MODE_CURRENT;
+    c->need_motor = 1u;
+}
+
+/* cmd_mode = current: a motor status in another DriveMode holds INIT
+ * (counted in n.mode_mismatch, the law not started); in the right mode it
+ * engages and the command goes out as CurrentCmd; in RUN a status in another
+ * mode is FAULT DRIVE_MODE, EMCY 0x6320; a reset is refused until the drive
+ * reports the right mode again. */
+START_TEST(test_drive_mode_mismatch)
+{
+    rig_init_ex(LAW_FAKE, tweak_current, 1.0f);
+    g_fake_mode = ACT_MODE_CURRENT;
+    g_fake_c2 = 2500000; /* the fake's command: 2.5 A in 1e-6 A */
+    g_drive_mode = ACT_MODE_TORQUE;
+    for (int i = 1; i <= 5; i++) {
+        const obs_t o = period_raw(3000000, 1, 0);
+        ck_assert_uint_eq(o.state, APP_INIT);
+        ck_assert_uint_eq(o.cmd.cmd_mode, 0u);
+        ck_assert_uint_eq(g.app.n.mode_mismatch, (unsigned)i);
+    }
+    ck_assert_uint_eq(g_fake_resets, 0u);
+    ck_assert_uint_eq(g.app.n.engage_wait, 0u); /* inside the angle: waiting for the drive */
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
+    g_drive_mode = ACT_MODE_CURRENT;
+    obs_t o = period_raw(3000000, 1, 0);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(o.cmd.cmd_mode, 2u);
+    ck_assert_int_eq(o.cmd.current_cmd, 2500000);
+    ck_assert_uint_eq(g.app.n.mode_mismatch, 5u);
+    for (int i = 0; i < 5; i++) {
+        ck_assert_uint_eq(period_raw(3000000, 1, 0).state, APP_RUN);
+    }
+    g_drive_mode = ACT_MODE_DUTY;
+    o = period_raw(3000000, 1, 0);
+    assert_safe(&o, APP_FAULT_DRIVE_MODE, 0x6320u);
+    ck_assert_uint_eq(o.emcy.emcy_error_register, 0x21u);
+    ck_assert_uint_eq(g.app.fault_cause, APP_FAULT_DRIVE_MODE);
+    ck_assert_uint_eq(g.app.n.mode_mismatch, 6u);
+    send_reset();
+    o = period_raw(3000000, 1, 0);
+    ck_assert_uint_eq(o.state, APP_FAULT);
+    ck_assert_uint_eq(g.app.n.reset_rejected, 1u);
+    g_drive_mode = ACT_MODE_CURRENT;
+    send_reset();
+    o = period_raw(3000000, 1, 0);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(o.cmd.cmd_mode, 2u);
+    ck_assert_uint_eq(g.app.n.resets, 1u);
+}
+END_TEST
+
+/* A stale status in another mode counts as well: the latest status decides
+ * (WARMUP/RUN: even without a new frame, the last one received says the
+ * drive is in another mode). Also in torque mode with the default config. */
+START_TEST(test_drive_mode_torque_default)
+{
+    rig_init_ex(LAW_FAKE, NULL, 1.0f);
+    ck_assert_uint_eq(g.app.cfg.cmd_mode, 1u);
+    ck_assert_uint_eq(g.app.cfg.need_motor, 0u);
+    /* the paper's torque mode needs no motor status at all */
+    ck_assert_uint_eq(period_raw(3000000, 0, 0).state, APP_RUN);
+    g_drive_mode = ACT_MODE_CURRENT;
+    const obs_t o = period_raw(3000000, 1, 0);
+    assert_safe(&o, APP_FAULT_DRIVE_MODE, 0x6320u);
+    ck_assert_uint_eq(g.app.n.mode_mismatch, 1u);
+}
+END_TEST
+
+static void tweak_need_motor(app_cfg_t *c)
+{
+    c->need_motor = 1u;
+}
+
+/* need_motor: INIT does not engage without a motor status fresh in that
+ * very period; the law gets the wheel speed and whether it is fresh; in RUN
+ * mot_timeout = 10 periods without a status are bridged, the 11th is
+ * MOTOR_STALE (EMCY 0x8250) without any wheel speed limit. */
+START_TEST(test_need_motor)
+{
+    rig_init_ex(LAW_FAKE, tweak_need_motor, 1.0f);
+    ck_assert_uint_eq(g.app.cfg.wheel_speed_max, 0u);
+    ck_assert_uint_eq(g.app.cfg.mot_timeout, 10u);
+    for (int i = 0; i < 20; i++) {
+        ck_assert_uint_eq(period_raw(3000000, 0, 0).state, APP_INIT);
+    }
+    /* a status one period before the sample is not fresh in the sample's period */
+    send_motor(500);
+    ck_assert_uint_eq(step_now().state, APP_INIT);
+    ck_assert_uint_eq(period_raw(3000000, 0, 0).state, APP_INIT);
+    ck_assert_uint_eq(g_fake_resets, 0u);
+    ck_assert_uint_eq(g.app.n.engage_wait, 0u);
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
+    obs_t o = period_raw(3000000, 1, -4321);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(g_fake_resets, 1u);
+    ck_assert_int_eq(g_fake_in.wheel_speed, -4321);
+    ck_assert_uint_eq(g_fake_in.wheel_fresh, 1u);
+    for (int i = 1; i <= 11; i++) {
+        o = period_raw(3000000, 0, 0);
+        if (i <= 10) {
+            ck_assert_uint_eq(o.state, APP_RUN);
+            ck_assert_uint_eq(g_fake_in.wheel_fresh, 0u);
+            ck_assert_int_eq(g_fake_in.wheel_speed, -4321); /* the last one stands */
+        } else {
+            assert_safe(&o, APP_FAULT_MOTOR_STALE, 0x8250u);
+            ck_assert_uint_eq(o.emcy.emcy_error_register, 0x11u);
+        }
+    }
+    /* a reset needs the status back */
+    send_reset();
+    ck_assert_uint_eq(period_raw(3000000, 0, 0).state, APP_FAULT);
+    send_reset();
+    ck_assert_uint_eq(period_raw(3000000, 1, 0).state, APP_RUN);
+}
+END_TEST
+
+/* a fake law whose command differs from its torque (a current-mode law:
+ * c2 in 1e-8 N m, cmd in 1e-6 A) */
+static int32_t g_fake_cmd;
+static void fake_step_cmd(void *self, const law_in_t *in, law_out_t *out)
+{
+    fake_step(self, in, out);
+    out->cmd = g_fake_cmd;
+}
+static const law_ops_t k_fake_cmd_ops = {fake_reset, fake_step_cmd, fake_telemetry};
+
+static void tweak_current_clamp(app_cfg_t *c)
+{
+    tweak_current(c);
+    c->cmd_max_raw = 3486000u; /* 3.486 A */
+}
+
+/* cmd_max_raw clamps the command in its own unit (here CurrentCmd), not the
+ * torque: n.torque_clamped counts the periods it acted. */
+START_TEST(test_cmd_clamp_current_mode)
+{
+    rig_init_ex(LAW_FAKE, tweak_current_clamp, 1.0f);
+    g.app.law.ops = &k_fake_cmd_ops;
+    g_fake_mode = ACT_MODE_CURRENT;
+    g_drive_mode = ACT_MODE_CURRENT;
+    const int32_t c2[] = {1000000, 1000000, 1000000, 1000000, 50000000, -50000000, 0};
+    const int32_t cmd[] = {5000000, -5000000, 3486000, -3486001, 100, -100, 3486001};
+    const int32_t out[] = {3486000, -3486000, 3486000, -3486000, 100, -100, 3486000};
+    const uint32_t clamped[] = {1, 2, 2, 3, 3, 3, 4};
+    for (unsigned i = 0; i < sizeof c2 / sizeof c2[0]; i++) {
+        g_fake_c2 = c2[i];
+        g_fake_cmd = cmd[i];
+        const obs_t o = period_raw(3000000, 1, 0);
+        ck_assert_uint_eq(o.state, APP_RUN);
+        ck_assert_uint_eq(o.cmd.cmd_mode, 2u);
+        ck_assert_int_eq(o.cmd.current_cmd, out[i]);
+        ck_assert_uint_eq(g.app.n.torque_clamped, clamped[i]);
+    }
+}
+END_TEST
+
+/* A law answering in another mode than cfg.cmd_mode is broken: LAW fault
+ * (EMCY 0x6100) at its first step, motor off. */
+START_TEST(test_law_in_wrong_mode)
+{
+    const uint8_t modes[] = {0u, ACT_MODE_CURRENT, ACT_MODE_DUTY, 4u};
+    rig_init_ex(LAW_FAKE, NULL, 1.0f);
+    g_fake_mode = modes[_i];
+    g_fake_c2 = 1000;
+    const obs_t o = period_raw(3000000, 0, 0);
+    assert_safe(&o, APP_FAULT_LAW, 0x6100u);
+    ck_assert_uint_eq(g_fake_steps, 1u);
+    ck_assert_uint_eq(g.app.fault_cause, APP_FAULT_LAW);
+}
+END_TEST
+
+/* Both real cores configured for set B's current-mode drive behind the app,
+ * held 0.3 rad off the reference so that they saturate: the command goes
+ * out as CurrentCmd = C2/Kt (1e-6 A, within 2 uA of the law's own C2), never
+ * beyond the drive's bound at the wheel speed sent (600 rad/s: the voltage
+ * limit), reaches it, and is in the calibration's mode (no LAW fault). */
+START_TEST(test_real_cores_current_mode)
+{
+    ctrl_f32_cfg_t c;
+    rig_ctrl_cfg(&c);
+    c.inertia = 4.81e-3f;
+    c.model_a = 0.478f / 4.81e-3f;
+    c.act.mode = ACT_MODE_CURRENT;
+    c.act.kt = 0.036f;
+    c.act.r = 0.942f;
+    c.act.vbus = 24.0f;
+    c.act.i_max = 3.486f;
+    const int kind = _i == 0 ? LAW_F32 : LAW_Q31;
+    rig_init_ex(kind, tweak_current, 1.0f);
+    /* the same storage the app's law points at, configured for the drive */
+    if (kind == LAW_F32) {
+        ck_assert_int_eq(ctrl_f32_init(&g.ctrl, &c), IWIP_OK);
+    } else {
+        ctrl_q31_cfg_t q;
+        ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &c), IWIP_OK);
+        ck_assert_int_eq(ctrl_q31_init(&g.q31, &q), IWIP_OK);
+    }
+    g_drive_mode = ACT_MODE_CURRENT;
+    int32_t peak = 0;
+    int at_limit = 0;
+    for (int i = 0; i < 200; i++) {
+        const int32_t ws = 300000; /* 600 rad/s: the voltage limit, 2.548 A */
+        const obs_t o = period_raw(30000000, 1, ws);
+        if (o.state != APP_RUN) {
+            ck_assert_uint_eq(o.state, APP_WARMUP);
+            continue;
+        }
+        ck_assert_uint_eq(o.cmd.cmd_mode, 2u);
+        const int32_t i_raw = o.cmd.current_cmd;
+        double c2;
+        if (kind == LAW_F32) {
+            c2 = g.ctrl.tlm.c2;
+        } else {
+            c2 = ctrl_q31_to_double(g.q31.tlm.c2, CTRL_Q31_C2_FRAC);
+        }
+        ck_assert_msg(fabs(i_raw * 1e-6 - c2 / 0.036) <= 2e-6, "period %d: %d uA, C2/Kt %.7f A",
+                      i, i_raw, c2 / 0.036);
+        /* 600 rad/s: [-Kt i_max, Kt (24 - 21.6)/0.942] as currents; the q31
+         * bounds within 1e-6 N m of the float ones (test_act.c): 28 uA */
+        const int32_t tol = kind == LAW_F32 ? 2 : 28;
+        ck_assert_int_le(i_raw, 2547771 + tol);
+        ck_assert_int_ge(i_raw, -3486000 - tol);
+        peak = i_raw > peak ? i_raw : peak;
+        at_limit += i_raw >= 2547771 - tol;
+    }
+    ck_assert_int_ge(peak, 2547771 - 28); /* the law pushed against the voltage limit */
+    ck_assert_int_gt(at_limit, 5);
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
+}
+END_TEST
+
 Suite *app_suite(void)
 {
     Suite *s = suite_create("app");
@@ -1007,6 +1378,15 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_law_fault_real_cores);
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_loopback_full_queue);
+    tcase_add_loop_test(tc, test_engage_angle, 0, 2);
+    tcase_add_loop_test(tc, test_abort_angle_tilt_and_reset, 0, 2);
+    tcase_add_test(tc, test_abort_off_by_default);
+    tcase_add_test(tc, test_drive_mode_mismatch);
+    tcase_add_test(tc, test_drive_mode_torque_default);
+    tcase_add_test(tc, test_need_motor);
+    tcase_add_test(tc, test_cmd_clamp_current_mode);
+    tcase_add_loop_test(tc, test_law_in_wrong_mode, 0, 4);
+    tcase_add_loop_test(tc, test_real_cores_current_mode, 0, 2);
     suite_add_tcase(s, tc);
     return s;
 }

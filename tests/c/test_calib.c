@@ -76,9 +76,52 @@ START_TEST(test_conversions)
     c.torque_max_nm = 0.0271;
     c.wheel_speed_max_rad_s = 400.0025;
     calib_app_cfg(&c, &a);
-    ck_assert_uint_eq(a.torque_max_raw, 2710000u);
+    ck_assert_uint_eq(a.cmd_max_raw, 2710000u);
     ck_assert_uint_eq(a.wheel_speed_max, 200001u); /* 0.002 rad/s units, rounded */
     ck_assert_uint_eq(a.enc_theta_max, 157079633u);
+    ck_assert_uint_eq(a.cmd_mode, 1u);
+    ck_assert_uint_eq(a.need_motor, 0u);
+    ck_assert_uint_eq(a.engage_raw, 0u);
+    ck_assert_uint_eq(a.abort_raw, 0u);
+    /* a current-mode drive: the app clamp is a current, the torque clamp's or
+     * the limit's, whichever is lower; the law needs the motor status */
+    c.drive = CALIB_DRIVE_CURRENT;
+    c.kt_nm_per_a = 0.036;
+    c.resistance_ohm = 0.942;
+    c.vbus_v = 24.0;
+    c.current_max_a = 3.5;
+    c.engage_deg = 5.0;
+    c.abort_deg = 30.0;
+    calib_app_cfg(&c, &a);
+    ck_assert_uint_eq(a.cmd_mode, 2u);
+    ck_assert_uint_eq(a.need_motor, 1u);
+    ck_assert_uint_eq(a.cmd_max_raw, 752778u); /* 0.0271 / 0.036 A in 1e-6 A */
+    ck_assert_uint_eq(a.engage_raw, 8726646u);
+    ck_assert_uint_eq(a.abort_raw, 52359878u);
+    c.torque_max_nm = 0.0;
+    calib_app_cfg(&c, &a);
+    ck_assert_uint_eq(a.cmd_max_raw, 3500000u);
+    c.drive = CALIB_DRIVE_DUTY;
+    calib_app_cfg(&c, &a);
+    ck_assert_uint_eq(a.cmd_mode, 3u);
+    ck_assert_uint_eq(a.cmd_max_raw, 1000000000u);
+    /* the momentum loop: poles at wn with damping zeta on the model; the
+     * feedforward of the sine reference's wheel swing */
+    c = *p;
+    c.omega_n_rad_s = 0.1;
+    c.zeta = 1.0;
+    calib_ctrl_f32_cfg(&c, &f);
+    const double i2 = c.wheel_inertia_kgm2, mlg = c.mlg_nm, W = 2.0 * M_PI / 3.0;
+    ck_assert_float_eq(f.mom.kp, (float)(0.2 * i2 / mlg));
+    ck_assert_float_eq(f.mom.ki, (float)(0.01 * i2 / mlg));
+    ck_assert_float_eq(f.mom.k_ff, (float)(mlg / (i2 * W * W) + c.inertia_kgm2 / i2 + 1.0));
+    ck_assert_float_eq(f.mom.a, (float)(1.0 - exp(-0.005)));
+    ck_assert_float_eq(f.mom.lean_max, (float)(5.0 * M_PI / 180.0));
+    calib_app_cfg(&c, &a);
+    ck_assert_uint_eq(a.need_motor, 1u);
+    c.omega_n_rad_s = 0.0; /* off: no lean at all */
+    calib_ctrl_f32_cfg(&c, &f);
+    ck_assert_float_eq(f.mom.lean_max, 0.0f);
     /* the law binding follows arithmetic */
     static calib_law_storage_t st;
     law_t law;
@@ -96,6 +139,26 @@ START_TEST(test_check_rejects_what_a_core_rejects)
     char err[INI_KEYS_ERR_LEN];
     calib_t c = *fixture_paper();
     ck_assert_int_eq(calib_check(&c, "x.ini", err), 0);
+    c.drive = CALIB_DRIVE_CURRENT; /* without its motor */
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    ck_assert_str_eq(err, "x.ini: [actuator] kt_nm_per_a: required (> 0) with drive = current or duty");
+    c.kt_nm_per_a = 0.036;
+    c.resistance_ohm = 0.942;
+    c.vbus_v = 24.0;
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    ck_assert_ptr_nonnull(strstr(err, "[actuator] current_max_a: required"));
+    c.current_max_a = 3.0;
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), 0);
+    c.engage_deg = 40.0;
+    c.abort_deg = 30.0;
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    ck_assert_str_eq(err, "x.ini: [app] engage_deg: larger than abort_deg");
+    c.engage_deg = 5.0;
+    c.omega_n_rad_s = 0.1;
+    c.lean_max_deg = 0.0;
+    ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
+    ck_assert_ptr_nonnull(strstr(err, "[momentum] lean_max_deg"));
+    c = *fixture_paper();
     c.arithmetic = CALIB_ARITH_FIXED;
     c.filter_order = 1; /* the fixed core has no filtering differentiator */
     ck_assert_int_eq(calib_check(&c, "x.ini", err), -2);
@@ -179,14 +242,29 @@ START_TEST(test_cfg_field_list_is_complete)
     ctrl_f32_cfg_t a, b;
     memset(&a, 0, sizeof a);
     calib_ctrl_f32_cfg(fixture_paper(), &a);
-    a.qc.u_max = 3.0f; /* members init derives, set here so that each one is non-zero */
+    /* members init derives, and the motor's, set here so that each one is non-zero */
     a.diff.model_a = 77.0f;
-    a.qc.dt = a.diff.dt = 0.005f;
+    a.qc.dt = a.diff.dt = a.mom.dt = 0.005f;
+    a.act.mode = 2u;
+    a.act.c2_max = 0.2f;
+    a.act.kt = 0.036f;
+    a.act.r = 0.9f;
+    a.act.vbus = 24.0f;
+    a.act.i_max = 3.0f;
+    a.act.tc = 3.4e-3f;
+    a.act.b = 1.5e-5f;
+    a.act.w_c = 1.0f;
+    a.mom.k_ff = 200.0f;
+    a.mom.kp = 1e-4f;
+    a.mom.ki = 1e-5f;
+    a.mom.a = 0.1f;
+    a.mom.lean_max = 0.08f;
+    a.mom.e_on = 150.0f;
     uint32_t w[PIL_CFG_WORDS];
     pil_cfg_put(w, &a);
     pil_cfg_get(&b, w);
     ck_assert(memcmp(&a, &b, sizeof a) == 0);
-    ck_assert_uint_eq(PIL_CFG_WORDS, 29u);
+    ck_assert_uint_eq(PIL_CFG_WORDS, 43u);
 }
 END_TEST
 

@@ -119,8 +119,10 @@ START_TEST(test_laws_agree_through_ops)
         /* a smooth angle, with one missing sample every 50 */
         const int32_t th = th0 + (int32_t)(2000000.0 * sin(0.01 * k));
         const int fresh = (k % 50) != 49;
-        (void)lf.ops->step(lf.self, th, fresh);
-        (void)lq.ops->step(lq.self, th, fresh);
+        const law_in_t in = {th, 0, (uint8_t)fresh, 0u};
+        law_out_t of, oq;
+        lf.ops->step(lf.self, &in, &of);
+        lq.ops->step(lq.self, &in, &oq);
         msg_tlm_t tf, tq;
         const uint8_t rf = lf.ops->telemetry(lf.self, &tf);
         const uint8_t rq = lq.ops->telemetry(lq.self, &tq);

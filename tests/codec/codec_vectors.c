@@ -27,7 +27,7 @@
 #include "e2e.h"
 #include "iwip.h"
 
-#define MAX_SIGNALS 6
+#define MAX_SIGNALS 10
 #define MAX_DLC 8
 #define LINE_MAX_LEN 4096
 
@@ -137,8 +137,9 @@ static int sim_encoder_unpack(int64_t *v, const uint8_t *src)
 /* SIM_MotorStatus (0x111, 8 bytes) */
 static const struct signal_desc sim_motor_status_signals[] = {
     {"WheelSpeed", INT64_C(-8388608), INT64_C(8388607)},
-    {"AppliedTorque", INT64_C(-32768), INT64_C(32767)},
+    {"MotorCurrent", INT64_C(-32768), INT64_C(32767)},
     {"MotorStatusBits", INT64_C(0), INT64_C(255)},
+    {"DriveMode", INT64_C(0), INT64_C(15)},
     {"MotAlive", INT64_C(0), INT64_C(15)},
     {"MotCrc", INT64_C(0), INT64_C(255)},
 };
@@ -148,10 +149,11 @@ static int sim_motor_status_pack(uint8_t *dst, const int64_t *v)
     struct iwip_sim_motor_status_t msg;
     memset(&msg, 0, sizeof(msg));
     msg.wheel_speed = (int32_t)v[0];
-    msg.applied_torque = (int16_t)v[1];
+    msg.motor_current = (int16_t)v[1];
     msg.motor_status_bits = (uint8_t)v[2];
-    msg.mot_alive = (uint8_t)v[3];
-    msg.mot_crc = (uint8_t)v[4];
+    msg.drive_mode = (uint8_t)v[3];
+    msg.mot_alive = (uint8_t)v[4];
+    msg.mot_crc = (uint8_t)v[5];
     return iwip_sim_motor_status_pack(dst, &msg, IWIP_SIM_MOTOR_STATUS_LENGTH);
 }
 
@@ -161,16 +163,19 @@ static int sim_motor_status_unpack(int64_t *v, const uint8_t *src)
     memset(&msg, 0, sizeof(msg));
     const int rc = iwip_sim_motor_status_unpack(&msg, src, IWIP_SIM_MOTOR_STATUS_LENGTH);
     v[0] = (int64_t)msg.wheel_speed;
-    v[1] = (int64_t)msg.applied_torque;
+    v[1] = (int64_t)msg.motor_current;
     v[2] = (int64_t)msg.motor_status_bits;
-    v[3] = (int64_t)msg.mot_alive;
-    v[4] = (int64_t)msg.mot_crc;
+    v[3] = (int64_t)msg.drive_mode;
+    v[4] = (int64_t)msg.mot_alive;
+    v[5] = (int64_t)msg.mot_crc;
     return rc;
 }
 
 /* FW_MotorCmd (0x120, 8 bytes) */
 static const struct signal_desc fw_motor_cmd_signals[] = {
     {"TorqueCmd", INT64_C(-2147483648), INT64_C(2147483647)},
+    {"CurrentCmd", INT64_C(-2147483648), INT64_C(2147483647)},
+    {"DutyCmd", INT64_C(-2147483648), INT64_C(2147483647)},
     {"CmdMode", INT64_C(0), INT64_C(255)},
     {"CmdSync", INT64_C(0), INT64_C(4095)},
     {"CmdAlive", INT64_C(0), INT64_C(15)},
@@ -182,10 +187,12 @@ static int fw_motor_cmd_pack(uint8_t *dst, const int64_t *v)
     struct iwip_fw_motor_cmd_t msg;
     memset(&msg, 0, sizeof(msg));
     msg.torque_cmd = (int32_t)v[0];
-    msg.cmd_mode = (uint8_t)v[1];
-    msg.cmd_sync = (uint16_t)v[2];
-    msg.cmd_alive = (uint8_t)v[3];
-    msg.cmd_crc = (uint8_t)v[4];
+    msg.current_cmd = (int32_t)v[1];
+    msg.duty_cmd = (int32_t)v[2];
+    msg.cmd_mode = (uint8_t)v[3];
+    msg.cmd_sync = (uint16_t)v[4];
+    msg.cmd_alive = (uint8_t)v[5];
+    msg.cmd_crc = (uint8_t)v[6];
     return iwip_fw_motor_cmd_pack(dst, &msg, IWIP_FW_MOTOR_CMD_LENGTH);
 }
 
@@ -195,10 +202,12 @@ static int fw_motor_cmd_unpack(int64_t *v, const uint8_t *src)
     memset(&msg, 0, sizeof(msg));
     const int rc = iwip_fw_motor_cmd_unpack(&msg, src, IWIP_FW_MOTOR_CMD_LENGTH);
     v[0] = (int64_t)msg.torque_cmd;
-    v[1] = (int64_t)msg.cmd_mode;
-    v[2] = (int64_t)msg.cmd_sync;
-    v[3] = (int64_t)msg.cmd_alive;
-    v[4] = (int64_t)msg.cmd_crc;
+    v[1] = (int64_t)msg.current_cmd;
+    v[2] = (int64_t)msg.duty_cmd;
+    v[3] = (int64_t)msg.cmd_mode;
+    v[4] = (int64_t)msg.cmd_sync;
+    v[5] = (int64_t)msg.cmd_alive;
+    v[6] = (int64_t)msg.cmd_crc;
     return rc;
 }
 
@@ -411,6 +420,7 @@ static const struct signal_desc fw_tlm_state_signals[] = {
     {"TlmFwState", INT64_C(0), INT64_C(255)},
     {"TlmSync", INT64_C(0), INT64_C(65535)},
     {"TlmFaults", INT64_C(0), INT64_C(65535)},
+    {"TlmSat", INT64_C(0), INT64_C(255)},
 };
 
 static int fw_tlm_state_pack(uint8_t *dst, const int64_t *v)
@@ -421,6 +431,7 @@ static int fw_tlm_state_pack(uint8_t *dst, const int64_t *v)
     msg.tlm_fw_state = (uint8_t)v[1];
     msg.tlm_sync = (uint16_t)v[2];
     msg.tlm_faults = (uint16_t)v[3];
+    msg.tlm_sat = (uint8_t)v[4];
     return iwip_fw_tlm_state_pack(dst, &msg, IWIP_FW_TLM_STATE_LENGTH);
 }
 
@@ -433,6 +444,7 @@ static int fw_tlm_state_unpack(int64_t *v, const uint8_t *src)
     v[1] = (int64_t)msg.tlm_fw_state;
     v[2] = (int64_t)msg.tlm_sync;
     v[3] = (int64_t)msg.tlm_faults;
+    v[4] = (int64_t)msg.tlm_sat;
     return rc;
 }
 
@@ -470,6 +482,31 @@ static int fw_calib_info_unpack(int64_t *v, const uint8_t *src)
     v[3] = (int64_t)msg.calib_inertia;
     v[4] = (int64_t)msg.calib_wheel_inertia;
     v[5] = (int64_t)msg.calib_ref_amplitude;
+    return rc;
+}
+
+/* FW_TlmWheel (0x307, 8 bytes) */
+static const struct signal_desc fw_tlm_wheel_signals[] = {
+    {"TlmLean", INT64_C(-2147483648), INT64_C(2147483647)},
+    {"TlmWheelErr", INT64_C(-2147483648), INT64_C(2147483647)},
+};
+
+static int fw_tlm_wheel_pack(uint8_t *dst, const int64_t *v)
+{
+    struct iwip_fw_tlm_wheel_t msg;
+    memset(&msg, 0, sizeof(msg));
+    msg.tlm_lean = (int32_t)v[0];
+    msg.tlm_wheel_err = (int32_t)v[1];
+    return iwip_fw_tlm_wheel_pack(dst, &msg, IWIP_FW_TLM_WHEEL_LENGTH);
+}
+
+static int fw_tlm_wheel_unpack(int64_t *v, const uint8_t *src)
+{
+    struct iwip_fw_tlm_wheel_t msg;
+    memset(&msg, 0, sizeof(msg));
+    const int rc = iwip_fw_tlm_wheel_unpack(&msg, src, IWIP_FW_TLM_WHEEL_LENGTH);
+    v[0] = (int64_t)msg.tlm_lean;
+    v[1] = (int64_t)msg.tlm_wheel_err;
     return rc;
 }
 
@@ -530,6 +567,11 @@ static const struct signal_desc sim_plant_info_signals[] = {
     {"PlantInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
     {"PlantWheelInertia", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
     {"PlantTheta1Bias", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantActuator", INT64_C(0), INT64_C(255)},
+    {"PlantTorqueLimit", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantWheelSpeedLimit", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantRequiredTorque", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
+    {"PlantRequiredWheelSpeed", INT64_C(-36028797018963968), INT64_C(36028797018963967)},
 };
 
 static int sim_plant_info_pack(uint8_t *dst, const int64_t *v)
@@ -541,6 +583,11 @@ static int sim_plant_info_pack(uint8_t *dst, const int64_t *v)
     msg.plant_inertia = (int64_t)v[2];
     msg.plant_wheel_inertia = (int64_t)v[3];
     msg.plant_theta1_bias = (int64_t)v[4];
+    msg.plant_actuator = (uint8_t)v[5];
+    msg.plant_torque_limit = (int64_t)v[6];
+    msg.plant_wheel_speed_limit = (int64_t)v[7];
+    msg.plant_required_torque = (int64_t)v[8];
+    msg.plant_required_wheel_speed = (int64_t)v[9];
     return iwip_sim_plant_info_pack(dst, &msg, IWIP_SIM_PLANT_INFO_LENGTH);
 }
 
@@ -554,6 +601,39 @@ static int sim_plant_info_unpack(int64_t *v, const uint8_t *src)
     v[2] = (int64_t)msg.plant_inertia;
     v[3] = (int64_t)msg.plant_wheel_inertia;
     v[4] = (int64_t)msg.plant_theta1_bias;
+    v[5] = (int64_t)msg.plant_actuator;
+    v[6] = (int64_t)msg.plant_torque_limit;
+    v[7] = (int64_t)msg.plant_wheel_speed_limit;
+    v[8] = (int64_t)msg.plant_required_torque;
+    v[9] = (int64_t)msg.plant_required_wheel_speed;
+    return rc;
+}
+
+/* SIM_Truth3 (0x383, 8 bytes) */
+static const struct signal_desc sim_truth3_signals[] = {
+    {"TruthC2", INT64_C(-2147483648), INT64_C(2147483647)},
+    {"TruthMotorTorque", INT64_C(-32768), INT64_C(32767)},
+    {"TruthMotorVoltage", INT64_C(-32768), INT64_C(32767)},
+};
+
+static int sim_truth3_pack(uint8_t *dst, const int64_t *v)
+{
+    struct iwip_sim_truth3_t msg;
+    memset(&msg, 0, sizeof(msg));
+    msg.truth_c2 = (int32_t)v[0];
+    msg.truth_motor_torque = (int16_t)v[1];
+    msg.truth_motor_voltage = (int16_t)v[2];
+    return iwip_sim_truth3_pack(dst, &msg, IWIP_SIM_TRUTH3_LENGTH);
+}
+
+static int sim_truth3_unpack(int64_t *v, const uint8_t *src)
+{
+    struct iwip_sim_truth3_t msg;
+    memset(&msg, 0, sizeof(msg));
+    const int rc = iwip_sim_truth3_unpack(&msg, src, IWIP_SIM_TRUTH3_LENGTH);
+    v[0] = (int64_t)msg.truth_c2;
+    v[1] = (int64_t)msg.truth_motor_torque;
+    v[2] = (int64_t)msg.truth_motor_voltage;
     return rc;
 }
 
@@ -605,8 +685,8 @@ static const struct message_desc messages[] = {
     {"SYNC", IWIP_SYNC_FRAME_ID, IWIP_SYNC_LENGTH, 1u, sync_signals, sync_pack, sync_unpack},
     {"FW_Emcy", IWIP_FW_EMCY_FRAME_ID, IWIP_FW_EMCY_LENGTH, 4u, fw_emcy_signals, fw_emcy_pack, fw_emcy_unpack},
     {"SIM_Encoder", IWIP_SIM_ENCODER_FRAME_ID, IWIP_SIM_ENCODER_LENGTH, 5u, sim_encoder_signals, sim_encoder_pack, sim_encoder_unpack},
-    {"SIM_MotorStatus", IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_SIM_MOTOR_STATUS_LENGTH, 5u, sim_motor_status_signals, sim_motor_status_pack, sim_motor_status_unpack},
-    {"FW_MotorCmd", IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_MOTOR_CMD_LENGTH, 5u, fw_motor_cmd_signals, fw_motor_cmd_pack, fw_motor_cmd_unpack},
+    {"SIM_MotorStatus", IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_SIM_MOTOR_STATUS_LENGTH, 6u, sim_motor_status_signals, sim_motor_status_pack, sim_motor_status_unpack},
+    {"FW_MotorCmd", IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_MOTOR_CMD_LENGTH, 7u, fw_motor_cmd_signals, fw_motor_cmd_pack, fw_motor_cmd_unpack},
     {"TOOL_Disturbance", IWIP_TOOL_DISTURBANCE_FRAME_ID, IWIP_TOOL_DISTURBANCE_LENGTH, 3u, tool_disturbance_signals, tool_disturbance_pack, tool_disturbance_unpack},
     {"TOOL_SimControl", IWIP_TOOL_SIM_CONTROL_FRAME_ID, IWIP_TOOL_SIM_CONTROL_LENGTH, 3u, tool_sim_control_signals, tool_sim_control_pack, tool_sim_control_unpack},
     {"TOOL_FwControl", IWIP_TOOL_FW_CONTROL_FRAME_ID, IWIP_TOOL_FW_CONTROL_LENGTH, 1u, tool_fw_control_signals, tool_fw_control_pack, tool_fw_control_unpack},
@@ -615,11 +695,13 @@ static const struct message_desc messages[] = {
     {"FW_TlmZ2U", IWIP_FW_TLM_Z2_U_FRAME_ID, IWIP_FW_TLM_Z2_U_LENGTH, 2u, fw_tlm_z2_u_signals, fw_tlm_z2_u_pack, fw_tlm_z2_u_unpack},
     {"FW_TlmSigma", IWIP_FW_TLM_SIGMA_FRAME_ID, IWIP_FW_TLM_SIGMA_LENGTH, 2u, fw_tlm_sigma_signals, fw_tlm_sigma_pack, fw_tlm_sigma_unpack},
     {"FW_TlmSigma2", IWIP_FW_TLM_SIGMA2_FRAME_ID, IWIP_FW_TLM_SIGMA2_LENGTH, 2u, fw_tlm_sigma2_signals, fw_tlm_sigma2_pack, fw_tlm_sigma2_unpack},
-    {"FW_TlmState", IWIP_FW_TLM_STATE_FRAME_ID, IWIP_FW_TLM_STATE_LENGTH, 4u, fw_tlm_state_signals, fw_tlm_state_pack, fw_tlm_state_unpack},
+    {"FW_TlmState", IWIP_FW_TLM_STATE_FRAME_ID, IWIP_FW_TLM_STATE_LENGTH, 5u, fw_tlm_state_signals, fw_tlm_state_pack, fw_tlm_state_unpack},
     {"FW_CalibInfo", IWIP_FW_CALIB_INFO_FRAME_ID, IWIP_FW_CALIB_INFO_LENGTH, 6u, fw_calib_info_signals, fw_calib_info_pack, fw_calib_info_unpack},
+    {"FW_TlmWheel", IWIP_FW_TLM_WHEEL_FRAME_ID, IWIP_FW_TLM_WHEEL_LENGTH, 2u, fw_tlm_wheel_signals, fw_tlm_wheel_pack, fw_tlm_wheel_unpack},
     {"SIM_Truth", IWIP_SIM_TRUTH_FRAME_ID, IWIP_SIM_TRUTH_LENGTH, 2u, sim_truth_signals, sim_truth_pack, sim_truth_unpack},
     {"SIM_Truth2", IWIP_SIM_TRUTH2_FRAME_ID, IWIP_SIM_TRUTH2_LENGTH, 2u, sim_truth2_signals, sim_truth2_pack, sim_truth2_unpack},
-    {"SIM_PlantInfo", IWIP_SIM_PLANT_INFO_FRAME_ID, IWIP_SIM_PLANT_INFO_LENGTH, 5u, sim_plant_info_signals, sim_plant_info_pack, sim_plant_info_unpack},
+    {"SIM_PlantInfo", IWIP_SIM_PLANT_INFO_FRAME_ID, IWIP_SIM_PLANT_INFO_LENGTH, 10u, sim_plant_info_signals, sim_plant_info_pack, sim_plant_info_unpack},
+    {"SIM_Truth3", IWIP_SIM_TRUTH3_FRAME_ID, IWIP_SIM_TRUTH3_LENGTH, 3u, sim_truth3_signals, sim_truth3_pack, sim_truth3_unpack},
     {"FW_Heartbeat", IWIP_FW_HEARTBEAT_FRAME_ID, IWIP_FW_HEARTBEAT_LENGTH, 1u, fw_heartbeat_signals, fw_heartbeat_pack, fw_heartbeat_unpack},
     {"SIM_Heartbeat", IWIP_SIM_HEARTBEAT_FRAME_ID, IWIP_SIM_HEARTBEAT_LENGTH, 1u, sim_heartbeat_signals, sim_heartbeat_pack, sim_heartbeat_unpack},
 };

@@ -25,11 +25,11 @@ $(CROSS_DIR)/host/pil_q31: tests/pil/pil_host.c $(CM_PORT)/pil_run.c $(PIL_Q31_S
 FW_HOST_SRC = $(filter-out %/fw_main.c %/semihost.c %/crt0.c,$(FW_COMMON))
 $(CROSS_DIR)/host/fw_f32: tests/pil/fw_host.c $(FW_F32_SRC) $(FW_HOST_SRC) $(CROSS_DIR)/calib_f32.c $(CROSS_HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(PIL_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
+	$(CC) $(PIL_HOST_CFLAGS) $(FW_BUS_DEPTH) $(filter %.c,$^) -lm -o $@
 
 $(CROSS_DIR)/host/fw_q31: tests/pil/fw_host.c $(FW_Q31_SRC) $(FW_HOST_SRC) $(CROSS_DIR)/calib_q31.c $(CROSS_HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(PIL_HOST_CFLAGS) $(filter %.c,$^) -lm -o $@
+	$(CC) $(PIL_HOST_CFLAGS) $(FW_BUS_DEPTH) $(filter %.c,$^) -lm -o $@
 
 PIL_HOST = $(CROSS_DIR)/host/pil_f32 $(CROSS_DIR)/host/pil_f32_powf $(CROSS_DIR)/host/pil_q31 \
            $(CROSS_DIR)/host/fw_f32 $(CROSS_DIR)/host/fw_q31

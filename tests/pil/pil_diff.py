@@ -1,11 +1,16 @@
 #!/usr/bin/env python3
 """pil_diff.py TARGET HOST - describe how two PIL result files differ:
-how many steps, the first one, and the largest difference of the command
-(word 0, 1e-8 N m), against the largest command of the host run."""
+how many steps, the first one, and the largest difference of the torque
+(word 1, C2 in 1e-8 N m), against the largest torque of the host run. The
+record's size is the contract's, read from pil_vec.h."""
+import pathlib
+import re
 import struct
 import sys
 
-WORDS = 12
+VEC_H = pathlib.Path(__file__).resolve().parents[2] / "firmware/port/cortex-m/pil_vec.h"
+WORDS = int(re.search(r"#define PIL_OUT_WORDS (\d+)u", VEC_H.read_text()).group(1))
+C2 = 1  # law_out_t: cmd, c2, mode
 
 
 def records(path):
@@ -26,8 +31,8 @@ def main():
     diff = [k for k in range(len(t)) if t[k] != h[k]]
     if not diff:
         return print("identical")
-    cmd = max(abs(s32(t[k][0]) - s32(h[k][0])) for k in diff)
-    top = max(abs(s32(r[0])) for r in h)
+    cmd = max(abs(s32(t[k][C2]) - s32(h[k][C2])) for k in diff)
+    top = max(abs(s32(r[C2])) for r in h)
     print(f"{len(diff)}/{len(t)} steps differ from step {diff[0]}; "
           f"max |dC2| {cmd * 1e-8:.3g} N m (max |C2| {top * 1e-8:.3g} N m)")
 

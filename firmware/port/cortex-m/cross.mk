@@ -47,12 +47,13 @@ M0_LDFLAGS   := $(M0_ARCH) -Os -flto --specs=nano.specs --specs=nosys.specs -nos
                 -T $(CM_PORT)/microbit.ld -Wl,--gc-sections -fstack-usage
 
 F32_CORE     := firmware/core/ctrl_f32.c firmware/core/red_f32.c firmware/core/qc3_f32.c \
-                firmware/core/refgen_f32.c
+                firmware/core/refgen_f32.c firmware/core/act_f32.c firmware/core/mom_f32.c
 Q31_CORE     := firmware/core/ctrl_q31.c firmware/core/red_q31.c firmware/core/qc3_q31.c \
-                firmware/core/refgen_q31.c firmware/core/qmath_q31.c
+                firmware/core/refgen_q31.c firmware/core/qmath_q31.c firmware/core/act_q31.c \
+                firmware/core/mom_q31.c
 PIL_COMMON   := $(CM_PORT)/pil_run.c $(CM_PORT)/pil_main.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c
 PIL_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/pil_out_f32.c
-PIL_Q31_SRC  := $(Q31_CORE) firmware/core/ctrl_q31_cfg.c firmware/app/law_q31.c $(CM_PORT)/pil_out_q31.c
+PIL_Q31_SRC  := $(Q31_CORE) firmware/core/ctrl_q31_cfg.c firmware/core/act_f32.c firmware/app/law_q31.c $(CM_PORT)/pil_out_q31.c
 CROSS_HDRS    = $(wildcard firmware/*/*.h firmware/core/variants/*.h firmware/protocol/gen/*.h \
                 $(CM_PORT)/*.h) $(CM_PORT)/cross.mk
 
@@ -83,7 +84,7 @@ $(CROSS_DIR)/m0/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
 
 # --- firmware images: app + law + codec, the period in the SysTick ISR ---------
-FW_CALIB     ?= paper
+FW_CALIB     ?= cubli
 FW_CALIB_SET ?=
 FW_COMMON   := $(CM_PORT)/fw_main.c $(CM_PORT)/fw_stub.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c firmware/app/app.c \
                firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
@@ -94,6 +95,9 @@ FW_Q31_SRC  := $(Q31_CORE) firmware/app/law_q31.c $(CM_PORT)/fw_law_q31.c
 # linker enforces it (microbit.ld); 1 KiB is kept for the main stack
 FW_M0_BUDGET := -Wl,--defsym=__flash_budget=16384 -Wl,--defsym=__ram_budget=4096 \
                 -Wl,--defsym=__stack_reserve=1024
+# the stand-in's in-memory bus: 16 frames a direction hold a period's worth
+# (the app sends at most 12, the stand-in 3); a CAN controller has fewer
+FW_BUS_DEPTH := -DCAN_LOOPBACK_DEPTH=16u
 
 .PHONY: cross-calib-refresh
 cross-calib-refresh: $(GEN_CALIB)
@@ -105,13 +109,13 @@ $(CROSS_DIR)/calib_f32.c $(CROSS_DIR)/calib_q31.c: cross-calib-refresh ;
 $(CROSS_DIR)/m4f/fw_f32.elf: $(FW_F32_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_f32.c $(CM_PORT)/startup_m4.c \
                              $(CM_PORT)/board_mps2.c $(CROSS_HDRS) $(CM_PORT)/mps2_an386.ld
 	@mkdir -p $(dir $@)fw
-	cd $(dir $@)fw && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
+	cd $(dir $@)fw && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M4F_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
 
 $(CROSS_DIR)/m0/fw_q31.elf: $(FW_Q31_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_q31.c $(CM_PORT)/startup_m0.c \
                             $(CM_PORT)/board_microbit.c $(CROSS_HDRS) $(CM_PORT)/microbit.ld
 	@mkdir -p $(dir $@)fw
-	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
+	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) $(FW_M0_BUDGET) -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
 
 # the M3 image: the M0's sources, start-up and memory layout (the microbit's

@@ -42,6 +42,18 @@ void fw_stub_period(fw_stub_t *s)
     f.dlc = (uint8_t)iwip_sim_encoder_pack(f.data, &e, sizeof f.data);
     e2e_protect(f.data, IWIP_SIM_ENCODER_FRAME_ID, &s->enc_alive);
     (void)can_port_send(&s->peer, &f);
+    /* the drive: in the calibration's mode, its wheel speed a +-50 rad/s
+     * triangle over 8 s (0.002 rad/s units) */
+    struct iwip_sim_motor_status_t ms;
+    (void)memset(&ms, 0, sizeof ms);
+    const int32_t tri = (int32_t)(s->k % 1600u);
+    ms.wheel_speed = ((tri < 800) ? tri - 400 : 1200 - tri) * 62;
+    ms.motor_status_bits = 1u;
+    ms.drive_mode = fw_calib_app.cmd_mode;
+    f.id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;
+    f.dlc = (uint8_t)iwip_sim_motor_status_pack(f.data, &ms, sizeof f.data);
+    e2e_protect(f.data, IWIP_SIM_MOTOR_STATUS_FRAME_ID, &s->mot_alive);
+    (void)can_port_send(&s->peer, &f);
 
     (void)app_poll(&s->app);
     app_step(&s->app);
@@ -52,6 +64,7 @@ void fw_stub_period(fw_stub_t *s)
             continue;
         }
         struct iwip_fw_motor_cmd_t m;
+        (void)memset(&m, 0, sizeof m);
         const enum e2e_status st = e2e_check(&s->cmd_e2e, f.data, IWIP_FW_MOTOR_CMD_FRAME_ID);
         if (iwip_fw_motor_cmd_unpack(&m, f.data, f.dlc) != 0 ||
             (st != E2E_OK && st != E2E_INITIAL)) {
@@ -59,8 +72,12 @@ void fw_stub_period(fw_stub_t *s)
             continue;
         }
         s->commands++;
-        s->last_c2 = m.torque_cmd;
-        s->crc = crc32_update_u32(s->crc, (uint32_t)m.torque_cmd);
+        /* the value in its mode's unit (off: none, 0), and the mode */
+        const int32_t v = (m.cmd_mode == 1u) ? m.torque_cmd
+                          : (m.cmd_mode == 2u) ? m.current_cmd
+                          : (m.cmd_mode == 3u) ? m.duty_cmd : 0;
+        s->last_c2 = v;
+        s->crc = crc32_update_u32(s->crc, (uint32_t)v ^ ((uint32_t)m.cmd_mode << 28));
     }
     s->k++;
 }

@@ -11,11 +11,13 @@ int pil_law_init(law_t *law, const ctrl_f32_cfg_t *cfg)
     return law_f32_init(law, &g_core, cfg);
 }
 
-void pil_law_out(const law_t *law, int32_t c2, uint32_t w[PIL_OUT_WORDS])
+void pil_law_out(const law_t *law, const law_out_t *out, uint32_t w[PIL_OUT_WORDS])
 {
     const ctrl_f32_tlm_t *t = ctrl_f32_telemetry((const ctrl_f32_t *)law->self);
     unsigned i = 0;
-    w[i++] = (uint32_t)c2;
+    w[i++] = (uint32_t)out->cmd;
+    w[i++] = (uint32_t)out->c2;
+    w[i++] = (uint32_t)out->mode;
     w[i++] = pil_fbits(t->c2);
     w[i++] = pil_fbits(t->u);
     w[i++] = pil_fbits(t->psi);
@@ -27,4 +29,9 @@ void pil_law_out(const law_t *law, int32_t c2, uint32_t w[PIL_OUT_WORDS])
     }
     w[i++] = pil_fbits(t->zeta_hat);
     w[i++] = pil_fbits(t->ref[0]);
+    w[i++] = pil_fbits(t->cmd);
+    w[i++] = pil_fbits(t->w);
+    w[i++] = pil_fbits(t->wheel_err);
+    w[i++] = pil_fbits(t->lean);
+    w[i++] = (uint32_t)t->sat;
 }

@@ -15,11 +15,13 @@ int pil_law_init(law_t *law, const ctrl_f32_cfg_t *cfg)
     return rc != 0 ? rc : law_q31_init(law, &g_core, &q);
 }
 
-void pil_law_out(const law_t *law, int32_t c2, uint32_t w[PIL_OUT_WORDS])
+void pil_law_out(const law_t *law, const law_out_t *out, uint32_t w[PIL_OUT_WORDS])
 {
     const ctrl_q31_tlm_t *t = ctrl_q31_telemetry((const ctrl_q31_t *)law->self);
     unsigned i = 0;
-    w[i++] = (uint32_t)c2;
+    w[i++] = (uint32_t)out->cmd;
+    w[i++] = (uint32_t)out->c2;
+    w[i++] = (uint32_t)out->mode;
     w[i++] = (uint32_t)t->c2;
     w[i++] = (uint32_t)t->u;
     w[i++] = (uint32_t)t->psi;
@@ -31,4 +33,9 @@ void pil_law_out(const law_t *law, int32_t c2, uint32_t w[PIL_OUT_WORDS])
     }
     w[i++] = (uint32_t)t->zeta_hat;
     w[i++] = (uint32_t)t->ref[0];
+    w[i++] = (uint32_t)t->cmd;
+    w[i++] = (uint32_t)t->w;
+    w[i++] = (uint32_t)t->wheel_err;
+    w[i++] = (uint32_t)t->lean;
+    w[i++] = (uint32_t)t->sat;
 }

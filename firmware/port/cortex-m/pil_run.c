@@ -20,7 +20,7 @@ const char *pil_strerror(int rc)
 int pil_run(pil_read_fn rd, pil_write_fn wr, pil_tick_fn tick, void *ctx, pil_stats_t *st)
 {
     static uint32_t hdr[PIL_HDR_WORDS + PIL_CFG_WORDS];
-    static uint32_t ev[2u * PIL_BLOCK];
+    static uint32_t ev[PIL_EV_WORDS * PIL_BLOCK];
     static uint32_t out[PIL_OUT_WORDS * PIL_BLOCK];
     static ctrl_f32_cfg_t cfg;
     static law_t law;
@@ -43,29 +43,31 @@ int pil_run(pil_read_fn rd, pil_write_fn wr, pil_tick_fn tick, void *ctx, pil_st
         return PIL_ECFG;
     }
     for (;;) {
-        const int n = rd(ctx, ev, 2u * PIL_BLOCK);
-        if (n < 0 || (n & 1) != 0) {
+        const int n = rd(ctx, ev, PIL_EV_WORDS * PIL_BLOCK);
+        if (n < 0 || ((unsigned)n % PIL_EV_WORDS) != 0u) {
             return PIL_EIO;
         }
         if (n == 0) {
             return PIL_OK;
         }
         unsigned nout = 0u;
-        for (int i = 0; i < n; i += 2) {
-            const uint32_t kind = ev[i] & 0xFFu, fresh = (ev[i] >> 8) & 1u;
-            const int32_t theta = (int32_t)ev[i + 1];
+        for (int i = 0; i < n; i += (int)PIL_EV_WORDS) {
+            const uint32_t kind = ev[i] & 0xFFu;
+            const law_in_t in = {(int32_t)ev[i + 1], (int32_t)ev[i + 2],
+                                 (uint8_t)((ev[i] >> 8) & 1u), (uint8_t)((ev[i] >> 9) & 1u)};
             if (kind == PIL_EV_RESET) {
-                law.ops->reset(law.self, theta);
+                law.ops->reset(law.self, in.theta);
                 st->resets++;
             } else if (kind == PIL_EV_STEP) {
+                law_out_t o;
                 if (tick != NULL) {
                     tick(ctx, 1);
                 }
-                const int32_t c2 = law.ops->step(law.self, theta, (int)fresh);
+                law.ops->step(law.self, &in, &o);
                 if (tick != NULL) {
                     tick(ctx, 0);
                 }
-                pil_law_out(&law, c2, &out[PIL_OUT_WORDS * nout++]);
+                pil_law_out(&law, &o, &out[PIL_OUT_WORDS * nout++]);
                 st->steps++;
             } else {
                 return PIL_EEVENT;
@@ -74,7 +76,7 @@ int pil_run(pil_read_fn rd, pil_write_fn wr, pil_tick_fn tick, void *ctx, pil_st
         if (nout > 0u && wr(ctx, out, PIL_OUT_WORDS * nout) != 0) {
             return PIL_EIO;
         }
-        if (n < (int)(2u * PIL_BLOCK)) {
+        if (n < (int)(PIL_EV_WORDS * PIL_BLOCK)) {
             return PIL_OK;
         }
     }

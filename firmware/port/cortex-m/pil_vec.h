@@ -8,11 +8,13 @@
  * bus's raw units: little-endian 32-bit words
  *   [0] PIL_VEC_MAGIC 'IWPV'   [1] PIL_VEC_VERSION   [2] arithmetic (0 float, 1 fixed)
  *   [3] PIL_CFG_WORDS, then the controller configuration (pil_cfg_put order)
- *   then events of 2 words until the end of the file:
- *     (PIL_EV_RESET, theta)  law reset with the first sample (1e-8 rad)
- *     (PIL_EV_STEP | fresh << 8, theta)  one control period
+ *   then events of 3 words until the end of the file:
+ *     (PIL_EV_RESET, theta, 0)  law reset with the first sample (1e-8 rad)
+ *     (PIL_EV_STEP | fresh << 8 | wheel_fresh << 9, theta, wheel_speed)
+ *                               one control period (law_in_t: 1e-8 rad, 0.002 rad/s)
  * The result is one record of PIL_OUT_WORDS words per step (pil_out_*.c):
- * the command as sent (1e-8 N m) and the core's own telemetry bits. */
+ * the command as sent (law_out_t: cmd in its mode's unit, c2 in 1e-8 N m,
+ * mode) and the core's own telemetry bits. */
 #ifndef PIL_VEC_H
 #define PIL_VEC_H
 
@@ -22,11 +24,12 @@
 #include "../../core/ctrl_f32.h"
 
 #define PIL_VEC_MAGIC 0x56505749u /* "IWPV" */
-#define PIL_VEC_VERSION 1u
+#define PIL_VEC_VERSION 2u
 #define PIL_HDR_WORDS 4u
 #define PIL_EV_RESET 1u
 #define PIL_EV_STEP 2u
-#define PIL_OUT_WORDS 12u
+#define PIL_EV_WORDS 3u
+#define PIL_OUT_WORDS 19u
 
 static inline uint32_t pil_fbits(float f)
 {
@@ -83,8 +86,9 @@ static inline void pil_cfg_get(ctrl_f32_cfg_t *c, const uint32_t w[PIL_CFG_WORDS
 /* Bind the law under test from the vector's configuration.
  * @retval 0 ok, else the core's error (the vector does not fit this build) */
 int pil_law_init(law_t *law, const ctrl_f32_cfg_t *cfg);
-/* The record of the step just taken: w[0] = c2 as sent, then the core's telemetry. */
-void pil_law_out(const law_t *law, int32_t c2, uint32_t w[PIL_OUT_WORDS]);
+/* The record of the step just taken: w[0..2] = out (cmd, c2, mode), then the
+ * core's telemetry. */
+void pil_law_out(const law_t *law, const law_out_t *out, uint32_t w[PIL_OUT_WORDS]);
 /* 0 float, 1 fixed: the vector's arithmetic must match. */
 extern const uint32_t pil_law_arithmetic;
 

@@ -116,12 +116,13 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
             "iwip-fw: %u steps, state %d; rx sync %u encoder %u motor %u control %u other %u; "
             "rejected: unknown id %u, bad dlc %u, bad crc %u, repeated %u, wrong sequence %u; "
             "lost (counter gaps) %u; encoder: missing %u, stale max %u, invalid %u, "
-            "implausible %u (range %u, jump %u), sync mismatch %u; faults 0x%x",
+            "implausible %u (range %u, jump %u), sync mismatch %u; waiting to engage %u, "
+            "drive mode mismatch %u; faults 0x%x",
             a->n.steps, (int)a->state, a->n.sync, a->n.encoder, a->n.motor, a->n.control,
             a->n.other, a->n.unknown, a->n.bad_dlc, a->n.bad_crc, a->n.repeated, a->n.wrong_seq,
             a->n.lost, a->n.enc_missing, a->n.enc_stale_max, a->n.enc_invalid,
             a->n.enc_range + a->n.enc_jump, a->n.enc_range, a->n.enc_jump,
-            a->n.enc_sync_mismatch, (unsigned)a->faults);
+            a->n.enc_sync_mismatch, a->n.engage_wait, a->n.mode_mismatch, (unsigned)a->faults);
     if (a->safe_state_step >= 0) {
         fprintf(f, " (safe state at step %lld, cause 0x%x)", (long long)a->safe_state_step,
                 (unsigned)a->fault_cause);
@@ -160,11 +161,13 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             "\"enc_implausible\": %u, \"enc_range\": %u, \"enc_jump\": %u, "
             "\"enc_sync_mismatch\": %u, \"enc_sync_skew\": %u, \"mot_stale_max\": %u, \"torque_clamped\": %u, "
             "\"fault_entries\": %u, \"resets\": %u, \"reset_rejected\": %u, "
+            "\"engage_wait\": %u, \"mode_mismatch\": %u, "
             "\"safe_state_step\": %lld, \"fault_cause\": %u",
             a->n.enc_missing, a->n.enc_stale_max, a->n.enc_invalid,
             a->n.enc_range + a->n.enc_jump, a->n.enc_range, a->n.enc_jump,
             a->n.enc_sync_mismatch, a->n.enc_sync_skew, a->n.mot_stale_max, a->n.torque_clamped, a->n.fault_entries,
-            a->n.resets, a->n.reset_rejected, (long long)a->safe_state_step,
+            a->n.resets, a->n.reset_rejected, a->n.engage_wait, a->n.mode_mismatch,
+            (long long)a->safe_state_step,
             (unsigned)a->fault_cause);
     if (rt != NULL) {
         fprintf(f, ", ");

@@ -7,7 +7,11 @@
 
 #include "../../hal/can_port.h"
 
+/* frames per direction; an image short of RAM builds with a smaller one
+ * (the Cortex-M firmware stubs: cross.mk) */
+#ifndef CAN_LOOPBACK_DEPTH
 #define CAN_LOOPBACK_DEPTH 64u
+#endif
 
 typedef struct {
     can_frame_t q[CAN_LOOPBACK_DEPTH];

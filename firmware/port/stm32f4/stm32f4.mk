@@ -1,7 +1,7 @@
 # stm32f4.mk - the IWIP firmware for an STM32F446 (NUCLEO-F446RE) with bxCAN1:
 # the image flashed for hardware in the loop (hil/README.md).
 # From the repo root, stand-alone:
-#     make -f firmware/port/stm32f4/stm32f4.mk hil-fw [STM32_CALIB=paper] [STM32_CALIB_SET="alpha=700"]
+#     make -f firmware/port/stm32f4/stm32f4.mk hil-fw [STM32_CALIB=cubli] [STM32_CALIB_SET="alpha=700"]
 # or from the top-level Makefile:
 #     include firmware/port/stm32f4/stm32f4.mk
 #
@@ -27,7 +27,7 @@ STM32_CC           ?= $(CROSS_PREFIX)gcc
 STM32_OBJCOPY      ?= $(CROSS_PREFIX)objcopy
 STM32_SIZE         ?= $(CROSS_PREFIX)size
 STM32_HOST_CC      ?= $(CC)
-STM32_CALIB        ?= paper
+STM32_CALIB        ?= cubli
 STM32_CALIB_SET    ?=
 # BXCAN_PINS_PA11_PA12 (CN10 pins 14/12) or BXCAN_PINS_PB8_PB9 (Arduino D15/D14)
 STM32_CAN_PINS     ?= BXCAN_PINS_PA11_PA12

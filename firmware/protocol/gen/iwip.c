@@ -419,7 +419,7 @@ int iwip_sim_motor_status_pack(
     const struct iwip_sim_motor_status_t *src_p,
     size_t size)
 {
-    uint16_t applied_torque;
+    uint16_t motor_current;
     uint32_t wheel_speed;
 
     if (size < 8u) {
@@ -432,10 +432,11 @@ int iwip_sim_motor_status_pack(
     dst_p[0] |= pack_left_shift_u32(wheel_speed, 0u, 0xffu);
     dst_p[1] |= pack_right_shift_u32(wheel_speed, 8u, 0xffu);
     dst_p[2] |= pack_right_shift_u32(wheel_speed, 16u, 0xffu);
-    applied_torque = (uint16_t)src_p->applied_torque;
-    dst_p[3] |= pack_left_shift_u16(applied_torque, 0u, 0xffu);
-    dst_p[4] |= pack_right_shift_u16(applied_torque, 8u, 0xffu);
+    motor_current = (uint16_t)src_p->motor_current;
+    dst_p[3] |= pack_left_shift_u16(motor_current, 0u, 0xffu);
+    dst_p[4] |= pack_right_shift_u16(motor_current, 8u, 0xffu);
     dst_p[5] |= pack_left_shift_u8(src_p->motor_status_bits, 0u, 0xffu);
+    dst_p[6] |= pack_left_shift_u8(src_p->drive_mode, 0u, 0x0fu);
     dst_p[6] |= pack_left_shift_u8(src_p->mot_alive, 4u, 0xf0u);
     dst_p[7] |= pack_left_shift_u8(src_p->mot_crc, 0u, 0xffu);
 
@@ -447,7 +448,7 @@ int iwip_sim_motor_status_unpack(
     const uint8_t *src_p,
     size_t size)
 {
-    uint16_t applied_torque;
+    uint16_t motor_current;
     uint32_t wheel_speed;
 
     if (size < 8u) {
@@ -463,10 +464,11 @@ int iwip_sim_motor_status_unpack(
     }
 
     dst_p->wheel_speed = (int32_t)wheel_speed;
-    applied_torque = unpack_right_shift_u16(src_p[3], 0u, 0xffu);
-    applied_torque |= unpack_left_shift_u16(src_p[4], 8u, 0xffu);
-    dst_p->applied_torque = (int16_t)applied_torque;
+    motor_current = unpack_right_shift_u16(src_p[3], 0u, 0xffu);
+    motor_current |= unpack_left_shift_u16(src_p[4], 8u, 0xffu);
+    dst_p->motor_current = (int16_t)motor_current;
     dst_p->motor_status_bits = unpack_right_shift_u8(src_p[5], 0u, 0xffu);
+    dst_p->drive_mode = unpack_right_shift_u8(src_p[6], 0u, 0x0fu);
     dst_p->mot_alive = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
     dst_p->mot_crc = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
 
@@ -492,16 +494,16 @@ bool iwip_sim_motor_status_wheel_speed_is_in_phys_range(double value)
     return ((value >= -16777.216) && (value <= 16777.214));
 }
 
-bool iwip_sim_motor_status_applied_torque_is_in_range(int16_t value)
+bool iwip_sim_motor_status_motor_current_is_in_range(int16_t value)
 {
     (void)value;
 
     return (true);
 }
 
-bool iwip_sim_motor_status_applied_torque_is_in_phys_range(double value)
+bool iwip_sim_motor_status_motor_current_is_in_phys_range(double value)
 {
-    return ((value >= -0.32768) && (value <= 0.32767));
+    return ((value >= -32.768) && (value <= 32.767));
 }
 
 bool iwip_sim_motor_status_motor_status_bits_is_in_range(uint8_t value)
@@ -514,6 +516,16 @@ bool iwip_sim_motor_status_motor_status_bits_is_in_range(uint8_t value)
 bool iwip_sim_motor_status_motor_status_bits_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 255.0));
+}
+
+bool iwip_sim_motor_status_drive_mode_is_in_range(uint8_t value)
+{
+    return (value <= 15u);
+}
+
+bool iwip_sim_motor_status_drive_mode_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 15.0));
 }
 
 bool iwip_sim_motor_status_mot_alive_is_in_range(uint8_t value)
@@ -543,6 +555,8 @@ int iwip_fw_motor_cmd_pack(
     const struct iwip_fw_motor_cmd_t *src_p,
     size_t size)
 {
+    uint32_t current_cmd;
+    uint32_t duty_cmd;
     uint32_t torque_cmd;
 
     if (size < 8u) {
@@ -551,16 +565,44 @@ int iwip_fw_motor_cmd_pack(
 
     memset(&dst_p[0], 0, 8);
 
-    torque_cmd = (uint32_t)src_p->torque_cmd;
-    dst_p[0] |= pack_left_shift_u32(torque_cmd, 0u, 0xffu);
-    dst_p[1] |= pack_right_shift_u32(torque_cmd, 8u, 0xffu);
-    dst_p[2] |= pack_right_shift_u32(torque_cmd, 16u, 0xffu);
-    dst_p[3] |= pack_right_shift_u32(torque_cmd, 24u, 0xffu);
     dst_p[4] |= pack_left_shift_u8(src_p->cmd_mode, 0u, 0xffu);
     dst_p[5] |= pack_left_shift_u16(src_p->cmd_sync, 0u, 0xffu);
     dst_p[6] |= pack_right_shift_u16(src_p->cmd_sync, 8u, 0x0fu);
     dst_p[6] |= pack_left_shift_u8(src_p->cmd_alive, 4u, 0xf0u);
     dst_p[7] |= pack_left_shift_u8(src_p->cmd_crc, 0u, 0xffu);
+
+    switch (src_p->cmd_mode) {
+
+    case 0:
+        break;
+
+    case 1:
+        torque_cmd = (uint32_t)src_p->torque_cmd;
+        dst_p[0] |= pack_left_shift_u32(torque_cmd, 0u, 0xffu);
+        dst_p[1] |= pack_right_shift_u32(torque_cmd, 8u, 0xffu);
+        dst_p[2] |= pack_right_shift_u32(torque_cmd, 16u, 0xffu);
+        dst_p[3] |= pack_right_shift_u32(torque_cmd, 24u, 0xffu);
+        break;
+
+    case 2:
+        current_cmd = (uint32_t)src_p->current_cmd;
+        dst_p[0] |= pack_left_shift_u32(current_cmd, 0u, 0xffu);
+        dst_p[1] |= pack_right_shift_u32(current_cmd, 8u, 0xffu);
+        dst_p[2] |= pack_right_shift_u32(current_cmd, 16u, 0xffu);
+        dst_p[3] |= pack_right_shift_u32(current_cmd, 24u, 0xffu);
+        break;
+
+    case 3:
+        duty_cmd = (uint32_t)src_p->duty_cmd;
+        dst_p[0] |= pack_left_shift_u32(duty_cmd, 0u, 0xffu);
+        dst_p[1] |= pack_right_shift_u32(duty_cmd, 8u, 0xffu);
+        dst_p[2] |= pack_right_shift_u32(duty_cmd, 16u, 0xffu);
+        dst_p[3] |= pack_right_shift_u32(duty_cmd, 24u, 0xffu);
+        break;
+
+    default:
+        break;
+    }
 
     return (8);
 }
@@ -570,22 +612,52 @@ int iwip_fw_motor_cmd_unpack(
     const uint8_t *src_p,
     size_t size)
 {
+    uint32_t current_cmd;
+    uint32_t duty_cmd;
     uint32_t torque_cmd;
 
     if (size < 8u) {
         return (-EINVAL);
     }
 
-    torque_cmd = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
-    torque_cmd |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
-    torque_cmd |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
-    torque_cmd |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
-    dst_p->torque_cmd = (int32_t)torque_cmd;
     dst_p->cmd_mode = unpack_right_shift_u8(src_p[4], 0u, 0xffu);
     dst_p->cmd_sync = unpack_right_shift_u16(src_p[5], 0u, 0xffu);
     dst_p->cmd_sync |= unpack_left_shift_u16(src_p[6], 8u, 0x0fu);
     dst_p->cmd_alive = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
     dst_p->cmd_crc = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
+
+    switch (dst_p->cmd_mode) {
+
+    case 0:
+        break;
+
+    case 1:
+        torque_cmd = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+        torque_cmd |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+        torque_cmd |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+        torque_cmd |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+        dst_p->torque_cmd = (int32_t)torque_cmd;
+        break;
+
+    case 2:
+        current_cmd = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+        current_cmd |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+        current_cmd |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+        current_cmd |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+        dst_p->current_cmd = (int32_t)current_cmd;
+        break;
+
+    case 3:
+        duty_cmd = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+        duty_cmd |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+        duty_cmd |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+        duty_cmd |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+        dst_p->duty_cmd = (int32_t)duty_cmd;
+        break;
+
+    default:
+        break;
+    }
 
     return (0);
 }
@@ -611,16 +683,36 @@ bool iwip_fw_motor_cmd_torque_cmd_is_in_phys_range(double value)
     return ((value >= -21.47483648) && (value <= 21.47483647));
 }
 
-bool iwip_fw_motor_cmd_cmd_mode_is_in_range(uint8_t value)
+bool iwip_fw_motor_cmd_current_cmd_is_in_range(int32_t value)
 {
     (void)value;
 
     return (true);
 }
 
+bool iwip_fw_motor_cmd_current_cmd_is_in_phys_range(double value)
+{
+    return ((value >= -2147.483648) && (value <= 2147.483647));
+}
+
+bool iwip_fw_motor_cmd_duty_cmd_is_in_range(int32_t value)
+{
+    return ((value >= -1000000000) && (value <= 1000000000));
+}
+
+bool iwip_fw_motor_cmd_duty_cmd_is_in_phys_range(double value)
+{
+    return ((value >= -1.0) && (value <= 1.0));
+}
+
+bool iwip_fw_motor_cmd_cmd_mode_is_in_range(uint8_t value)
+{
+    return (value <= 3u);
+}
+
 bool iwip_fw_motor_cmd_cmd_mode_is_in_phys_range(double value)
 {
-    return ((value >= 0.0) && (value <= 255.0));
+    return ((value >= 0.0) && (value <= 3.0));
 }
 
 bool iwip_fw_motor_cmd_cmd_sync_is_in_range(uint16_t value)
@@ -1346,6 +1438,7 @@ int iwip_fw_tlm_state_pack(
     dst_p[4] |= pack_right_shift_u16(src_p->tlm_sync, 8u, 0xffu);
     dst_p[5] |= pack_left_shift_u16(src_p->tlm_faults, 0u, 0xffu);
     dst_p[6] |= pack_right_shift_u16(src_p->tlm_faults, 8u, 0xffu);
+    dst_p[7] |= pack_left_shift_u8(src_p->tlm_sat, 0u, 0xffu);
 
     return (8);
 }
@@ -1369,6 +1462,7 @@ int iwip_fw_tlm_state_unpack(
     dst_p->tlm_sync |= unpack_left_shift_u16(src_p[4], 8u, 0xffu);
     dst_p->tlm_faults = unpack_right_shift_u16(src_p[5], 0u, 0xffu);
     dst_p->tlm_faults |= unpack_left_shift_u16(src_p[6], 8u, 0xffu);
+    dst_p->tlm_sat = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
 
     return (0);
 }
@@ -1428,6 +1522,18 @@ bool iwip_fw_tlm_state_tlm_faults_is_in_range(uint16_t value)
 bool iwip_fw_tlm_state_tlm_faults_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 65535.0));
+}
+
+bool iwip_fw_tlm_state_tlm_sat_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_fw_tlm_state_tlm_sat_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 255.0));
 }
 
 int iwip_fw_calib_info_pack(
@@ -1675,6 +1781,93 @@ bool iwip_fw_calib_info_calib_ref_amplitude_is_in_phys_range(double value)
     return ((value >= -1000.0) && (value <= 1000.0));
 }
 
+int iwip_fw_tlm_wheel_pack(
+    uint8_t *dst_p,
+    const struct iwip_fw_tlm_wheel_t *src_p,
+    size_t size)
+{
+    uint32_t tlm_lean;
+    uint32_t tlm_wheel_err;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    tlm_lean = (uint32_t)src_p->tlm_lean;
+    dst_p[0] |= pack_left_shift_u32(tlm_lean, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u32(tlm_lean, 8u, 0xffu);
+    dst_p[2] |= pack_right_shift_u32(tlm_lean, 16u, 0xffu);
+    dst_p[3] |= pack_right_shift_u32(tlm_lean, 24u, 0xffu);
+    tlm_wheel_err = (uint32_t)src_p->tlm_wheel_err;
+    dst_p[4] |= pack_left_shift_u32(tlm_wheel_err, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u32(tlm_wheel_err, 8u, 0xffu);
+    dst_p[6] |= pack_right_shift_u32(tlm_wheel_err, 16u, 0xffu);
+    dst_p[7] |= pack_right_shift_u32(tlm_wheel_err, 24u, 0xffu);
+
+    return (8);
+}
+
+int iwip_fw_tlm_wheel_unpack(
+    struct iwip_fw_tlm_wheel_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint32_t tlm_lean;
+    uint32_t tlm_wheel_err;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    tlm_lean = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+    tlm_lean |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+    tlm_lean |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+    tlm_lean |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+    dst_p->tlm_lean = (int32_t)tlm_lean;
+    tlm_wheel_err = unpack_right_shift_u32(src_p[4], 0u, 0xffu);
+    tlm_wheel_err |= unpack_left_shift_u32(src_p[5], 8u, 0xffu);
+    tlm_wheel_err |= unpack_left_shift_u32(src_p[6], 16u, 0xffu);
+    tlm_wheel_err |= unpack_left_shift_u32(src_p[7], 24u, 0xffu);
+    dst_p->tlm_wheel_err = (int32_t)tlm_wheel_err;
+
+    return (0);
+}
+
+int iwip_fw_tlm_wheel_init(struct iwip_fw_tlm_wheel_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct iwip_fw_tlm_wheel_t));
+
+    return 0;
+}
+
+bool iwip_fw_tlm_wheel_tlm_lean_is_in_range(int32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_fw_tlm_wheel_tlm_lean_is_in_phys_range(double value)
+{
+    return ((value >= -21.47483648) && (value <= 21.47483647));
+}
+
+bool iwip_fw_tlm_wheel_tlm_wheel_err_is_in_range(int32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_fw_tlm_wheel_tlm_wheel_err_is_in_phys_range(double value)
+{
+    return ((value >= -214748.3648) && (value <= 214748.3647));
+}
+
 int iwip_sim_truth_pack(
     uint8_t *dst_p,
     const struct iwip_sim_truth_t *src_p,
@@ -1856,8 +2049,12 @@ int iwip_sim_plant_info_pack(
 {
     uint64_t plant_inertia;
     uint64_t plant_mlg;
+    uint64_t plant_required_torque;
+    uint64_t plant_required_wheel_speed;
     uint64_t plant_theta1_bias;
+    uint64_t plant_torque_limit;
     uint64_t plant_wheel_inertia;
+    uint64_t plant_wheel_speed_limit;
 
     if (size < 8u) {
         return (-EINVAL);
@@ -1913,6 +2110,54 @@ int iwip_sim_plant_info_pack(
         dst_p[7] |= pack_right_shift_u64(plant_theta1_bias, 48u, 0xffu);
         break;
 
+    case 4:
+        dst_p[1] |= pack_left_shift_u8(src_p->plant_actuator, 0u, 0xffu);
+        break;
+
+    case 5:
+        plant_torque_limit = (uint64_t)src_p->plant_torque_limit;
+        dst_p[1] |= pack_left_shift_u64(plant_torque_limit, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_torque_limit, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_torque_limit, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_torque_limit, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_torque_limit, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_torque_limit, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_torque_limit, 48u, 0xffu);
+        break;
+
+    case 6:
+        plant_wheel_speed_limit = (uint64_t)src_p->plant_wheel_speed_limit;
+        dst_p[1] |= pack_left_shift_u64(plant_wheel_speed_limit, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_wheel_speed_limit, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_wheel_speed_limit, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_wheel_speed_limit, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_wheel_speed_limit, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_wheel_speed_limit, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_wheel_speed_limit, 48u, 0xffu);
+        break;
+
+    case 7:
+        plant_required_torque = (uint64_t)src_p->plant_required_torque;
+        dst_p[1] |= pack_left_shift_u64(plant_required_torque, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_required_torque, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_required_torque, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_required_torque, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_required_torque, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_required_torque, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_required_torque, 48u, 0xffu);
+        break;
+
+    case 8:
+        plant_required_wheel_speed = (uint64_t)src_p->plant_required_wheel_speed;
+        dst_p[1] |= pack_left_shift_u64(plant_required_wheel_speed, 0u, 0xffu);
+        dst_p[2] |= pack_right_shift_u64(plant_required_wheel_speed, 8u, 0xffu);
+        dst_p[3] |= pack_right_shift_u64(plant_required_wheel_speed, 16u, 0xffu);
+        dst_p[4] |= pack_right_shift_u64(plant_required_wheel_speed, 24u, 0xffu);
+        dst_p[5] |= pack_right_shift_u64(plant_required_wheel_speed, 32u, 0xffu);
+        dst_p[6] |= pack_right_shift_u64(plant_required_wheel_speed, 40u, 0xffu);
+        dst_p[7] |= pack_right_shift_u64(plant_required_wheel_speed, 48u, 0xffu);
+        break;
+
     default:
         break;
     }
@@ -1927,8 +2172,12 @@ int iwip_sim_plant_info_unpack(
 {
     uint64_t plant_inertia;
     uint64_t plant_mlg;
+    uint64_t plant_required_torque;
+    uint64_t plant_required_wheel_speed;
     uint64_t plant_theta1_bias;
+    uint64_t plant_torque_limit;
     uint64_t plant_wheel_inertia;
+    uint64_t plant_wheel_speed_limit;
 
     if (size < 8u) {
         return (-EINVAL);
@@ -2002,6 +2251,74 @@ int iwip_sim_plant_info_unpack(
         dst_p->plant_theta1_bias = (int64_t)plant_theta1_bias;
         break;
 
+    case 4:
+        dst_p->plant_actuator = unpack_right_shift_u8(src_p[1], 0u, 0xffu);
+        break;
+
+    case 5:
+        plant_torque_limit = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_torque_limit |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_torque_limit & (1ull << 55)) != 0ull) {
+            plant_torque_limit |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_torque_limit = (int64_t)plant_torque_limit;
+        break;
+
+    case 6:
+        plant_wheel_speed_limit = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_wheel_speed_limit |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_wheel_speed_limit & (1ull << 55)) != 0ull) {
+            plant_wheel_speed_limit |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_wheel_speed_limit = (int64_t)plant_wheel_speed_limit;
+        break;
+
+    case 7:
+        plant_required_torque = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_required_torque |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_required_torque & (1ull << 55)) != 0ull) {
+            plant_required_torque |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_required_torque = (int64_t)plant_required_torque;
+        break;
+
+    case 8:
+        plant_required_wheel_speed = unpack_right_shift_u64(src_p[1], 0u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[2], 8u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[3], 16u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[4], 24u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[5], 32u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[6], 40u, 0xffu);
+        plant_required_wheel_speed |= unpack_left_shift_u64(src_p[7], 48u, 0xffu);
+
+        if ((plant_required_wheel_speed & (1ull << 55)) != 0ull) {
+            plant_required_wheel_speed |= 0xff00000000000000ull;
+        }
+
+        dst_p->plant_required_wheel_speed = (int64_t)plant_required_wheel_speed;
+        break;
+
     default:
         break;
     }
@@ -2020,12 +2337,12 @@ int iwip_sim_plant_info_init(struct iwip_sim_plant_info_t *msg_p)
 
 bool iwip_sim_plant_info_plant_index_is_in_range(uint8_t value)
 {
-    return (value <= 3u);
+    return (value <= 8u);
 }
 
 bool iwip_sim_plant_info_plant_index_is_in_phys_range(double value)
 {
-    return ((value >= 0.0) && (value <= 3.0));
+    return ((value >= 0.0) && (value <= 8.0));
 }
 
 bool iwip_sim_plant_info_plant_mlg_is_in_range(int64_t value)
@@ -2066,6 +2383,159 @@ bool iwip_sim_plant_info_plant_theta1_bias_is_in_range(int64_t value)
 bool iwip_sim_plant_info_plant_theta1_bias_is_in_phys_range(double value)
 {
     return ((value >= -1000.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_actuator_is_in_range(uint8_t value)
+{
+    return (value <= 2u);
+}
+
+bool iwip_sim_plant_info_plant_actuator_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 2.0));
+}
+
+bool iwip_sim_plant_info_plant_torque_limit_is_in_range(int64_t value)
+{
+    return ((value >= 0ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_torque_limit_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_wheel_speed_limit_is_in_range(int64_t value)
+{
+    return ((value >= 0ll) && (value <= 9000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_wheel_speed_limit_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 9000.0));
+}
+
+bool iwip_sim_plant_info_plant_required_torque_is_in_range(int64_t value)
+{
+    return ((value >= 0ll) && (value <= 1000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_required_torque_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 1000.0));
+}
+
+bool iwip_sim_plant_info_plant_required_wheel_speed_is_in_range(int64_t value)
+{
+    return ((value >= 0ll) && (value <= 9000000000000000ll));
+}
+
+bool iwip_sim_plant_info_plant_required_wheel_speed_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 9000.0));
+}
+
+int iwip_sim_truth3_pack(
+    uint8_t *dst_p,
+    const struct iwip_sim_truth3_t *src_p,
+    size_t size)
+{
+    uint16_t truth_motor_torque;
+    uint16_t truth_motor_voltage;
+    uint32_t truth_c2;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    truth_c2 = (uint32_t)src_p->truth_c2;
+    dst_p[0] |= pack_left_shift_u32(truth_c2, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u32(truth_c2, 8u, 0xffu);
+    dst_p[2] |= pack_right_shift_u32(truth_c2, 16u, 0xffu);
+    dst_p[3] |= pack_right_shift_u32(truth_c2, 24u, 0xffu);
+    truth_motor_torque = (uint16_t)src_p->truth_motor_torque;
+    dst_p[4] |= pack_left_shift_u16(truth_motor_torque, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u16(truth_motor_torque, 8u, 0xffu);
+    truth_motor_voltage = (uint16_t)src_p->truth_motor_voltage;
+    dst_p[6] |= pack_left_shift_u16(truth_motor_voltage, 0u, 0xffu);
+    dst_p[7] |= pack_right_shift_u16(truth_motor_voltage, 8u, 0xffu);
+
+    return (8);
+}
+
+int iwip_sim_truth3_unpack(
+    struct iwip_sim_truth3_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint16_t truth_motor_torque;
+    uint16_t truth_motor_voltage;
+    uint32_t truth_c2;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    truth_c2 = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+    truth_c2 |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+    truth_c2 |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+    truth_c2 |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+    dst_p->truth_c2 = (int32_t)truth_c2;
+    truth_motor_torque = unpack_right_shift_u16(src_p[4], 0u, 0xffu);
+    truth_motor_torque |= unpack_left_shift_u16(src_p[5], 8u, 0xffu);
+    dst_p->truth_motor_torque = (int16_t)truth_motor_torque;
+    truth_motor_voltage = unpack_right_shift_u16(src_p[6], 0u, 0xffu);
+    truth_motor_voltage |= unpack_left_shift_u16(src_p[7], 8u, 0xffu);
+    dst_p->truth_motor_voltage = (int16_t)truth_motor_voltage;
+
+    return (0);
+}
+
+int iwip_sim_truth3_init(struct iwip_sim_truth3_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct iwip_sim_truth3_t));
+
+    return 0;
+}
+
+bool iwip_sim_truth3_truth_c2_is_in_range(int32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_sim_truth3_truth_c2_is_in_phys_range(double value)
+{
+    return ((value >= -21.47483648) && (value <= 21.47483647));
+}
+
+bool iwip_sim_truth3_truth_motor_torque_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_sim_truth3_truth_motor_torque_is_in_phys_range(double value)
+{
+    return ((value >= -3.2768) && (value <= 3.2767));
+}
+
+bool iwip_sim_truth3_truth_motor_voltage_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_sim_truth3_truth_motor_voltage_is_in_phys_range(double value)
+{
+    return ((value >= -32.768) && (value <= 32.767));
 }
 
 int iwip_fw_heartbeat_pack(

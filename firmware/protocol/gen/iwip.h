@@ -60,9 +60,11 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA2_FRAME_ID (0x304u)
 #define IWIP_FW_TLM_STATE_FRAME_ID (0x305u)
 #define IWIP_FW_CALIB_INFO_FRAME_ID (0x306u)
+#define IWIP_FW_TLM_WHEEL_FRAME_ID (0x307u)
 #define IWIP_SIM_TRUTH_FRAME_ID (0x380u)
 #define IWIP_SIM_TRUTH2_FRAME_ID (0x381u)
 #define IWIP_SIM_PLANT_INFO_FRAME_ID (0x382u)
+#define IWIP_SIM_TRUTH3_FRAME_ID (0x383u)
 #define IWIP_FW_HEARTBEAT_FRAME_ID (0x701u)
 #define IWIP_SIM_HEARTBEAT_FRAME_ID (0x702u)
 
@@ -82,9 +84,11 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA2_LENGTH (8u)
 #define IWIP_FW_TLM_STATE_LENGTH (8u)
 #define IWIP_FW_CALIB_INFO_LENGTH (8u)
+#define IWIP_FW_TLM_WHEEL_LENGTH (8u)
 #define IWIP_SIM_TRUTH_LENGTH (8u)
 #define IWIP_SIM_TRUTH2_LENGTH (8u)
 #define IWIP_SIM_PLANT_INFO_LENGTH (8u)
+#define IWIP_SIM_TRUTH3_LENGTH (8u)
 #define IWIP_FW_HEARTBEAT_LENGTH (1u)
 #define IWIP_SIM_HEARTBEAT_LENGTH (1u)
 
@@ -104,9 +108,11 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA2_IS_EXTENDED (0)
 #define IWIP_FW_TLM_STATE_IS_EXTENDED (0)
 #define IWIP_FW_CALIB_INFO_IS_EXTENDED (0)
+#define IWIP_FW_TLM_WHEEL_IS_EXTENDED (0)
 #define IWIP_SIM_TRUTH_IS_EXTENDED (0)
 #define IWIP_SIM_TRUTH2_IS_EXTENDED (0)
 #define IWIP_SIM_PLANT_INFO_IS_EXTENDED (0)
+#define IWIP_SIM_TRUTH3_IS_EXTENDED (0)
 #define IWIP_FW_HEARTBEAT_IS_EXTENDED (0)
 #define IWIP_SIM_HEARTBEAT_IS_EXTENDED (0)
 
@@ -122,15 +128,23 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA2_CYCLE_TIME_MS (5u)
 #define IWIP_FW_TLM_STATE_CYCLE_TIME_MS (5u)
 #define IWIP_FW_CALIB_INFO_CYCLE_TIME_MS (100u)
+#define IWIP_FW_TLM_WHEEL_CYCLE_TIME_MS (5u)
 #define IWIP_SIM_TRUTH_CYCLE_TIME_MS (5u)
 #define IWIP_SIM_TRUTH2_CYCLE_TIME_MS (5u)
 #define IWIP_SIM_PLANT_INFO_CYCLE_TIME_MS (100u)
+#define IWIP_SIM_TRUTH3_CYCLE_TIME_MS (5u)
 #define IWIP_FW_HEARTBEAT_CYCLE_TIME_MS (100u)
 #define IWIP_SIM_HEARTBEAT_CYCLE_TIME_MS (100u)
 
 /* Signal choices. */
+#define IWIP_SIM_MOTOR_STATUS_DRIVE_MODE_TORQUE_CHOICE (1u)
+#define IWIP_SIM_MOTOR_STATUS_DRIVE_MODE_CURRENT_CHOICE (2u)
+#define IWIP_SIM_MOTOR_STATUS_DRIVE_MODE_DUTY_CHOICE (3u)
+
 #define IWIP_FW_MOTOR_CMD_CMD_MODE_OFF_CHOICE (0u)
 #define IWIP_FW_MOTOR_CMD_CMD_MODE_TORQUE_CHOICE (1u)
+#define IWIP_FW_MOTOR_CMD_CMD_MODE_CURRENT_CHOICE (2u)
+#define IWIP_FW_MOTOR_CMD_CMD_MODE_DUTY_CHOICE (3u)
 
 #define IWIP_TOOL_DISTURBANCE_DIST_MODE_SET_CHOICE (0u)
 #define IWIP_TOOL_DISTURBANCE_DIST_MODE_OFF_CHOICE (1u)
@@ -179,9 +193,11 @@ extern "C" {
 #define IWIP_FW_TLM_SIGMA2_NAME "FW_TlmSigma2"
 #define IWIP_FW_TLM_STATE_NAME "FW_TlmState"
 #define IWIP_FW_CALIB_INFO_NAME "FW_CalibInfo"
+#define IWIP_FW_TLM_WHEEL_NAME "FW_TlmWheel"
 #define IWIP_SIM_TRUTH_NAME "SIM_Truth"
 #define IWIP_SIM_TRUTH2_NAME "SIM_Truth2"
 #define IWIP_SIM_PLANT_INFO_NAME "SIM_PlantInfo"
+#define IWIP_SIM_TRUTH3_NAME "SIM_Truth3"
 #define IWIP_FW_HEARTBEAT_NAME "FW_Heartbeat"
 #define IWIP_SIM_HEARTBEAT_NAME "SIM_Heartbeat"
 
@@ -197,11 +213,14 @@ extern "C" {
 #define IWIP_SIM_ENCODER_ENC_ALIVE_NAME "EncAlive"
 #define IWIP_SIM_ENCODER_ENC_CRC_NAME "EncCrc"
 #define IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_NAME "WheelSpeed"
-#define IWIP_SIM_MOTOR_STATUS_APPLIED_TORQUE_NAME "AppliedTorque"
+#define IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_NAME "MotorCurrent"
 #define IWIP_SIM_MOTOR_STATUS_MOTOR_STATUS_BITS_NAME "MotorStatusBits"
+#define IWIP_SIM_MOTOR_STATUS_DRIVE_MODE_NAME "DriveMode"
 #define IWIP_SIM_MOTOR_STATUS_MOT_ALIVE_NAME "MotAlive"
 #define IWIP_SIM_MOTOR_STATUS_MOT_CRC_NAME "MotCrc"
 #define IWIP_FW_MOTOR_CMD_TORQUE_CMD_NAME "TorqueCmd"
+#define IWIP_FW_MOTOR_CMD_CURRENT_CMD_NAME "CurrentCmd"
+#define IWIP_FW_MOTOR_CMD_DUTY_CMD_NAME "DutyCmd"
 #define IWIP_FW_MOTOR_CMD_CMD_MODE_NAME "CmdMode"
 #define IWIP_FW_MOTOR_CMD_CMD_SYNC_NAME "CmdSync"
 #define IWIP_FW_MOTOR_CMD_CMD_ALIVE_NAME "CmdAlive"
@@ -227,12 +246,15 @@ extern "C" {
 #define IWIP_FW_TLM_STATE_TLM_FW_STATE_NAME "TlmFwState"
 #define IWIP_FW_TLM_STATE_TLM_SYNC_NAME "TlmSync"
 #define IWIP_FW_TLM_STATE_TLM_FAULTS_NAME "TlmFaults"
+#define IWIP_FW_TLM_STATE_TLM_SAT_NAME "TlmSat"
 #define IWIP_FW_CALIB_INFO_CALIB_INDEX_NAME "CalibIndex"
 #define IWIP_FW_CALIB_INFO_CALIB_CVN_NAME "CalibCvn"
 #define IWIP_FW_CALIB_INFO_CALIB_MLG_NAME "CalibMlg"
 #define IWIP_FW_CALIB_INFO_CALIB_INERTIA_NAME "CalibInertia"
 #define IWIP_FW_CALIB_INFO_CALIB_WHEEL_INERTIA_NAME "CalibWheelInertia"
 #define IWIP_FW_CALIB_INFO_CALIB_REF_AMPLITUDE_NAME "CalibRefAmplitude"
+#define IWIP_FW_TLM_WHEEL_TLM_LEAN_NAME "TlmLean"
+#define IWIP_FW_TLM_WHEEL_TLM_WHEEL_ERR_NAME "TlmWheelErr"
 #define IWIP_SIM_TRUTH_TRUTH_THETA1_NAME "TruthTheta1"
 #define IWIP_SIM_TRUTH_TRUTH_THETA1_DOT_NAME "TruthTheta1Dot"
 #define IWIP_SIM_TRUTH2_TRUTH_WHEEL_SPEED_NAME "TruthWheelSpeed"
@@ -242,6 +264,14 @@ extern "C" {
 #define IWIP_SIM_PLANT_INFO_PLANT_INERTIA_NAME "PlantInertia"
 #define IWIP_SIM_PLANT_INFO_PLANT_WHEEL_INERTIA_NAME "PlantWheelInertia"
 #define IWIP_SIM_PLANT_INFO_PLANT_THETA1_BIAS_NAME "PlantTheta1Bias"
+#define IWIP_SIM_PLANT_INFO_PLANT_ACTUATOR_NAME "PlantActuator"
+#define IWIP_SIM_PLANT_INFO_PLANT_TORQUE_LIMIT_NAME "PlantTorqueLimit"
+#define IWIP_SIM_PLANT_INFO_PLANT_WHEEL_SPEED_LIMIT_NAME "PlantWheelSpeedLimit"
+#define IWIP_SIM_PLANT_INFO_PLANT_REQUIRED_TORQUE_NAME "PlantRequiredTorque"
+#define IWIP_SIM_PLANT_INFO_PLANT_REQUIRED_WHEEL_SPEED_NAME "PlantRequiredWheelSpeed"
+#define IWIP_SIM_TRUTH3_TRUTH_C2_NAME "TruthC2"
+#define IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_NAME "TruthMotorTorque"
+#define IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_NAME "TruthMotorVoltage"
 #define IWIP_FW_HEARTBEAT_FW_NMT_STATE_NAME "FwNmtState"
 #define IWIP_SIM_HEARTBEAT_SIM_NMT_STATE_NAME "SimNmtState"
 
@@ -264,7 +294,7 @@ struct iwip_sync_t {
 /**
  * Signals in message FW_Emcy.
  *
- * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd.
+ * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd, 0x8611 tilt beyond the abort angle (following error), 0x6320 the drive is not in the mode the calibration commands (parameter error).
  *
  * All signal values are as on the CAN bus.
  */
@@ -347,7 +377,7 @@ struct iwip_sim_encoder_t {
 /**
  * Signals in message SIM_MotorStatus.
  *
- * Motor drive status. E2E protected like SIM_Encoder (data id 0x111).
+ * Motor drive status for the period that just ended: the wheel speed as counts per period of the motor's sensor, the measured current, the limits hit. E2E protected like SIM_Encoder (data id 0x111).
  *
  * All signal values are as on the CAN bus.
  */
@@ -360,20 +390,29 @@ struct iwip_sim_motor_status_t {
     int32_t wheel_speed;
 
     /**
-     * Range: -32768..32767 (-0.32768..0.32767 N.m)
-     * Scale: 1e-05
+     * Range: -32768..32767 (-32.768..32.767 A)
+     * Scale: 0.001
      * Offset: 0
      */
-    int16_t applied_torque;
+    int16_t motor_current;
 
     /**
-     * bit0 enabled, bit1 command watchdog tripped (torque forced to 0), bit2 torque limited, bit3 speed limit, bit4 drive fault (reserved), bit5 a command was rejected (E2E or DLC) in the period
+     * bit0 the motor on (a valid command in the drive's mode, no watchdog), bit1 command watchdog tripped (motor off), bit2 current limit (current mode: the command was clamped; voltage mode: over-current), bit3 voltage limit (the supply could not hold the current, or the duty was clipped), bit4 drive fault (reserved), bit5 a command was rejected (E2E, DLC or wrong mode) in the period
      *
      * Range: 0..255 (0..255 -)
      * Scale: 1
      * Offset: 0
      */
     uint8_t motor_status_bits;
+
+    /**
+     * the drive's mode (CiA 402 modes of operation display): 1 torque (ideal), 2 current, 3 duty; the CmdMode it accepts
+     *
+     * Range: 0..15 (0..15 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t drive_mode;
 
     /**
      * Range: 0..15 (0..15 -)
@@ -393,7 +432,7 @@ struct iwip_sim_motor_status_t {
 /**
  * Signals in message FW_MotorCmd.
  *
- * Motor torque command C2. CmdSync echoes the SYNC counter (mod 4096) of the step that produced it. E2E protected (data id 0x120). The drive zeroes torque if no valid command arrives within its watchdog timeout.
+ * Motor command, in the unit of the drive's mode (CmdMode). CmdSync echoes the SYNC counter (mod 4096) of the step that produced it. E2E protected (data id 0x120). The drive rejects a mode it is not in, and turns the motor off if no valid command arrives within its watchdog timeout.
  *
  * All signal values are as on the CAN bus.
  */
@@ -406,9 +445,23 @@ struct iwip_fw_motor_cmd_t {
     int32_t torque_cmd;
 
     /**
-     * 0 = torque off, 1 = torque control
+     * Range: -2147483648..2147483647 (-2147.48365..2147.48365 A)
+     * Scale: 1e-06
+     * Offset: 0
+     */
+    int32_t current_cmd;
+
+    /**
+     * Range: -1000000000..1000000000 (-1..1 -)
+     * Scale: 1e-09
+     * Offset: 0
+     */
+    int32_t duty_cmd;
+
+    /**
+     * 0 = drive off (the motor coasts), 1 = torque (an ideal drive), 2 = current (a torque-mode drive), 3 = duty (a PWM drive)
      *
-     * Range: 0..255 (0..255 -)
+     * Range: 0..3 (0..3 -)
      * Scale: 1
      * Offset: 0
      */
@@ -654,6 +707,15 @@ struct iwip_fw_tlm_state_t {
      * Offset: 0
      */
     uint16_t tlm_faults;
+
+    /**
+     * bit0 the torque command at the actuator's upper bound, bit1 at its lower bound, bit2 the lean at its limit
+     *
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t tlm_sat;
 };
 
 /**
@@ -708,6 +770,29 @@ struct iwip_fw_calib_info_t {
 };
 
 /**
+ * Signals in message FW_TlmWheel.
+ *
+ * The momentum loop: the lean it adds to the reference, and the wheel speed error it acts on (measured minus the reference's feedforward).
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct iwip_fw_tlm_wheel_t {
+    /**
+     * Range: -2147483648..2147483647 (-21.47484..21.47484 rad)
+     * Scale: 1e-08
+     * Offset: 0
+     */
+    int32_t tlm_lean;
+
+    /**
+     * Range: -2147483648..2147483647 (-214748.3648..214748.3647 rad/s)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int32_t tlm_wheel_err;
+};
+
+/**
  * Signals in message SIM_Truth.
  *
  * Simulator ground truth (not available on hardware), for logging and reports.
@@ -756,13 +841,13 @@ struct iwip_sim_truth2_t {
 /**
  * Signals in message SIM_PlantInfo.
  *
- * The simulated plant's true parameters of this run (not available on hardware), one entry per heartbeat period (PlantIndex 0..3 in turn).
+ * The simulated plant's true parameters of this run (not available on hardware), one entry per heartbeat period (PlantIndex 0..8 in turn): the model, the actuator (0 ideal, 1 current, 2 voltage), its limits (0 = none: the ideal drive), and the feasibility figures (the peak torque and wheel speed that the reference and the perturbation need on this plant).
  *
  * All signal values are as on the CAN bus.
  */
 struct iwip_sim_plant_info_t {
     /**
-     * Range: 0..3 (0..3 -)
+     * Range: 0..8 (0..8 -)
      * Scale: 1
      * Offset: 0
      */
@@ -795,6 +880,71 @@ struct iwip_sim_plant_info_t {
      * Offset: 0
      */
     int64_t plant_theta1_bias;
+
+    /**
+     * Range: 0..2 (0..2 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t plant_actuator;
+
+    /**
+     * Range: 0..1000000000000000 (0..1000 N.m)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_torque_limit;
+
+    /**
+     * Range: 0..9000000000000000 (0..9000 rad/s)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_wheel_speed_limit;
+
+    /**
+     * Range: 0..1000000000000000 (0..1000 N.m)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_required_torque;
+
+    /**
+     * Range: 0..9000000000000000 (0..9000 rad/s)
+     * Scale: 1e-12
+     * Offset: 0
+     */
+    int64_t plant_required_wheel_speed;
+};
+
+/**
+ * Signals in message SIM_Truth3.
+ *
+ * Simulator ground truth of the drive over the period that just ended, [t(k-1), t(k)) (not available on hardware): the mean net torque C2 on the wheel (motor torque less bearing friction), the motor torque Kt i and the terminal voltage at its end.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct iwip_sim_truth3_t {
+    /**
+     * Range: -2147483648..2147483647 (-21.47484..21.47484 N.m)
+     * Scale: 1e-08
+     * Offset: 0
+     */
+    int32_t truth_c2;
+
+    /**
+     * Range: -32768..32767 (-3.2768..3.2767 N.m)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int16_t truth_motor_torque;
+
+    /**
+     * Range: -32768..32767 (-32.768..32.767 V)
+     * Scale: 0.001
+     * Offset: 0
+     */
+    int16_t truth_motor_voltage;
 };
 
 /**
@@ -1226,7 +1376,7 @@ bool iwip_sim_motor_status_wheel_speed_is_in_phys_range(double value);
  *
  * @return true if in range, false otherwise.
  */
-bool iwip_sim_motor_status_applied_torque_is_in_range(int16_t value);
+bool iwip_sim_motor_status_motor_current_is_in_range(int16_t value);
 
 /**
  * Check that given physical value is in allowed range before encoding.
@@ -1239,7 +1389,7 @@ bool iwip_sim_motor_status_applied_torque_is_in_range(int16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool iwip_sim_motor_status_applied_torque_is_in_phys_range(double value);
+bool iwip_sim_motor_status_motor_current_is_in_phys_range(double value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1262,6 +1412,28 @@ bool iwip_sim_motor_status_motor_status_bits_is_in_range(uint8_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_sim_motor_status_motor_status_bits_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_motor_status_drive_mode_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_motor_status_drive_mode_is_in_phys_range(double value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1365,6 +1537,50 @@ bool iwip_fw_motor_cmd_torque_cmd_is_in_range(int32_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_fw_motor_cmd_torque_cmd_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_motor_cmd_current_cmd_is_in_range(int32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_motor_cmd_current_cmd_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_motor_cmd_duty_cmd_is_in_range(int32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_motor_cmd_duty_cmd_is_in_phys_range(double value);
 
 /**
  * Check that given signal is in allowed range.
@@ -2250,6 +2466,28 @@ bool iwip_fw_tlm_state_tlm_faults_is_in_range(uint16_t value);
 bool iwip_fw_tlm_state_tlm_faults_is_in_phys_range(double value);
 
 /**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_state_tlm_sat_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_state_tlm_sat_is_in_phys_range(double value);
+
+/**
  * Pack message FW_CalibInfo.
  *
  * @param[out] dst_p Buffer to pack the message into.
@@ -2417,6 +2655,87 @@ bool iwip_fw_calib_info_calib_ref_amplitude_is_in_range(int64_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_fw_calib_info_calib_ref_amplitude_is_in_phys_range(double value);
+
+/**
+ * Pack message FW_TlmWheel.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int iwip_fw_tlm_wheel_pack(
+    uint8_t *dst_p,
+    const struct iwip_fw_tlm_wheel_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message FW_TlmWheel.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int iwip_fw_tlm_wheel_unpack(
+    struct iwip_fw_tlm_wheel_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from FW_TlmWheel.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int iwip_fw_tlm_wheel_init(struct iwip_fw_tlm_wheel_t *msg_p);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_wheel_tlm_lean_is_in_range(int32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_wheel_tlm_lean_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_wheel_tlm_wheel_err_is_in_range(int32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_fw_tlm_wheel_tlm_wheel_err_is_in_phys_range(double value);
 
 /**
  * Pack message SIM_Truth.
@@ -2726,6 +3045,219 @@ bool iwip_sim_plant_info_plant_theta1_bias_is_in_range(int64_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_sim_plant_info_plant_theta1_bias_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_actuator_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_actuator_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_torque_limit_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_torque_limit_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_wheel_speed_limit_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_wheel_speed_limit_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_required_torque_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_required_torque_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_required_wheel_speed_is_in_range(int64_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_plant_info_plant_required_wheel_speed_is_in_phys_range(double value);
+
+/**
+ * Pack message SIM_Truth3.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int iwip_sim_truth3_pack(
+    uint8_t *dst_p,
+    const struct iwip_sim_truth3_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message SIM_Truth3.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int iwip_sim_truth3_unpack(
+    struct iwip_sim_truth3_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from SIM_Truth3.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int iwip_sim_truth3_init(struct iwip_sim_truth3_t *msg_p);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_c2_is_in_range(int32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_c2_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_motor_torque_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_motor_torque_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_motor_voltage_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_sim_truth3_truth_motor_voltage_is_in_phys_range(double value);
 
 /**
  * Pack message FW_Heartbeat.
