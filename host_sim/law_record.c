@@ -3,10 +3,10 @@
 
 #include "../firmware/port/cortex-m/pil_vec.h"
 
-static void put(law_record_t *r, uint32_t a, uint32_t b)
+static void put(law_record_t *r, uint32_t a, uint32_t b, uint32_t c)
 {
-    const uint32_t w[2] = {a, b};
-    if (fwrite(w, 4, 2, r->f) != 2u) {
+    const uint32_t w[PIL_EV_WORDS] = {a, b, c};
+    if (fwrite(w, 4, PIL_EV_WORDS, r->f) != PIL_EV_WORDS) {
         r->err = 1;
     }
 }
@@ -14,15 +14,16 @@ static void put(law_record_t *r, uint32_t a, uint32_t b)
 static void rec_reset(void *self, int32_t theta)
 {
     law_record_t *r = self;
-    put(r, PIL_EV_RESET, (uint32_t)theta);
+    put(r, PIL_EV_RESET, (uint32_t)theta, 0u);
     r->inner.ops->reset(r->inner.self, theta);
 }
 
-static int32_t rec_step(void *self, int32_t theta, int fresh)
+static void rec_step(void *self, const law_in_t *in, law_out_t *out)
 {
     law_record_t *r = self;
-    put(r, PIL_EV_STEP | (fresh ? 1u << 8 : 0u), (uint32_t)theta);
-    return r->inner.ops->step(r->inner.self, theta, fresh);
+    put(r, PIL_EV_STEP | (in->theta_fresh ? 1u << 8 : 0u) | (in->wheel_fresh ? 1u << 9 : 0u),
+        (uint32_t)in->theta, (uint32_t)in->wheel_speed);
+    r->inner.ops->step(r->inner.self, in, out);
 }
 
 static uint8_t rec_telemetry(const void *self, msg_tlm_t *t)

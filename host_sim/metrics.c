@@ -39,6 +39,18 @@ void metrics_add(metrics_t *m, double t, double theta1, double ref, double wheel
     m->steps++;
 }
 
+void metrics_add_drive(metrics_t *m, double torque, double current, double sat_time,
+                       double wheel_end)
+{
+    m->max_torque = fmax(m->max_torque, fabs(torque));
+    m->max_current = fmax(m->max_current, fabs(current));
+    m->sat_time += sat_time;
+    m->final_wheel = wheel_end;
+    if (fabs(wheel_end) > m->max_wheel) {
+        m->max_wheel = fabs(wheel_end);
+    }
+}
+
 void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s)
 {
     s->rms_err = m->n_err ? sqrt(m->sum_e2 / (double)m->n_err) : (double)NAN;
@@ -48,6 +60,11 @@ void metrics_summary(const metrics_t *m, double duration, metrics_summary_t *s)
     s->fell = m->fell;
     s->fall_time = m->fall_time;
     s->max_wheel = m->max_wheel;
+    s->max_torque = m->max_torque;
+    s->max_current = m->max_current;
+    s->saturated = m->sat_time;
+    s->law_saturated = m->law_sat_time;
+    s->final_wheel = m->final_wheel;
     s->tv_u_per_s = duration > 0 ? m->tv_u / duration : (double)NAN;
     s->duration = duration;
     s->steps = m->steps;
@@ -66,7 +83,10 @@ void metrics_print(FILE *f, const char *name, unsigned long long seed, const met
     } else {
         fprintf(f, "fell              no\n");
     }
-    fprintf(f, "max |wheel speed| %.6g rad/s\n", s->max_wheel);
+    fprintf(f, "max |wheel speed| %.6g rad/s (final %.6g)\n", s->max_wheel, s->final_wheel);
+    fprintf(f, "max |torque|      %.6g N m, max |current| %.6g A, at a limit %.3f s (%.2f %%)\n",
+            s->max_torque, s->max_current, s->saturated,
+            s->duration > 0 ? 100.0 * s->saturated / s->duration : 0.0);
     fprintf(f, "TV(u) per second  %.6g rad/s^2/s\n", s->tv_u_per_s);
 }
 
@@ -79,6 +99,11 @@ void metrics_json_members(FILE *f, const metrics_summary_t *s, const char *in, i
     json_kv_num(f, in, "max_err_rad", s->max_err, 0);
     json_kv_num(f, in, "max_err_pct", s->max_pct, 0);
     json_kv_num(f, in, "fall_time_s", s->fall_time, 0);
-    json_kv_num(f, in, "max_wheel_speed_rad_s", s->max_wheel, 0);
+    json_kv_num(f, in, "max_abs_wheel_speed_rad_s", s->max_wheel, 0);
+    json_kv_num(f, in, "final_wheel_speed_rad_s", s->final_wheel, 0);
+    json_kv_num(f, in, "max_abs_torque_nm", s->max_torque, 0);
+    json_kv_num(f, in, "max_abs_current_a", s->max_current, 0);
+    json_kv_num(f, in, "saturated_s", s->saturated, 0);
+    json_kv_num(f, in, "law_saturated_s", s->law_saturated, 0);
     json_kv_num(f, in, "u_tv_per_s", s->tv_u_per_s, last);
 }

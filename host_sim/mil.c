@@ -144,7 +144,7 @@ static int write_json(const char *path, const simnode_t *sim, const metrics_summ
     return 0;
 }
 
-static char *record_preamble(const scenario_t *sc, const plant_truth_t *t)
+static char *record_preamble(const simnode_t *sim)
 {
     char *buf = NULL;
     size_t len = 0;
@@ -152,7 +152,7 @@ static char *record_preamble(const scenario_t *sc, const plant_truth_t *t)
     if (m == NULL) {
         return NULL;
     }
-    scenario_record_comment(m, sc, t);
+    simnode_record_comment(sim, m);
     fclose(m);
     return buf;
 }
@@ -243,7 +243,7 @@ int main(int argc, char **argv)
     static simnode_t sim;
     static trace_t tr;
     simnode_init(&sim, &sc, &tr);
-    char *pre = record_preamble(&sc, &sim.truth);
+    char *pre = record_preamble(&sim);
     const int topen = trace_open(&tr, a.trace, pre);
     free(pre);
     if (topen != 0) {
@@ -295,6 +295,8 @@ int main(int argc, char **argv)
     metrics_summary(&sim.m, (double)simnode_steps(&sim) * sc.te, &s);
     if (!a.quiet) {
         metrics_print(stdout, sc.path, (unsigned long long)sc.seed, &s);
+        printf("actuator          %s\n", scenario_act_names[sc.actuator]);
+        feasible_print(stdout, &sim.need);
         if (fflush(stdout) != 0 || ferror(stdout)) {
             fprintf(stderr, "mil: stdout: write failed: %s\n", strerror(errno));
             return 3;

@@ -16,6 +16,8 @@
 
 const char *const scenario_set_names[] = {"A", "B", NULL};
 const char *const scenario_kind_names[] = {"none", "constant", "step", "sine", NULL};
+const char *const scenario_act_names[] = {"ideal", "current", "voltage", NULL};
+const char *const scenario_angle_names[] = {"continuous", "encoder", NULL};
 
 const ini_key_t scenario_keys[SCENARIO_NKEYS] = {
 #define SCENARIO_KEY(...) IK_ENTRY(scenario_keys_t, __VA_ARGS__)
@@ -63,6 +65,16 @@ static bool pert_key_applies(int kind, const char *key)
         }
     }
     return false;
+}
+
+/* Keys of [motor] that each actuator accepts: the ideal torque source has no
+ * motor; duty_bits is the PWM drive's. */
+static bool motor_key_applies(int kind, const char *key)
+{
+    if (kind == ACT_IDEAL) {
+        return false;
+    }
+    return strcmp(key, "duty_bits") != 0 || kind == ACT_VOLTAGE;
 }
 
 /* Sections that moved into the calibration: a hint instead of "unknown". */
@@ -181,8 +193,13 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
     if (ini_keys_require(&t, s->path, err) != 0) {
         return -2;
     }
+    /* a kind-specific key that does not apply is an error, unless --set changed
+     * the kind: then the file's keys of the other kind are left unused */
+    const bool kind_set = s->line[SCENARIO_IDX_kind] == INI_KEYS_SET_BY_OVERRIDE;
+    const bool act_set = s->line[SCENARIO_IDX_actuator] == INI_KEYS_SET_BY_OVERRIDE;
+    const bool angle_set = s->line[SCENARIO_IDX_angle] == INI_KEYS_SET_BY_OVERRIDE;
     for (int i = 0; i < SCENARIO_NKEYS; i++) {
-        if (given(s, i) && strcmp(scenario_keys[i].section, "perturbation") == 0 &&
+        if (given(s, i) && !kind_set && strcmp(scenario_keys[i].section, "perturbation") == 0 &&
             !pert_key_applies(k->kind, scenario_keys[i].key)) {
             char at[4200], at_kind[4200];
             where(s, i, at, sizeof at);
@@ -191,6 +208,22 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
                                    "(set at %s)", at, scenario_keys[i].key,
                                    scenario_kind_names[k->kind], at_kind);
         }
+    }
+    for (int i = 0; i < SCENARIO_NKEYS; i++) {
+        if (given(s, i) && !act_set && strcmp(scenario_keys[i].section, "motor") == 0 &&
+            !motor_key_applies(k->actuator, scenario_keys[i].key)) {
+            char at[4200], at_kind[4200];
+            where(s, i, at, sizeof at);
+            where(s, SCENARIO_IDX_actuator, at_kind, sizeof at_kind);
+            return ini_keys_errorf(err, "%s: [motor] %s: does not apply to actuator = %s "
+                                   "(set at %s)", at, scenario_keys[i].key,
+                                   scenario_act_names[k->actuator], at_kind);
+        }
+    }
+    if (given(s, SCENARIO_IDX_angle_cpr) && !angle_set && k->angle != SENSOR_ENCODER) {
+        char at[4200];
+        where(s, SCENARIO_IDX_angle_cpr, at, sizeof at);
+        return ini_keys_errorf(err, "%s: [sensors] angle_cpr: applies to angle = encoder only", at);
     }
     if (given(s, SCENARIO_IDX_std_rel) && given(s, SCENARIO_IDX_std_rad)) {
         char at[4200];
@@ -221,6 +254,29 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
         s->plant.mlg = k->mlg_nm;
     }
     s->plant.mlg *= k->mlg_scale;
+    motor_params_t *m = &s->plant.motor;
+    bool motor_custom = false;
+#define MOTOR_KEY(key, member)                                                                     \
+    if (given(s, SCENARIO_IDX_##key)) {                                                            \
+        m->member = k->key;                                                                         \
+        motor_custom = true;                                                                        \
+    }
+    MOTOR_KEY(kt_nm_per_a, kt)
+    MOTOR_KEY(resistance_ohm, r)
+    MOTOR_KEY(inductance_h, l)
+    MOTOR_KEY(vbus_v, vbus)
+    MOTOR_KEY(current_max_a, i_max)
+    MOTOR_KEY(duty_bits, duty_bits)
+    MOTOR_KEY(friction_coulomb_nm, tc)
+    MOTOR_KEY(friction_viscous_nms, b)
+    MOTOR_KEY(friction_drag_nms2, cd)
+#undef MOTOR_KEY
+    if (motor_custom) {
+        s->plant.motor_source = "the set's motor with scenario overrides";
+    }
+    s->actuator = (enum act_kind)k->actuator;
+    s->angle_cpr = (k->angle == SENSOR_ENCODER) ? k->angle_cpr : 0u;
+    s->wheel_cpr = k->wheel_cpr;
     s->th1_0 = k->theta1_0_deg * DEG;
     s->th1d_0 = k->theta1_dot_0_rad_s;
     s->th2d_0 = k->wheel_speed_0_rad_s;
@@ -288,13 +344,18 @@ void scenario_plant_truth(const scenario_t *s, plant_truth_t *t)
     const double d_in = 2.0 * rng_uniform(&r) - 1.0;
     const double d_wh = 2.0 * rng_uniform(&r) - 1.0;
     const double d_bias = 2.0 * rng_uniform(&r) - 1.0;
+    const double d_kt = 2.0 * rng_uniform(&r) - 1.0; /* drawn after the others: */
+    const double d_r = 2.0 * rng_uniform(&r) - 1.0;  /* their values stay per seed */
     t->p = s->plant;
+    t->p.motor.kt *= 1.0 + s->k.kt_tol_rel * d_kt;
+    t->p.motor.r *= 1.0 + s->k.resistance_tol_rel * d_r;
     t->p.mlg *= 1.0 + s->k.mlg_tol_rel * d_mlg;
     t->p.inertia *= 1.0 + s->k.inertia_tol_rel * d_in;
     t->p.wheel_inertia *= 1.0 + s->k.wheel_inertia_tol_rel * d_wh;
     t->theta1_bias = (s->k.theta1_bias_deg + s->k.theta1_bias_tol_deg * d_bias) * DEG;
     if (s->k.mlg_tol_rel > 0.0 || s->k.inertia_tol_rel > 0.0 ||
-        s->k.wheel_inertia_tol_rel > 0.0) {
+        s->k.wheel_inertia_tol_rel > 0.0 || s->k.kt_tol_rel > 0.0 ||
+        s->k.resistance_tol_rel > 0.0) {
         t->p.name = "drawn";
         t->p.source = "the nominal set with the scenario's tolerances drawn from the seed";
     }
@@ -311,6 +372,15 @@ static bool write_applies(int idx, void *ctx)
     }
     if (idx == SCENARIO_IDX_std_rad) {
         return !given(s, SCENARIO_IDX_std_rel);
+    }
+    if (strcmp(scenario_keys[idx].section, "motor") == 0) {
+        /* the set's values stand unless overridden; tolerances where they apply */
+        const bool tol = idx == SCENARIO_IDX_kt_tol_rel || idx == SCENARIO_IDX_resistance_tol_rel;
+        return motor_key_applies(s->k.actuator, scenario_keys[idx].key) &&
+               (given(s, idx) || (tol && s->k.actuator != ACT_IDEAL));
+    }
+    if (idx == SCENARIO_IDX_angle_cpr) {
+        return s->k.angle == SENSOR_ENCODER;
     }
     if (idx == SCENARIO_IDX_calibration) {
         return s->k.calibration[0] != '\0';
@@ -364,6 +434,23 @@ void scenario_record_json(FILE *f, const scenario_t *s, const plant_truth_t *t, 
     json_kv_num(f, in2, "inertia_kgm2", t->p.inertia, 0);
     json_kv_num(f, in2, "wheel_inertia_kgm2", t->p.wheel_inertia, 0);
     json_kv_num(f, in2, "theta1_bias_deg", t->theta1_bias / DEG, 0);
+    json_kv_str(f, in2, "actuator", scenario_act_names[s->actuator], 0);
+    if (s->actuator != ACT_IDEAL) {
+        const motor_params_t *m = &t->p.motor;
+        json_kv_num(f, in2, "kt_nm_per_a", m->kt, 0);
+        json_kv_num(f, in2, "resistance_ohm", m->r, 0);
+        json_kv_num(f, in2, "inductance_h", m->l, 0);
+        json_kv_num(f, in2, "vbus_v", m->vbus, 0);
+        json_kv_num(f, in2, "current_max_a", m->i_max, 0);
+        if (s->actuator == ACT_VOLTAGE) {
+            fprintf(f, "%s\"duty_bits\": %u,\n", in2, m->duty_bits);
+        }
+        json_kv_num(f, in2, "friction_coulomb_nm", m->tc, 0);
+        json_kv_num(f, in2, "friction_viscous_nms", m->b, 0);
+        json_kv_num(f, in2, "friction_drag_nms2", m->cd, 0);
+    }
+    fprintf(f, "%s\"angle_cpr\": %u,\n%s\"wheel_cpr\": %u,\n", in2, s->angle_cpr, in2,
+            s->wheel_cpr);
     json_kv_num(f, in2, "mlg_over_inertia_vs_calibration",
                 ratio(t->p.mlg / t->p.inertia, c->mlg_nm / c->inertia_kgm2), 1);
     fprintf(f, "%s},\n%s\"calibration\": {\n", in, in);

@@ -24,6 +24,7 @@
 #define SCENARIO_ERR_LEN INI_KEYS_ERR_LEN
 
 enum { SCENARIO_SET_A = 0, SCENARIO_SET_B = 1 };
+enum { SENSOR_CONTINUOUS = 0, SENSOR_ENCODER = 1 };
 
 /* X(section, key, type, default, lo, hi, flags, names, unit, doc) */
 #define SCENARIO_FIELDS(X)                                                                         \
@@ -36,6 +37,9 @@ enum { SCENARIO_SET_A = 0, SCENARIO_SET_B = 1 };
     X(run, plant_substeps, UINT, 10, 1, 1000, 0, NULL, "", "RK4 sub-steps per period")             \
     X(plant, params, ENUM, SCENARIO_SET_A, 0, 0, 0, scenario_set_names, "",                        \
       "nominal parameter set (docs/plant.md)")                                                     \
+    X(plant, actuator, ENUM, ACT_IDEAL, 0, 0, IK_REQUIRED, scenario_act_names, "",                 \
+      "the wheel's drive: ideal (the paper's torque source), current (torque mode, ESCON type) "    \
+      "or voltage (PWM duty); its motor: [motor], docs/plant.md")                                   \
     X(plant, inertia_kgm2, REAL, 0, 1e-7, 100, IK_DERIVED, NULL, "kg m²", "the true I; not given: the set's")           \
     X(plant, wheel_inertia_kgm2, REAL, 0, 1e-9, 100, IK_DERIVED, NULL, "kg m²", "the true i2; not given: the set's")    \
     X(plant, mlg_nm, REAL, 0, 1e-6, 1000, IK_DERIVED, NULL, "N m", "the true mlg; not given: the set's")                \
@@ -51,6 +55,35 @@ enum { SCENARIO_SET_A = 0, SCENARIO_SET_B = 1 };
     X(plant, theta1_0_deg, REAL, 2, -60, 60, 0, NULL, "deg", "initial angle")                      \
     X(plant, theta1_dot_0_rad_s, REAL, 0, -100, 100, 0, NULL, "rad/s", "initial rate")             \
     X(plant, wheel_speed_0_rad_s, REAL, 0, -1e4, 1e4, 0, NULL, "rad/s", "initial wheel speed")     \
+    X(motor, kt_nm_per_a, REAL, 0, 1e-5, 10, IK_DERIVED, NULL, "N m/A",                         \
+      "torque constant = back-EMF constant; not given: the set's motor")                           \
+    X(motor, resistance_ohm, REAL, 0, 1e-3, 1000, IK_DERIVED, NULL, "Ohm",                      \
+      "terminal resistance; not given: the set's")                                                  \
+    X(motor, inductance_h, REAL, 0, 0, 1, IK_DERIVED, NULL, "H",                                \
+      "terminal inductance (recorded: the current is quasi-static); not given: the set's")          \
+    X(motor, vbus_v, REAL, 0, 0.1, 1000, IK_DERIVED, NULL, "V", "supply voltage; not given: the set's") \
+    X(motor, current_max_a, REAL, 0, 1e-4, 1000, IK_DERIVED, NULL, "A",                         \
+      "drive current limit; not given: the set's")                                                  \
+    X(motor, duty_bits, UINT, 0, 0, 16, IK_DERIVED, NULL, "bits",                               \
+      "voltage mode: PWM resolution of |duty|, 0 = continuous; not given: the set's")               \
+    X(motor, friction_coulomb_nm, REAL, 0, 0, 1, IK_DERIVED, NULL, "N m",                       \
+      "wheel bearing, Coulomb; not given: the set's")                                               \
+    X(motor, friction_viscous_nms, REAL, 0, 0, 1, IK_DERIVED, NULL, "N m s/rad",                \
+      "wheel bearing, viscous; not given: the set's")                                               \
+    X(motor, friction_drag_nms2, REAL, 0, 0, 1, IK_DERIVED, NULL, "N m s²/rad²",                \
+      "wheel, quadratic drag; not given: the set's")                                                \
+    X(motor, kt_tol_rel, REAL, 0, 0, 0.5, 0, NULL, "",                                          \
+      "true Kt drawn per seed uniformly within +-tol of the nominal")                               \
+    X(motor, resistance_tol_rel, REAL, 0, 0, 0.5, 0, NULL, "",                                  \
+      "same for R (copper: +0.39 %/K)")                                                             \
+    X(sensors, angle, ENUM, SENSOR_CONTINUOUS, 0, 0, 0, scenario_angle_names, "",                  \
+      "the pendulum angle: continuous (the true angle + [noise] + bias: IMU-like) or encoder "     \
+      "(the same, quantised to angle_cpr counts per revolution)")                                  \
+    X(sensors, angle_cpr, UINT, 16384, 4, 1u << 24, 0, NULL, "counts/rev",                         \
+      "angle = encoder: counts per revolution (16384: a 4096-line quadrature encoder)")             \
+    X(sensors, wheel_cpr, UINT, 0, 0, 1u << 20, 0, NULL, "counts/rev",                             \
+      "the wheel speed from counts per period: counts per revolution of the motor's encoder or "   \
+      "hall sensor (EC 45 flat: 48 hall states), 0 = exact")                                        \
     X(perturbation, kind, ENUM, PERT_NONE, 0, 0, IK_REQUIRED, scenario_kind_names, "",             \
       "C1 profile")                                                                                 \
     X(perturbation, value_nm, REAL, 0, -10, 10, 0, NULL, "N m", "constant / step value")           \
@@ -78,6 +111,8 @@ enum {
 
 extern const char *const scenario_set_names[];
 extern const char *const scenario_kind_names[];
+extern const char *const scenario_act_names[];
+extern const char *const scenario_angle_names[];
 extern const ini_key_t scenario_keys[SCENARIO_NKEYS];
 
 typedef struct {
@@ -88,7 +123,10 @@ typedef struct {
     /* derived by scenario_open, SI units */
     double duration, te;          /* [s] */
     unsigned substeps;
-    plant_params_t plant;         /* nominal: the set, its overrides and mlg_scale */
+    plant_params_t plant;         /* nominal: the set, its overrides and mlg_scale, its motor */
+    enum act_kind actuator;       /* [actuator] kind */
+    unsigned angle_cpr;           /* 0 = continuous angle */
+    unsigned wheel_cpr;           /* 0 = exact wheel speed */
     double th1_0, th1d_0, th2d_0; /* initial state [rad, rad/s, rad/s] */
     pert_t pert;
     double noise_std;             /* [rad] */

@@ -40,14 +40,15 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: iwip-sim [options] SCENARIO\n"
             "\n"
-            "The IWIP plant (pendulum, wheel, motor drive, encoder) as a SIL node on a\n"
-            "SocketCAN bus, driven by SCENARIO (as for 'mil'). Writes the same trace CSV and\n"
-            "summary as 'mil'. Applies TOOL_Disturbance frames as extra C1 on top of the\n"
-            "scenario's own; the drive checks each FW_MotorCmd's E2E (CRC, alive counter),\n"
-            "ignores rejected ones, zeroes torque when valid commands stop for 20 ms and\n"
-            "reports it in SIM_MotorStatus.MotorStatusBits (bit0 enabled, bit1 watchdog\n"
-            "tripped, bit2 torque limited, bit3 speed limit, bit4 drive fault (never set),\n"
-            "bit5 a command rejected in the period) and in the --json summary (drive_*).\n"
+            "The IWIP plant (pendulum, wheel, motor and its drive, sensors) as a SIL node on\n"
+            "a SocketCAN bus, driven by SCENARIO (as for 'mil'). Writes the same trace CSV\n"
+            "and summary as 'mil'. Applies TOOL_Disturbance frames as extra C1 on top of the\n"
+            "scenario's own; the drive takes the command of its own mode only, checks each\n"
+            "FW_MotorCmd's E2E (CRC, alive counter), ignores rejected ones, turns the motor\n"
+            "off when valid commands stop for 20 ms and reports it in\n"
+            "SIM_MotorStatus.MotorStatusBits (bit0 the motor on, bit1 watchdog tripped, bit2\n"
+            "the current at its limit, bit3 the voltage at its limit, bit4 drive fault (never\n"
+            "set), bit5 a command rejected in the period) and in the --json summary (drive_*).\n"
             "\n"
             "options:\n"
             "  -i, --iface IF          CAN interface (default vcan0)\n"
@@ -70,9 +71,6 @@ static void usage(FILE *f)
             "                          lockstep_step_timeouts); exit 4 only after --timeout\n"
             "                          without any valid command. For lossy buses (a fault\n"
             "                          gateway dropping SYNC or FW_MotorCmd). Default: off\n"
-            "  -L, --torque-limit NM   drive torque limit [N m] (default none: ideal source)\n"
-            "  -V, --speed-limit RAD_S wheel speed flagged above this (status bit3; default\n"
-            "                          none)\n"
             "  -w, --wait-fw MS        wait at most MS for the firmware's heartbeat before\n"
             "                          starting (default 10000)\n"
             "  -I, --sync-inject       lockstep: also wait, every step, for a TOOL_Disturbance\n"
@@ -120,8 +118,6 @@ int main(int argc, char **argv)
         {"set", required_argument, NULL, 'S'}, {"timeout", required_argument, NULL, 't'},
         {"wait-fw", required_argument, NULL, 'w'}, {"scenario-dir", required_argument, NULL, 'D'},
         {"sync-inject", no_argument, NULL, 'I'}, {"step-timeout", required_argument, NULL, 'T'},
-        {"torque-limit", required_argument, NULL, 'L'},
-        {"speed-limit", required_argument, NULL, 'V'},
         {"calib", required_argument, NULL, 'c'}, {"calib-dir", required_argument, NULL, 'C'},
         {"allow-calibration-mismatch", no_argument, NULL, 'M'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
@@ -130,9 +126,8 @@ int main(int argc, char **argv)
     run_args_init(&ra);
     int realtime = 0, quiet = 0, sync_inject = 0, allow_mismatch = 0, c;
     long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0;
-    double torque_limit = INFINITY, speed_limit = INFINITY;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:L:V:Mqh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:Mqh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -171,17 +166,6 @@ int main(int argc, char **argv)
             *(c == 't' ? &timeout_ms : c == 'T' ? &step_timeout_ms : &wait_ms) = v;
             break;
         }
-        case 'L':
-        case 'V': {
-            const double v = strtod(optarg, &end);
-            if (*end != '\0' || !(v > 0.0)) {
-                fprintf(stderr, "iwip-sim: --%s: expected a number > 0\n",
-                        c == 'L' ? "torque-limit" : "speed-limit");
-                return 2;
-            }
-            *(c == 'L' ? &torque_limit : &speed_limit) = v;
-            break;
-        }
         case 'D': ra.dir = optarg; break;
         case 'I': sync_inject = 1; break;
         case 'M': allow_mismatch = 1; break;
@@ -218,7 +202,7 @@ int main(int argc, char **argv)
         size_t plen = 0;
         FILE *m = open_memstream(&pre, &plen);
         if (m != NULL) {
-            scenario_record_comment(m, &sc, &sim.truth);
+            simnode_record_comment(&sim, m);
             fclose(m);
         }
         const int topen = trace_open(&tr, trace_path, pre);
@@ -236,8 +220,6 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
 
     sim.sync_inject = (uint8_t)(sync_inject && !realtime);
-    sim.torque_limit = torque_limit;
-    sim.speed_limit = speed_limit;
     const uint32_t n = simnode_steps(&sim);
     int rc = 0;
     can_frame_t f, out[SIMNODE_MAX_OUT];
@@ -408,11 +390,13 @@ int main(int argc, char **argv)
     fprintf(stderr,
             "iwip-sim: rx cmd %u tlm %u disturbance %u control %u; rejected: unknown id %u, "
             "bad dlc %u, bad crc %u, repeated %u, wrong sequence %u; stale cmd %u; watchdog "
-            "trips %u (%u periods torque off); torque limited %u, speed limit %u periods; "
+            "trips %u (%u periods motor off); commands in another mode %u; current limit %u, "
+            "voltage limit %u periods; "
             "lockstep step timeouts %u; port: dropped %u, malformed %u\n",
             sim.n.cmd, sim.n.tlm, sim.n.disturbance, sim.n.control, sim.n.unknown, sim.n.bad_dlc,
             sim.n.bad_crc, sim.n.repeated, sim.n.wrong_seq, sim.n.stale_cmd, sim.n.watchdog_trips,
-            sim.n.watchdog_steps, sim.n.torque_limited, sim.n.speed_limited, sim.n.step_timeouts,
+            sim.n.watchdog_steps, sim.n.cmd_wrong_mode, sim.n.current_limited,
+            sim.n.voltage_limited, sim.n.step_timeouts,
             sock.st.rx_dropped, sock.st.rx_malformed);
     if (sim.fw_cvn_seen && sim.fw_cvn != calib_cvn(&sc.calib.c)) {
         fprintf(stderr, "iwip-sim: %s: the firmware announced calibration CVN 0x%08x, the "

@@ -4,6 +4,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "../firmware/config/json_out.h"
 #include "../firmware/protocol/gen/iwip.h"
 
 /* double -> raw, rounded and saturated (NaN -> 0) */
@@ -34,10 +35,20 @@ void simnode_init(simnode_t *s, const scenario_t *sc, trace_t *tr)
     s->x.th2d = sc->th2d_0;
     rng_seed(&s->rng, sc->seed);
     s->watchdog_steps = 4u; /* 20 ms at 5 ms: the drive's command timeout */
-    s->drive_bits = SIM_BIT_ENABLED;
-    s->torque_limit = INFINITY;
-    s->speed_limit = INFINITY;
+    s->drive_bits = 0u; /* off until the first valid command */
+    s->cmd.kind = sc->actuator;
+    s->cmd.on = 0;
     s->n.watchdog_first = -1;
+    /* the first status (step 0, before any period) reports the initial wheel
+     * speed; the counts run from th2(0) = 0 */
+    s->wheel_count = 0;
+    s->wheel_meas = sc->th2d_0;
+    {
+        motor_out_t mo;
+        motor_eval(&s->truth.p.motor, &s->cmd, s->x.th2d, &mo);
+        s->acc.end = mo;
+    }
+    feasible_compute(sc, &s->truth, &s->need);
     e2e_rx_init(&s->cmd_e2e, 14u);
     metrics_init(&s->m, sc->ref_amplitude);
 }
@@ -53,6 +64,12 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     const uint16_t sync = (uint16_t)(s->k & 0xFFFFu);
     const double noise = s->sc->noise_std > 0.0 ? s->sc->noise_std * rng_normal(&s->rng) : 0.0;
     double y = s->x.th1 + s->truth.theta1_bias + noise;
+    if (s->sc->angle_cpr > 0u) {
+        /* an incremental encoder counts whole steps; the decoder reports the
+         * middle of the count's interval (no half-count bias) */
+        const double q = 2.0 * M_PI / (double)s->sc->angle_cpr;
+        y = (floor(y / q) + 0.5) * q;
+    }
     uint8_t enc_valid = 1u;
     switch (s->sensor_fault) {
     case SF_OFFSET: y += s->sensor_value; break;
@@ -71,9 +88,12 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         }
     }
     {
-        struct iwip_sim_motor_status_t m = {(int32_t)qd(s->x.th2d, 0.002, -8388608, 8388607),
-                                            (int16_t)qd(s->c2, 1e-5, INT16_MIN, INT16_MAX),
-                                            s->drive_bits, 0u, 0u};
+        struct iwip_sim_motor_status_t m;
+        memset(&m, 0, sizeof m);
+        m.wheel_speed = (int32_t)qd(s->wheel_meas, 0.002, -8388608, 8388607);
+        m.motor_current = (int16_t)qd(s->acc.end.i, 1e-3, INT16_MIN, INT16_MAX);
+        m.motor_status_bits = s->drive_bits;
+        m.drive_mode = (uint8_t)(s->sc->actuator + 1); /* = the CmdMode it accepts */
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_motor_status_pack(f->data, &m, 8u);
@@ -93,6 +113,15 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         f->id = IWIP_SIM_TRUTH2_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth2_pack(f->data, &m, 8u);
     }
+    {
+        /* the drive over the period that just ended */
+        struct iwip_sim_truth3_t m = {Q32(s->acc.c2_mean, 1e-8),
+                                      (int16_t)qd(s->acc.end.tm, 1e-4, INT16_MIN, INT16_MAX),
+                                      (int16_t)qd(s->acc.end.v, 1e-3, INT16_MIN, INT16_MAX)};
+        can_frame_t *f = &out[n++];
+        f->id = IWIP_SIM_TRUTH3_FRAME_ID;
+        f->dlc = (uint8_t)iwip_sim_truth3_pack(f->data, &m, 8u);
+    }
     if (s->k % 20u == 0u) {
         can_frame_t *f = &out[n++];
         memset(f, 0, sizeof(*f));
@@ -107,7 +136,13 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         case 0u: m.plant_mlg = calib_info_raw(s->truth.p.mlg); break;
         case 1u: m.plant_inertia = calib_info_raw(s->truth.p.inertia); break;
         case 2u: m.plant_wheel_inertia = calib_info_raw(s->truth.p.wheel_inertia); break;
-        default: m.plant_theta1_bias = calib_info_raw(s->truth.theta1_bias); break;
+        case 3u: m.plant_theta1_bias = calib_info_raw(s->truth.theta1_bias); break;
+        case 4u: m.plant_actuator = (uint8_t)s->sc->actuator; break;
+        /* the ideal drive has no limit: 0 */
+        case 5u: m.plant_torque_limit = isinf(s->need.torque_limit_nm) ? 0 : calib_info_raw(s->need.torque_limit_nm); break;
+        case 6u: m.plant_wheel_speed_limit = isinf(s->need.speed_limit_rad_s) ? 0 : calib_info_raw(s->need.speed_limit_rad_s); break;
+        case 7u: m.plant_required_torque = calib_info_raw(s->need.torque_nm); break;
+        default: m.plant_required_wheel_speed = calib_info_raw(fmin(s->need.wheel_speed_rad_s, 9000.0)); break;
         }
         f = &out[n++];
         f->id = IWIP_SIM_PLANT_INFO_FRAME_ID;
@@ -141,12 +176,24 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
     case E2E_OK_SOME_LOST: s->n.lost++; break;
     default: break;
     }
+    /* the drive takes the command of its own mode (and "off") only */
+    if (m.cmd_mode != 0u && m.cmd_mode != (uint8_t)(s->sc->actuator + 1)) {
+        s->n.cmd_wrong_mode++;
+        s->cmd_rejected = 1u;
+        return;
+    }
     if (m.cmd_sync != (s->k & 0x0FFFu)) {
         s->n.stale_cmd++; /* answers another step; still the drive's latest command */
     } else {
         s->got_cmd = 1u;
     }
-    s->c2 = (m.cmd_mode == 1u) ? (double)m.torque_cmd * 1e-8 : 0.0;
+    s->cmd.on = (m.cmd_mode != 0u) ? 1 : 0;
+    switch (m.cmd_mode) {
+    case 1u: s->cmd.value = (double)m.torque_cmd * 1e-8; break;
+    case 2u: s->cmd.value = (double)m.current_cmd * 1e-6; break;
+    case 3u: s->cmd.value = (double)m.duty_cmd * 1e-9; break;
+    default: s->cmd.value = 0.0; break;
+    }
     s->cmd_age = 0u;
     s->n.cmd++;
 }
@@ -204,6 +251,7 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         if (f->dlc != 8u || iwip_fw_tlm_state_unpack(&m, buf, 8u) != 0) break;
         s->psi = m.tlm_psi / 32768.0;
         s->fw_state = m.tlm_fw_state;
+        s->fw_sat = m.tlm_sat;
         if (m.tlm_sync == (uint16_t)(s->k & 0xFFFFu)) {
             s->got_state = 1u;
         }
@@ -250,10 +298,18 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         s->n.other++;
         return;
     }
+    case IWIP_FW_TLM_WHEEL_FRAME_ID: {
+        struct iwip_fw_tlm_wheel_t m;
+        if (f->dlc != 8u || iwip_fw_tlm_wheel_unpack(&m, buf, 8u) != 0) break;
+        s->lean = m.tlm_lean * 1e-8;
+        s->wheel_err = m.tlm_wheel_err * 1e-4;
+        s->n.tlm++;
+        return;
+    }
     case IWIP_SYNC_FRAME_ID: case IWIP_SIM_ENCODER_FRAME_ID: case IWIP_SIM_MOTOR_STATUS_FRAME_ID:
     case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
     case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_FW_EMCY_FRAME_ID: case IWIP_TOOL_FW_CONTROL_FRAME_ID:
-    case IWIP_SIM_PLANT_INFO_FRAME_ID:
+    case IWIP_SIM_PLANT_INFO_FRAME_ID: case IWIP_SIM_TRUTH3_FRAME_ID:
         s->n.other++;
         return;
     default:
@@ -277,9 +333,8 @@ void simnode_advance(simnode_t *s)
         s->c1_has_pending = 0u;
     }
     /* the drive: watchdog (commands stopped for longer than the timeout ->
-     * torque off), torque limit, speed flag; the bits describe this period */
+     * motor off), the duty's resolution; the bits describe this period */
     uint8_t bits = SIM_BIT_ENABLED;
-    double c2 = s->c2;
     if (s->cmd_age > s->watchdog_steps) {
         if (!(s->drive_bits & SIM_BIT_WATCHDOG)) {
             s->n.watchdog_trips++;
@@ -289,12 +344,18 @@ void simnode_advance(simnode_t *s)
         }
         bits |= SIM_BIT_WATCHDOG;
         s->n.watchdog_steps++;
-        s->c2 = c2 = 0.0;
+        s->cmd.on = 0;
     }
-    if (c2 > s->torque_limit || c2 < -s->torque_limit) {
-        c2 = c2 > 0.0 ? s->torque_limit : -s->torque_limit;
-        bits |= SIM_BIT_TORQUE_LIMIT;
-        s->n.torque_limited++;
+    drive_cmd_t applied = s->cmd;
+    if (!applied.on) {
+        bits &= (uint8_t)~SIM_BIT_ENABLED;
+    }
+    int clipped = 0;
+    if (applied.kind == ACT_VOLTAGE && applied.on) {
+        applied.value = motor_duty(&s->truth.p.motor, applied.value, &clipped);
+        if (clipped) {
+            bits |= SIM_BIT_VOLTAGE_LIMIT;
+        }
     }
     if (s->cmd_rejected) {
         bits |= SIM_BIT_CMD_REJECTED;
@@ -302,21 +363,41 @@ void simnode_advance(simnode_t *s)
     s->cmd_rejected = 0u;
     const double c1 = pert_eval(&sc->pert, t) + s->c1_bus;
     s->c1_last = c1;
+    const plant_state_t x0 = s->x;
+    const double sat0 = s->acc.sat_time;
+    plant_step_drive(&s->truth.p, &s->x, t, sc->te, sc->substeps, &sc->pert, s->c1_bus, &applied,
+                     &s->acc);
+    bits |= s->acc.i_limit ? SIM_BIT_CURRENT_LIMIT : 0u;
+    bits |= s->acc.v_limit ? SIM_BIT_VOLTAGE_LIMIT : 0u;
+    /* a clipped duty is at the voltage limit over the whole period */
+    const double sat = clipped ? sc->te : s->acc.sat_time - sat0;
+    s->n.current_limited += (bits & SIM_BIT_CURRENT_LIMIT) ? 1u : 0u;
+    s->n.voltage_limited += (bits & SIM_BIT_VOLTAGE_LIMIT) ? 1u : 0u;
+    /* the motor's sensor over the period just integrated */
+    if (sc->wheel_cpr > 0u) {
+        const double per_rad = (double)sc->wheel_cpr / (2.0 * M_PI);
+        const int64_t count = (int64_t)floor(s->x.th2 * per_rad);
+        s->wheel_meas = (double)(count - s->wheel_count) / (per_rad * sc->te);
+        s->wheel_count = count;
+    } else {
+        s->wheel_meas = s->x.th2d;
+    }
     if (s->tr != NULL) {
         trace_row_t row = {
-            .t = t, .theta1 = s->x.th1, .theta1_dot = s->x.th1d, .theta2_dot = s->x.th2d,
+            .t = t, .theta1 = x0.th1, .theta1_dot = x0.th1d, .theta2_dot = x0.th2d,
             .ref = s->ref, .ref_dot = s->ref_dot, .y = s->y,
             .z = {s->z[0], s->z[1], s->z[2]}, .sigma = {s->sigma[0], s->sigma[1], s->sigma[2]},
             .psi = s->psi, .u = s->u, .zeta = c1 / s->truth.p.inertia, .zeta_hat = s->zeta_hat,
-            .c1 = c1, .c2 = c2};
+            .c1 = c1, .c2 = s->acc.c2_mean, .i_motor = s->acc.end.i, .v_motor = s->acc.end.v,
+            .t_motor = s->acc.end.tm, .drive_bits = bits, .lean = s->lean,
+            .wheel_err = s->wheel_err};
         trace_write(s->tr, &row);
     }
-    metrics_add(&s->m, t, s->x.th1, s->ref, s->x.th2d, s->u);
-    plant_step(&s->truth.p, &s->x, t, sc->te, sc->substeps, &sc->pert, s->c1_bus, c2);
-    if (fabs(s->x.th2d) > s->speed_limit) {
-        bits |= SIM_BIT_SPEED_LIMIT;
-        s->n.speed_limited++;
-    }
+    metrics_add(&s->m, t, x0.th1, s->ref, x0.th2d, s->u);
+    /* the law's own view: its torque at the actuator's bound (TlmSat bit0/1) */
+    s->m.law_sat_time += (s->fw_sat & 3u) ? sc->te : 0.0;
+    metrics_add_drive(&s->m, (applied.kind == ACT_IDEAL) ? s->acc.c2_mean : s->acc.max_abs_tm,
+                      s->acc.max_abs_i, sat, s->x.th2d);
     s->drive_bits = bits;
     s->cmd_age++;
     s->k++;
@@ -336,12 +417,14 @@ void simnode_drive_json(const simnode_t *s, FILE *f, const char *indent)
             "%s\"drive_cmd_repeated\": %u,\n%s\"drive_cmd_wrong_seq\": %u,\n"
             "%s\"drive_cmd_bad_dlc\": %u,\n%s\"drive_watchdog_trips\": %u,\n"
             "%s\"drive_watchdog_steps\": %u,\n%s\"drive_watchdog_first_step\": %d,\n"
-            "%s\"drive_torque_limited_steps\": %u,\n%s\"drive_speed_limited_steps\": %u,\n"
+            "%s\"drive_cmd_wrong_mode\": %u,\n%s\"drive_current_limited_steps\": %u,\n"
+            "%s\"drive_voltage_limited_steps\": %u,\n"
             "%s\"drive_status_bits\": %u,\n%s\"lockstep_step_timeouts\": %u",
             indent, n->cmd, indent, n->stale_cmd, indent, n->lost, indent, simnode_cmd_bad_e2e(s),
             indent, n->bad_crc, indent, n->repeated, indent, n->wrong_seq, indent, n->cmd_bad_dlc,
             indent, n->watchdog_trips, indent, n->watchdog_steps, indent, (int)n->watchdog_first,
-            indent, n->torque_limited, indent, n->speed_limited, indent, (unsigned)s->drive_bits,
+            indent, n->cmd_wrong_mode, indent, n->current_limited, indent, n->voltage_limited,
+            indent, (unsigned)s->drive_bits,
             indent, n->step_timeouts);
 }
 
@@ -356,4 +439,34 @@ void simnode_record_json(const simnode_t *s, FILE *f, const char *indent)
         fprintf(f, "%s\"firmware_cvn\": null,\n%s\"firmware_calibration_matches\": null,\n",
                 indent, indent);
     }
+    const feasible_t *q = &s->need;
+    json_kv_str(f, indent, "actuator", scenario_act_names[s->sc->actuator], 0);
+    json_kv_num(f, indent, "torque_limit_nm", isinf(q->torque_limit_nm) ? (double)NAN : q->torque_limit_nm, 0);
+    json_kv_num(f, indent, "wheel_speed_limit_rad_s",
+                isinf(q->speed_limit_rad_s) ? (double)NAN : q->speed_limit_rad_s, 0);
+    json_kv_num(f, indent, "required_torque_nm", q->torque_nm, 0);
+    json_kv_num(f, indent, "required_wheel_speed_rad_s", q->wheel_speed_rad_s, 0);
+}
+
+void simnode_record_comment(const simnode_t *s, FILE *f)
+{
+    scenario_record_comment(f, s->sc, &s->truth);
+    const feasible_t *q = &s->need;
+    char a[32], b[32], c[32], d[32];
+    ini_keys_real_str(a, sizeof a, q->torque_limit_nm);
+    ini_keys_real_str(b, sizeof b, q->speed_limit_rad_s);
+    ini_keys_real_str(c, sizeof c, q->torque_nm);
+    ini_keys_real_str(d, sizeof d, q->wheel_speed_rad_s);
+    fprintf(f, "# drive: actuator=%s torque_limit_nm=%s wheel_speed_limit_rad_s=%s "
+               "required_torque_nm=%s required_wheel_speed_rad_s=%s",
+            scenario_act_names[s->sc->actuator], a, b, c, d);
+    if (s->sc->actuator != ACT_IDEAL) {
+        const motor_params_t *m = &s->truth.p.motor;
+        ini_keys_real_str(a, sizeof a, m->kt);
+        ini_keys_real_str(b, sizeof b, m->r);
+        ini_keys_real_str(c, sizeof c, m->vbus);
+        ini_keys_real_str(d, sizeof d, m->i_max);
+        fprintf(f, " kt_nm_per_a=%s resistance_ohm=%s vbus_v=%s current_max_a=%s", a, b, c, d);
+    }
+    fputc('\n', f);
 }

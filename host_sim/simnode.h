@@ -6,40 +6,48 @@
  *
  * One step k (t = k Te):
  *   simnode_publish  -> SIM_Encoder(y_k), SIM_MotorStatus, SIM_Truth, SIM_Truth2,
- *                       SIM_Heartbeat and one SIM_PlantInfo entry (every 20
- *                       steps: the run's true parameters in turn), then SYNC(k) last;
+ *                       SIM_Truth3, SIM_Heartbeat and one SIM_PlantInfo entry
+ *                       (every 20 steps: the run's true parameters, its drive's
+ *                       limits and the feasibility figures in turn), then
+ *                       SYNC(k) last;
  *   simnode_rx       <- FW_MotorCmd, telemetry, TOOL_Disturbance, TOOL_SimControl;
  *   simnode_step_done   true once FW_MotorCmd(k) and FW_TlmState(k) arrived
  *                       (and, with sync_inject, a TOOL_Disturbance for step k);
- *   simnode_advance  -> trace row k, metrics, then the plant integrates over
- *                       [t_k, t_k+1) with the drive's torque.
- * The drive applies the last valid command; after `watchdog_steps` periods
- * without one it zeroes the torque (status bit 1), as real drives do.
+ *   simnode_advance  -> the plant integrates over [t_k, t_k+1) driven by the
+ *                       drive (motor.h), then trace row k (the state at t_k,
+ *                       what was applied over the period), metrics.
+ * The drive is the scenario's [plant] actuator: it accepts the command of
+ * its own mode only (FW_MotorCmd.CmdMode 1 torque = ideal, 2 current, 3
+ * duty; 0 = off) and rejects the others (bit 5, counted), and it applies
+ * the last valid command; after `watchdog_steps` periods without one it
+ * turns the motor off (status bit 1), as real drives do.
+ * Sensors: the angle is the truth plus the bias and the noise, quantised to
+ * [sensors] angle_cpr when it is an encoder; the wheel speed is the count of
+ * the motor's sensor over the period (wheel_cpr; 0 = exact).
  *
  * The drive checks every FW_MotorCmd's E2E protection (CRC-8 and alive
  * counter, e2e.c) and its DLC; a rejected command is counted and ignored (it
  * neither sets the torque nor feeds the watchdog).
  *
- * SIM_MotorStatus.MotorStatusBits (the bits of the DBC comment, plus bit 5),
- * published in step k, describe the period [t_(k-1), t_k) just integrated:
- *   bit0 SIM_BIT_ENABLED       drive enabled (always 1: the simulator has no
- *                              enable input)
+ * SIM_MotorStatus (the wheel speed, the current at t_k, DriveMode) and its
+ * MotorStatusBits, published in step k, describe the period [t_(k-1), t_k)
+ * just integrated:
+ *   bit0 SIM_BIT_ENABLED       the motor on: a valid command of the drive's
+ *                              mode, and no watchdog (0: off, the motor open)
  *   bit1 SIM_BIT_WATCHDOG      command watchdog tripped: no valid FW_MotorCmd
  *                              for more than watchdog_steps periods, torque
  *                              forced to 0 over this period
- *   bit2 SIM_BIT_TORQUE_LIMIT  torque limited: |commanded C2| > torque_limit,
- *                              the applied torque was saturated at the limit
- *   bit3 SIM_BIT_SPEED_LIMIT   speed limit: |wheel speed| > speed_limit at the
- *                              end of the period (a flag only: the ideal
- *                              torque source keeps applying the torque)
+ *   bit2 SIM_BIT_CURRENT_LIMIT the current reached the drive's limit (within
+ *                              1 %: clamped by the drive, or commanded at it);
+ *                              voltage mode: an over-current warning
+ *   bit3 SIM_BIT_VOLTAGE_LIMIT the supply could not hold the commanded
+ *                              current, or the duty was clipped to +-1
  *   bit4 SIM_BIT_DRIVE_FAULT   drive fault: reserved, never set (no internal
  *                              drive fault is modelled)
  *   bit5 SIM_BIT_CMD_REJECTED  at least one FW_MotorCmd of this period was
  *                              rejected (E2E: bad CRC, repeated or wrong
- *                              sequence counter; or a wrong DLC). Not yet in
- *                              the DBC's comment of MotorStatusBits.
- * torque_limit and speed_limit default to +inf (the paper's ideal drive); so
- * by default bits 2 and 3 stay 0 and the trace equals MIL's. */
+ *                              sequence counter; a wrong DLC; another mode)
+ * The ideal drive never sets bits 2 and 3. */
 #ifndef SIMNODE_H
 #define SIMNODE_H
 
@@ -48,6 +56,7 @@
 
 #include "../firmware/hal/can_port.h"
 #include "../firmware/protocol/e2e.h"
+#include "feasible.h"
 #include "metrics.h"
 #include "plant.h"
 #include "rng.h"
@@ -55,13 +64,13 @@
 #include "trace.h"
 
 #define SIMNODE_MAX_OUT 8u
-#define SIMNODE_PLANT_INFO_ENTRIES 4u
+#define SIMNODE_PLANT_INFO_ENTRIES 9u
 
 enum {
     SIM_BIT_ENABLED = 1u << 0,
     SIM_BIT_WATCHDOG = 1u << 1,
-    SIM_BIT_TORQUE_LIMIT = 1u << 2,
-    SIM_BIT_SPEED_LIMIT = 1u << 3,
+    SIM_BIT_CURRENT_LIMIT = 1u << 2,
+    SIM_BIT_VOLTAGE_LIMIT = 1u << 3,
     SIM_BIT_DRIVE_FAULT = 1u << 4,
     SIM_BIT_CMD_REJECTED = 1u << 5
 };
@@ -74,8 +83,9 @@ typedef struct {
     uint32_t cmd_bad_dlc;       /* FW_MotorCmd with a wrong DLC (also in bad_dlc) */
     uint32_t watchdog_steps;    /* periods with the torque forced to 0 by the watchdog */
     int32_t watchdog_first;     /* step of the first trip, -1 never */
-    uint32_t torque_limited;    /* periods with the torque saturated at torque_limit */
-    uint32_t speed_limited;     /* periods ending above speed_limit */
+    uint32_t cmd_wrong_mode;    /* FW_MotorCmd in a mode the drive is not in */
+    uint32_t current_limited;   /* periods with status bit 2 */
+    uint32_t voltage_limited;   /* periods with status bit 3 */
     uint32_t step_timeouts;     /* lockstep: steps advanced without their command (sim_main) */
 } simnode_counters_t;
 
@@ -87,12 +97,14 @@ typedef struct {
     uint32_t k;
     double y;                   /* measurement of this step, as encoded */
     /* drive */
-    double c2;                  /* torque applied over the current period [N m] */
+    drive_cmd_t cmd;            /* what the drive applies over the current period */
+    drive_acc_t acc;            /* what the last integration measured (plant.h) */
     uint32_t cmd_age;           /* periods since the last valid command */
     uint32_t watchdog_steps;
-    double torque_limit;        /* [N m], +inf = none (default) */
-    double speed_limit;         /* [rad/s], +inf = none (default) */
     uint8_t drive_bits;         /* MotorStatusBits of the last integrated period */
+    double wheel_meas;          /* SIM_MotorStatus wheel speed of this step [rad/s] */
+    int64_t wheel_count;        /* the motor sensor's count at t_k */
+    feasible_t need;            /* the scenario's demand and the drive's limits */
     uint8_t cmd_rejected;       /* a command was rejected during the current period */
     uint8_t got_cmd, got_state; /* for step k */
     /* bus disturbance */
@@ -106,8 +118,9 @@ typedef struct {
     uint8_t sensor_fault;
     double sensor_value, stuck_value;
     /* decoded firmware telemetry (the last received) */
-    double ref, ref_dot, z[3], u, sigma[3], zeta_hat, psi;
+    double ref, ref_dot, z[3], u, sigma[3], zeta_hat, psi, lean, wheel_err;
     uint8_t fw_state;
+    uint8_t fw_sat;             /* TlmSat of the last FW_TlmState */
     uint8_t stop_requested;
     /* what the firmware says it runs (FW_CalibInfo entry 0) */
     uint32_t fw_cvn;
@@ -135,9 +148,17 @@ uint32_t simnode_cmd_bad_e2e(const simnode_t *s);
 void simnode_drive_json(const simnode_t *s, FILE *f, const char *indent);
 /* The run's record as JSON members (scenario_record_json: scenario, seed,
  * plant, calibration) plus "firmware_cvn" (what the firmware announced on
- * the bus, null if nothing) and "firmware_calibration_matches" (true, false,
- * or null), each line starting with indent, a comma after the last. */
+ * the bus, null if nothing), "firmware_calibration_matches" (true, false,
+ * or null), "actuator", "torque_limit_nm", "wheel_speed_limit_rad_s" (null:
+ * the ideal drive), "required_torque_nm", "required_wheel_speed_rad_s"
+ * (feasible.h), each line starting with indent, a comma after the last. */
 void simnode_record_json(const simnode_t *s, FILE *f, const char *indent);
+
+/* The trace's record lines: scenario_record_comment, then "# drive: actuator=
+ * ... torque_limit_nm= wheel_speed_limit_rad_s= required_torque_nm=
+ * required_wheel_speed_rad_s=" and, for a motor drive, its true kt_nm_per_a=
+ * resistance_ohm= vbus_v= current_max_a= (inf: the ideal drive's limits). */
+void simnode_record_comment(const simnode_t *s, FILE *f);
 
 /* Number of steps of the scenario. */
 uint32_t simnode_steps(const simnode_t *s);

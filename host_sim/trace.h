@@ -21,7 +21,14 @@ typedef struct {
     double u;          /* [rad/s^2] */
     double zeta;       /* true C1/I [rad/s^2] */
     double zeta_hat;
-    double c1, c2;     /* [N m] */
+    double c1;         /* perturbation [N m] */
+    double c2;         /* net torque on the wheel over [t, t + Te), its mean [N m] */
+    double i_motor;    /* motor current at t + Te [A] */
+    double v_motor;    /* terminal voltage at t + Te [V] */
+    double t_motor;    /* motor torque Kt i at t + Te [N m] */
+    unsigned drive_bits; /* MotorStatusBits of [t, t + Te) */
+    double lean;       /* the firmware's momentum lean [rad] */
+    double wheel_err;  /* the firmware's wheel speed error [rad/s] */
 } trace_row_t;
 
 typedef struct {

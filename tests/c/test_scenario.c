@@ -17,7 +17,8 @@
 
 static const char *k_good =
     "[firmware]\ncalibration = paper\n[run]\nduration_s = 7\n"
-    "[perturbation]\nkind = constant\nvalue_nm = 0.005\n[noise]\nstd_rel = 0.038\nseed = 9\n";
+    "[perturbation]\nkind = constant\nvalue_nm = 0.005\n[noise]\nstd_rel = 0.038\nseed = 9\n"
+    "[plant]\nactuator = ideal\n";
 
 static const char *tmp_path(const char *suffix)
 {
@@ -493,6 +494,262 @@ START_TEST(test_plant_truth_draws)
 }
 END_TEST
 
+/* ---- the drive and the sensors ------------------------------------------- */
+
+/* k_good on set B with another actuator and extra text appended */
+static const char *with_drive(const char *actuator, const char *extra)
+{
+    static char buf[2048];
+    char line[64];
+    snprintf(line, sizeof line, "params = B\nactuator = %s\n", actuator);
+    snprintf(buf, sizeof buf, "%s%s", variant("actuator = ideal\n", line), extra);
+    return buf;
+}
+
+static void expect_ok(const char *text, const char *const *sets, int n, scenario_t *s)
+{
+    char err[SCENARIO_ERR_LEN];
+    const char *path = write_tmp(text);
+    ck_assert_msg(open_sets(s, path, sets, n, err) == 0, "%s\n%s", err, text);
+    unlink(path);
+}
+
+/* [plant] actuator has no default: a file without it is an error naming the
+ * key (and the file); --set can give it; a bad name lists the good ones. */
+START_TEST(test_actuator_required)
+{
+    expect_error(variant("actuator = ideal\n", ""), "[plant] actuator: required key is missing");
+    expect_error(variant("actuator = ideal", "actuator = servo"),
+                 "[plant] actuator: 'servo' is not one of: ideal, current, voltage");
+    static scenario_t s;
+    const char *sets[] = {"plant.actuator=voltage"};
+    expect_ok(variant("actuator = ideal\n", ""), sets, 1, &s);
+    ck_assert_int_eq(s.actuator, ACT_VOLTAGE);
+    expect_ok(k_good, NULL, 0, &s);
+    ck_assert_int_eq(s.actuator, ACT_IDEAL);
+}
+END_TEST
+
+/* [motor] keys: refused when the file's actuator is ideal (the error names
+ * where the key and the actuator were set), also from --set; accepted when
+ * --set changed the actuator (either way); duty_bits only for voltage. */
+START_TEST(test_motor_keys_per_actuator)
+{
+    static scenario_t s;
+    char want[256];
+    static char ideal_kt[2048]; /* a copy: with_drive's buffer is reused below */
+    snprintf(ideal_kt, sizeof ideal_kt, "%s", with_drive("ideal", "[motor]\nkt_nm_per_a = 0.04\n"));
+    const char *path = write_tmp(ideal_kt);
+    char err[SCENARIO_ERR_LEN];
+    ck_assert_int_eq(open_sets(&s, path, NULL, 0, err), -2);
+    snprintf(want, sizeof want, "%s:15: [motor] kt_nm_per_a: does not apply to actuator = ideal "
+             "(set at %s:13)", path, path);
+    ck_assert_msg(strstr(err, want) != NULL, "want '%s' in: %s", want, err);
+    unlink(path);
+    /* every [motor] key, not just one */
+    const char *keys[] = {"resistance_ohm = 1", "inductance_h = 0", "vbus_v = 12",
+                          "current_max_a = 2", "duty_bits = 8", "friction_coulomb_nm = 0",
+                          "friction_viscous_nms = 0", "friction_drag_nms2 = 0", "kt_tol_rel = 0.1",
+                          "resistance_tol_rel = 0.1"};
+    for (unsigned i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        char extra[96];
+        snprintf(extra, sizeof extra, "[motor]\n%s\n", keys[i]);
+        expect_error(with_drive("ideal", extra), "does not apply to actuator = ideal");
+    }
+    /* --set: changing the actuator accepts the file's motor keys */
+    const char *to_current[] = {"plant.actuator=current"};
+    expect_ok(ideal_kt, to_current, 1, &s);
+    ck_assert_int_eq(s.actuator, ACT_CURRENT);
+    ck_assert_double_eq(s.plant.motor.kt, 0.04);
+    ck_assert_double_eq(s.plant.motor.r, 0.942); /* the rest: set B's */
+    ck_assert_str_eq(s.plant.motor_source, "the set's motor with scenario overrides");
+    /* ... and the other way round: the file's keys are then unused */
+    const char *to_ideal[] = {"plant.actuator=ideal"};
+    expect_ok(with_drive("current", "[motor]\nkt_nm_per_a = 0.04\n"), to_ideal, 1, &s);
+    ck_assert_int_eq(s.actuator, ACT_IDEAL);
+    /* a motor key given by --set on an ideal file: refused, naming --set */
+    const char *kt_set[] = {"motor.kt_nm_per_a=0.04"};
+    expect_error_sets(k_good, kt_set, 1,
+                      "--set: [motor] kt_nm_per_a: does not apply to actuator = ideal");
+    /* current: the motor keys apply, duty_bits does not */
+    expect_ok(with_drive("current", "[motor]\nvbus_v = 12\ncurrent_max_a = 2\n"), NULL, 0, &s);
+    ck_assert_double_eq(s.plant.motor.vbus, 12.0);
+    ck_assert_double_eq(s.plant.motor.i_max, 2.0);
+    expect_error(with_drive("current", "[motor]\nduty_bits = 10\n"),
+                 "[motor] duty_bits: does not apply to actuator = current");
+    /* voltage: duty_bits too (0 = continuous) */
+    expect_ok(with_drive("voltage", "[motor]\nduty_bits = 10\n"), NULL, 0, &s);
+    ck_assert_uint_eq(s.plant.motor.duty_bits, 10u);
+    expect_ok(with_drive("voltage", ""), NULL, 0, &s);
+    ck_assert_uint_eq(s.plant.motor.duty_bits, 12u); /* set B's 12-bit PWM */
+    expect_ok(with_drive("voltage", "[motor]\nduty_bits = 0\n"), NULL, 0, &s);
+    ck_assert_uint_eq(s.plant.motor.duty_bits, 0u);
+    expect_ok(with_drive("voltage", "[motor]\nduty_bits = 10\n"), to_current, 1, &s);
+    ck_assert_int_eq(s.actuator, ACT_CURRENT);
+    expect_error(with_drive("voltage", "[motor]\nduty_bits = 17\n"), "[motor] duty_bits");
+    expect_error(with_drive("current", "[motor]\nkt_nm_per_a = 20\n"),
+                 "[motor] kt_nm_per_a: 20 is out of range");
+    expect_error(with_drive("current", "[motor]\nkt_tol_rel = 0.6\n"),
+                 "[motor] kt_tol_rel: 0.6 is out of range");
+}
+END_TEST
+
+/* [sensors]: the angle continuous (angle_cpr 0) or an encoder of angle_cpr
+ * counts (default 16384); angle_cpr only with angle = encoder, unless --set
+ * changed the angle; wheel_cpr any (0 = exact). */
+START_TEST(test_sensor_keys)
+{
+    static scenario_t s;
+    expect_ok(k_good, NULL, 0, &s);
+    ck_assert_uint_eq(s.angle_cpr, 0u);
+    ck_assert_uint_eq(s.wheel_cpr, 0u);
+    expect_ok(with_drive("current", "[sensors]\nangle = encoder\n"), NULL, 0, &s);
+    ck_assert_uint_eq(s.angle_cpr, 16384u);
+    expect_ok(with_drive("current",
+                         "[sensors]\nangle = encoder\nangle_cpr = 4096\nwheel_cpr = 48\n"),
+              NULL, 0, &s);
+    ck_assert_uint_eq(s.angle_cpr, 4096u);
+    ck_assert_uint_eq(s.wheel_cpr, 48u);
+    expect_error(with_drive("current", "[sensors]\nangle_cpr = 4096\n"),
+                 ":15: [sensors] angle_cpr: applies to angle = encoder only");
+    expect_error(with_drive("current", "[sensors]\nangle = continuous\nangle_cpr = 4096\n"),
+                 "applies to angle = encoder only");
+    const char *to_cont[] = {"sensors.angle=continuous"};
+    expect_ok(with_drive("current", "[sensors]\nangle = encoder\nangle_cpr = 4096\n"), to_cont, 1,
+              &s);
+    ck_assert_uint_eq(s.angle_cpr, 0u);
+    const char *to_enc[] = {"sensors.angle=encoder"};
+    expect_ok(with_drive("current", "[sensors]\nangle_cpr = 1024\n"), to_enc, 1, &s);
+    ck_assert_uint_eq(s.angle_cpr, 1024u);
+    expect_error(with_drive("current", "[sensors]\nangle = encoder\nangle_cpr = 2\n"),
+                 "[sensors] angle_cpr: 2 is out of range");
+    expect_error(with_drive("current", "[sensors]\nangle = resolver\n"),
+                 "not one of: continuous, encoder");
+    /* the ideal drive may still have a wheel sensor */
+    expect_ok(variant("[noise]", "[sensors]\nwheel_cpr = 4096\n[noise]"), NULL, 0, &s);
+    ck_assert_uint_eq(s.wheel_cpr, 4096u);
+}
+END_TEST
+
+/* kt_tol_rel / resistance_tol_rel: the true Kt and R drawn per seed within
+ * +-tol (the same for the same seed, spread over the band), drawn after the
+ * earlier ones: adding them leaves the draws of mlg, I, i2 and the bias
+ * exactly as they were, seed by seed. */
+START_TEST(test_motor_tolerance_draws)
+{
+    static scenario_t s;
+    const char *text = with_drive("current", "");
+    double kt_lo = 1.0, kt_hi = 0.0, r_lo = 10.0, r_hi = 0.0;
+    for (int seed = 1; seed <= 60; seed++) {
+        char sd[32];
+        snprintf(sd, sizeof sd, "noise.seed=%d", seed);
+        const char *base[] = {"plant.mlg_tol_rel=0.2", "plant.inertia_tol_rel=0.1",
+                              "plant.wheel_inertia_tol_rel=0.15", "plant.theta1_bias_tol_deg=0.5",
+                              sd};
+        const char *more[] = {"plant.mlg_tol_rel=0.2", "plant.inertia_tol_rel=0.1",
+                              "plant.wheel_inertia_tol_rel=0.15", "plant.theta1_bias_tol_deg=0.5",
+                              sd, "motor.kt_tol_rel=0.1", "motor.resistance_tol_rel=0.2"};
+        plant_truth_t a, b, b2;
+        expect_ok(text, base, 5, &s);
+        scenario_plant_truth(&s, &a);
+        expect_ok(text, more, 7, &s);
+        scenario_plant_truth(&s, &b);
+        scenario_plant_truth(&s, &b2);
+        ck_assert_double_eq(a.p.mlg, b.p.mlg);
+        ck_assert_double_eq(a.p.inertia, b.p.inertia);
+        ck_assert_double_eq(a.p.wheel_inertia, b.p.wheel_inertia);
+        ck_assert_double_eq(a.theta1_bias, b.theta1_bias);
+        ck_assert_double_ne(a.p.mlg, 0.478); /* the earlier draws are there */
+        ck_assert_double_eq(a.p.motor.kt, 0.036); /* no tolerance: the set's */
+        ck_assert_double_eq(a.p.motor.r, 0.942);
+        ck_assert_double_eq(b.p.motor.kt, b2.p.motor.kt);
+        ck_assert_double_eq(b.p.motor.r, b2.p.motor.r);
+        ck_assert(fabs(b.p.motor.kt / 0.036 - 1.0) <= 0.1);
+        ck_assert(fabs(b.p.motor.r / 0.942 - 1.0) <= 0.2);
+        ck_assert_double_eq(b.p.motor.vbus, 24.0); /* the rest untouched */
+        ck_assert_double_eq(b.p.motor.i_max, 0.1255 / 36e-3);
+        kt_lo = fmin(kt_lo, b.p.motor.kt);
+        kt_hi = fmax(kt_hi, b.p.motor.kt);
+        r_lo = fmin(r_lo, b.p.motor.r);
+        r_hi = fmax(r_hi, b.p.motor.r);
+    }
+    /* spread over the band, independently: both ends reached to within a third */
+    ck_assert_msg(kt_lo < 0.036 * (1.0 - 0.066) && kt_hi > 0.036 * (1.0 + 0.066), "Kt in [%g, %g]",
+                  kt_lo, kt_hi);
+    ck_assert_msg(r_lo < 0.942 * (1.0 - 0.133) && r_hi > 0.942 * (1.0 + 0.133), "R in [%g, %g]",
+                  r_lo, r_hi);
+    /* and they are the draws the pre-motor code (commit 1df2eb8, the same
+     * rng.c) made for these seeds: seed, mlg, I, i2, bias [deg] */
+    static const double k_hist[3][5] = {
+        {1, 0.49774221499041749, 0.0050293440677798276, 0.0005695540133595485,
+         -0.021260149424889907},
+        {2, 0.43110234708134254, 0.0044247626958447521, 0.00059077014697998787,
+         -0.37856134903285882},
+        {3, 0.44978299075172051, 0.0051997360130733652, 0.00059890084532345195,
+         0.0031048824274917397}};
+    for (int i = 0; i < 3; i++) {
+        char sd[32];
+        snprintf(sd, sizeof sd, "noise.seed=%d", (int)k_hist[i][0]);
+        const char *more[] = {"plant.mlg_tol_rel=0.2", "plant.inertia_tol_rel=0.1",
+                              "plant.wheel_inertia_tol_rel=0.15", "plant.theta1_bias_tol_deg=0.5",
+                              sd, "motor.kt_tol_rel=0.1", "motor.resistance_tol_rel=0.2"};
+        plant_truth_t h;
+        expect_ok(text, more, 7, &s);
+        scenario_plant_truth(&s, &h);
+        ck_assert_double_eq_tol(h.p.mlg, k_hist[i][1], 1e-15);
+        ck_assert_double_eq_tol(h.p.inertia, k_hist[i][2], 1e-17);
+        ck_assert_double_eq_tol(h.p.wheel_inertia, k_hist[i][3], 1e-18);
+        ck_assert_double_eq_tol(h.theta1_bias / (M_PI / 180.0), k_hist[i][4], 1e-14);
+    }
+    /* only a motor tolerance: the truth is "drawn", mlg stays nominal */
+    const char *only[] = {"motor.kt_tol_rel=0.1"};
+    plant_truth_t t;
+    expect_ok(text, only, 1, &s);
+    scenario_plant_truth(&s, &t);
+    ck_assert_str_eq(t.p.name, "drawn");
+    ck_assert_double_eq(t.p.mlg, 0.478);
+    ck_assert_double_ne(t.p.motor.kt, 0.036);
+}
+END_TEST
+
+/* Set B's motor is the maxon EC 45 flat 50 W 24 V of the catalogue with the
+ * Cubli's current limit (host_sim/plant.c), and a scenario on set B gets it
+ * unchanged; the figures derived from it are the catalogue's. */
+START_TEST(test_set_b_motor_catalogue)
+{
+    const plant_params_t *b = plant_params_find("B");
+    ck_assert_ptr_nonnull(b);
+    const motor_params_t *m = &b->motor;
+    ck_assert_double_eq(m->kt, 36e-3);          /* 36 mN m/A */
+    ck_assert_double_eq(m->r, 0.942);           /* Ohm, terminal */
+    ck_assert_double_eq(m->l, 0.363e-3);        /* 0.363 mH */
+    ck_assert_double_eq(m->vbus, 24.0);
+    ck_assert_double_eq_tol(m->kt * m->i_max, 0.1255, 1e-12); /* the Cubli's torque limit */
+    ck_assert_double_eq_tol(m->i_max, 3.486, 1e-3);
+    ck_assert_uint_eq(m->duty_bits, 12u);
+    ck_assert_double_eq(m->tc, 3.4e-3);
+    ck_assert_double_eq(m->b, 1.513e-5);
+    ck_assert_double_eq(m->cd, 1.7e-8);
+    ck_assert_double_eq_tol(m->l / m->r, 0.385e-3, 0.001e-3);           /* L/R, motor.h: 0.39 ms */
+    ck_assert_double_eq_tol(motor_speed_limit(m, ACT_CURRENT), 666.67, 0.01); /* 24 V / Kt */
+    ck_assert_double_eq_tol(motor_torque_limit(m, ACT_CURRENT), 0.1255, 1e-9);
+    ck_assert_double_eq_tol(m->kt * m->vbus / m->r, 0.917, 0.001);        /* stall torque */
+    ck_assert(isinf(motor_torque_limit(m, ACT_IDEAL)) && isinf(motor_speed_limit(m, ACT_IDEAL)));
+    static scenario_t s;
+    expect_ok(with_drive("current", ""), NULL, 0, &s);
+    ck_assert_str_eq(s.plant.name, "B");
+    ck_assert_int_eq(memcmp(&s.plant.motor, m, sizeof *m), 0);
+    ck_assert_str_eq(s.plant.motor_source, b->motor_source);
+    /* set A's kit motor: Kt = Kb = 27.4 mN m/A, 12.1 Ohm, 12 V, limit = stall */
+    const motor_params_t *a = &plant_params_find("A")->motor;
+    ck_assert_double_eq(a->kt, 27.4e-3);
+    ck_assert_double_eq(a->r, 12.1);
+    ck_assert_double_eq(a->vbus, 12.0);
+    ck_assert_double_eq_tol(motor_torque_limit(a, ACT_CURRENT), 0.0272, 0.0001);
+    ck_assert_double_eq_tol(motor_speed_limit(a, ACT_VOLTAGE), 438.0, 0.5);
+}
+END_TEST
+
 Suite *scenario_suite(void)
 {
     Suite *s = suite_create("scenario");
@@ -513,6 +770,11 @@ Suite *scenario_suite(void)
     tcase_add_test(tc, test_error_is_one_line);
     tcase_add_test(tc, test_canonical_round_trip);
     tcase_add_test(tc, test_plant_truth_draws);
+    tcase_add_test(tc, test_actuator_required);
+    tcase_add_test(tc, test_motor_keys_per_actuator);
+    tcase_add_test(tc, test_sensor_keys);
+    tcase_add_test(tc, test_motor_tolerance_draws);
+    tcase_add_test(tc, test_set_b_motor_catalogue);
     suite_add_tcase(s, tc);
     return s;
 }

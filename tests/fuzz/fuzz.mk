@@ -42,7 +42,7 @@ FUZZ_COMMON  := tests/fuzz/fuzz_known.c
 FUZZ_frames_SRC   := tests/fuzz/fuzz_frames.c $(FUZZ_CORE) $(FUZZ_PROTO) firmware/app/app.c \
                      $(FUZZ_CONFIG) firmware/port/loopback/can_loopback.c
 FUZZ_frames_LIBS  := -linih -lm
-FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c host_sim/rng.c \
+FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c \
                      $(FUZZ_CORE) $(FUZZ_CONFIG) firmware/protocol/crc32.c
 FUZZ_scenario_LIBS := -linih -lm
 
