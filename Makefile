@@ -11,7 +11,7 @@
 #   make fuzz [FUZZ_SECONDS=60]   libFuzzer on the frame path and the scenario parser
 #   make lint                     cppcheck (MISRA C:2012 addon) + clang-tidy; fails on new findings
 #   make sil GATEWAY="id=0x110,kind=drop,rate=0.05,seed=1;..."   SIL through the fault gateway
-#   make table [DURATION=60] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table, 20 seeds,
+#   make table [DURATION=60] [SEEDS=1000] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table (20 seeds),
 #                                 and the model-error block (plant mlg/I x0.5 .. x2 of the calibration)
 #   make design-figures           why the observer form and the discretisation (PNGs)
 #   make docs-tables              rewrite the key tables of docs/calibration.md, scenarios/README.md
@@ -54,7 +54,7 @@ PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protoco
 APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
 # the firmware, and its calibration on the host (config.mk: CONFIG_SRC)
 FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC) $(CONFIG_SRC)
-HOST_SRC   := host_sim/plant.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
+HOST_SRC   := host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
               host_sim/metrics.c host_sim/simnode.c host_sim/law_record.c host_sim/outfile.c \
               host_sim/run_args.c
 TEST_SRC   := $(wildcard tests/c/*.c)
@@ -137,7 +137,7 @@ docs-tables: $(BUILD)/mil $(GEN_CALIB)
 	$(PYTHON) tools/docs_tables.py --build $(BUILD) --write
 
 table: deps $(BUILD)/mil
-	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION)) $(SET_ARGS)
+	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION)) $(if $(SEEDS),--seeds $(SEEDS)) $(SET_ARGS)
 
 # --- Cortex-M images, processor-in-the-loop, HIL port (cross.mk, pil.mk, stm32f4.mk) --
 include firmware/config/config.mk
