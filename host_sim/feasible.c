@@ -19,7 +19,10 @@ void feasible_compute(const scenario_t *s, const plant_truth_t *t, feasible_t *f
 {
     const plant_params_t *p = &t->p;
     const calib_t *c = &s->calib.c;
-    const double h = s->te / 10.0;
+    /* one sample per period: the trapezoid's error is ~ (h W)^2 / 12 relative on
+     * a sine (1e-5 at 3 s) and half a sample at a jump; at te/10 a 600 s run
+     * took 1.6 s to start in the vcan guest */
+    const double h = s->te;
     const long n = lround(s->duration / h);
     double r[3];
     reference(c, 0.0, r);

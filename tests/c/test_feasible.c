@@ -66,16 +66,16 @@ static double struve_integral(double a)
  *   C2 = mlg sin r - I r'' = mlg sin(A sin Wt) + I A W^2 sin Wt, peak at Wt = pi/2;
  *   w  = [(I + i2) A W (1 - cos Wt) + mlg int_0^t sin r] / i2 (H(0) = (I + i2) r'(0)),
  *        peak at Wt = pi: [2 (I + i2) A W + (mlg / W) int_0^pi sin(A sin x) dx] / i2.
- * Both within 1e-6 of feasible_compute; the small-angle forms (mlg + I W^2) A
+ * Both within 2e-5 of feasible_compute (its trapezoid at h = te: (h W)^2 / 12 = 9e-6); the small-angle forms (mlg + I W^2) A
  * and 2 k_ff A W (k_ff = mlg/(i2 W^2) + I/i2 + 1, mom_f32.h) within 1 %. */
 START_TEST(test_sine_from_rest)
 {
     const feasible_t f = need("ideal", "kind = none", 3.0, NULL, 0);
     const double tq = MLG * sin(AMP) + INERTIA * AMP * W * W;
     const double ws = (2.0 * (INERTIA + I2) * AMP * W + MLG / W * struve_integral(AMP)) / I2;
-    ck_assert_msg(fabs(f.torque_nm - tq) <= 1e-6 * tq, "torque %.9g, by hand %.9g", f.torque_nm,
+    ck_assert_msg(fabs(f.torque_nm - tq) <= 2e-5 * tq, "torque %.9g, by hand %.9g", f.torque_nm,
                   tq);
-    ck_assert_msg(fabs(f.wheel_speed_rad_s - ws) <= 1e-6 * ws, "wheel %.9g, by hand %.9g",
+    ck_assert_msg(fabs(f.wheel_speed_rad_s - ws) <= 2e-5 * ws, "wheel %.9g, by hand %.9g",
                   f.wheel_speed_rad_s, ws);
     const double tq_small = (MLG + INERTIA * W * W) * AMP;
     const double k_ff = MLG / (I2 * W * W) + INERTIA / I2 + 1.0;
@@ -119,10 +119,10 @@ START_TEST(test_constant_grows_linearly)
     const feasible_t c = need("ideal", "kind = constant\nvalue_nm = -0.05", 6.0, flat, 1);
     ck_assert_double_eq_tol(c.wheel_speed_rad_s, 0.05 * 6.0 / I2, 1e-9 * 0.05 * 6.0 / I2);
     /* a start later in the run: the growth from then on, within the
-     * trapezoid at the jump (half a sample, h d / (2 i2), h = te/10 = 0.5 ms) */
+     * trapezoid at the jump (half a sample, h d / (2 i2), h = te = 5 ms) */
     const feasible_t s = need("ideal", "kind = constant\nvalue_nm = 0.00526\nstart_s = 2", 6.0,
                               flat, 1);
-    ck_assert_double_eq_tol(s.wheel_speed_rad_s, d * 4.0 / I2, 0.5e-3 * d / I2);
+    ck_assert_double_eq_tol(s.wheel_speed_rad_s, d * 4.0 / I2, 0.5 * 0.005 * d / I2 + 1e-9);
 }
 END_TEST
 
