@@ -23,6 +23,7 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DBC = os.path.join(ROOT, "firmware", "protocol", "iwip.dbc")
 N_VECTORS = 200
 SEED = 1234
+DOUBLE_EXACT = 1 << 53  # every integer up to this is a double
 
 # The E2E-protected messages: alive counter and CRC signal names (iwip.dbc).
 E2E_MESSAGES = {
@@ -96,12 +97,33 @@ def physical(sig, raw):
 
 def mux_signal(msg):
     """The multiplexer signal of a multiplexed message (FW_CalibInfo,
-    SIM_PlantInfo), else None."""
+    SIM_PlantInfo, FW_MotorCmd), else None."""
     return next((s for s in msg.signals if s.is_multiplexer), None)
 
 
 def mux_ids(msg):
-    return sorted({i for s in msg.signals for i in (s.multiplexer_ids or [])})
+    """The multiplexer values the DBC defines: those that select a signal, and
+    those its value table names (FW_MotorCmd's CmdMode 0 "Off" selects none:
+    the frame carries the common signals only)."""
+    mux = mux_signal(msg)
+    named = set(mux.choices or {}) if mux is not None else set()
+    return sorted({i for s in msg.signals for i in (s.multiplexer_ids or [])} | named)
+
+
+def common(msg):
+    """The signals of a multiplexed message that every frame carries (not the
+    multiplexer): FW_MotorCmd's CmdSync, CmdAlive, CmdCrc."""
+    return [s for s in msg.signals if s.multiplexer_ids is None and not s.is_multiplexer]
+
+
+def raw_from_bits(sig, frame):
+    """A little-endian signal's raw value read from the frame's bits (an
+    oracle independent of both codecs)."""
+    assert sig.byte_order == "little_endian", sig.name
+    v = (int.from_bytes(frame, "little") >> sig.start) & ((1 << sig.length) - 1)
+    if sig.is_signed and v >> (sig.length - 1):
+        v -= 1 << sig.length
+    return v
 
 
 def active(msg, row):
@@ -119,7 +141,8 @@ def vectors(db):
     """{message: [raw values in signal order]}: the extremes, then N_VECTORS
     random in-range draws of random.Random(SEED), messages in DBC order. In a
     multiplexed message each row picks a multiplexer value (each in turn for
-    the extremes) and the signals it does not select are 0."""
+    the extremes), the signals it does not select are 0 and the common ones
+    (not multiplexed) take the extremes and random draws too."""
     rng = random.Random(SEED)
     out = {}
     for msg in db.messages:
@@ -134,7 +157,8 @@ def vectors(db):
                 r = [0] * len(msg.signals)
                 r[msg.signals.index(mux)] = sel
                 for k, s in enumerate(msg.signals):
-                    if s.multiplexer_ids is not None and sel in s.multiplexer_ids:
+                    if (s.multiplexer_ids is not None and sel in s.multiplexer_ids) or \
+                            (s.multiplexer_ids is None and not s.is_multiplexer):
                         r[k] = pick(*ranges[k])
                 return r
             rows = [row_for(sel, pick) for sel in mux_ids(msg)
@@ -179,7 +203,7 @@ def test_program_covers_every_message(db, prog):
     want = [[m.name, f"0x{m.frame_id:03x}", str(m.length), *(s.name for s in m.signals)]
             for m in db.messages]
     assert listed == want
-    assert len(listed) == 20
+    assert len(listed) == 22
 
 
 # --- pack ------------------------------------------------------------------
@@ -200,11 +224,30 @@ def test_pack_physical_matches_cantools(db, prog, vectors):
     same frames as the C codec fed the raw integers."""
     c_out = run_prog(prog, [], pack_lines(vectors))
     expected = []
+    coarse = []  # (row's index, message, signals whose raw a double cannot hold)
     for name, rows in vectors.items():
         msg = db.get_message_by_name(name)
         for row in rows:
-            values = {s.name: physical(s, row[msg.signals.index(s)]) for s in active(msg, row)}
-            expected.append(db.encode_message(name, values, scaling=True).hex())
+            sigs = active(msg, row)
+            values = {s.name: physical(s, row[msg.signals.index(s)]) for s in sigs}
+            frame = db.encode_message(name, values, scaling=True)
+            big = [s for s in sigs if abs(row[msg.signals.index(s)]) > DOUBLE_EXACT
+                   and not isinstance(values[s.name], int)]
+            if big:
+                # the physical value is a double: its resolution is coarser than
+                # the signal's above 2^53 raw (SIM_PlantInfo's 1e-12 rad/s up to
+                # 30000 rad/s): the frame is right to the double's resolution,
+                # and every other signal exactly
+                coarse.append(len(expected))
+                got = db.decode_message(name, frame, scaling=False, decode_choices=False)
+                for s in sigs:
+                    raw = row[msg.signals.index(s)]
+                    tol = math.ulp(values[s.name]) / s.conversion.scale + 1 if s in big else 0
+                    assert abs(got[s.name] - raw) <= tol, (name, s.name, raw, got[s.name])
+                expected.append(c_out[len(expected)])
+            else:
+                expected.append(frame.hex())
+    assert len(coarse) < len(expected) // 10, "most vectors must be compared exactly"
     assert_frames_equal(vectors, c_out, expected, "physical encode")
 
 
@@ -241,12 +284,13 @@ def test_unpack_round_trip(db, prog, vectors):
 
 def test_unpack_single_frame_mode(db, prog):
     msg = db.get_message_by_name("SIM_MotorStatus")
-    data = db.encode_message(msg.name, {"WheelSpeed": -8388608, "AppliedTorque": -1,
-                                        "MotorStatusBits": 7, "MotAlive": 15, "MotCrc": 255},
+    data = db.encode_message(msg.name, {"WheelSpeed": -8388608, "MotorCurrent": -1,
+                                        "MotorStatusBits": 12, "DriveMode": 2, "MotAlive": 15,
+                                        "MotCrc": 255},
                              scaling=False)
     r = _run([prog, "--unpack", msg.name, data.hex()])
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == ["-8388608", "-1", "7", "15", "255"]
+    assert r.stdout.split() == ["-8388608", "-1", "12", "2", "15", "255"]
 
 
 def test_unpack_arbitrary_bytes_matches_cantools(db, prog):
@@ -267,10 +311,10 @@ def test_unpack_arbitrary_bytes_matches_cantools(db, prog):
             want = db.decode_message(name, frame, scaling=False, decode_choices=False)
         except cantools.database.DecodeError:
             # a multiplexer value the DBC does not define: cantools refuses the
-            # frame; the C codec decodes the multiplexer alone
+            # frame; the C codec decodes the multiplexer and the common signals
             mux = mux_signal(msg)
             assert mux is not None, f"{name} {frame.hex()}"
-            want = {mux.name: got[msg.signals.index(mux)]}
+            want = {s.name: raw_from_bits(s, frame) for s in [mux, *common(msg)]}
             assert want[mux.name] not in mux_ids(msg)
         # the signals a multiplexed frame does not carry are 0 in the C struct
         assert got == [want.get(s.name, 0) for s in msg.signals], f"{name} {frame.hex()}"

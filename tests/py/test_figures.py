@@ -1,4 +1,5 @@
 """The figures script draws every promised PNG from a trace, and refuses bad traces."""
+import math
 import os
 import subprocess
 import sys
@@ -9,7 +10,10 @@ import pytest
 from conftest import ROOT, run_mil
 
 matplotlib = pytest.importorskip("matplotlib")
-PNGS = ["states.png", "phase.png", "control.png", "perturbation.png", "estimates.png"]
+PNGS = ["states.png", "phase.png", "control.png", "perturbation.png", "estimates.png",
+        "torque_speed.png"]
+# the drive at its current limit now and then, the momentum loop leaning
+LIMITED = ("paper_constant_60s", "--duration", "15", "--set", "motor.current_max_a=2.0")
 
 
 def _figures(*args):
@@ -23,6 +27,7 @@ def test_all_figures_drawn(tmp_path):
     run_mil("paper_sine", "--trace", str(trace))
     r = _figures(str(trace), "--out", str(tmp_path / "fig"))
     assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == [str(tmp_path / "fig" / n) for n in PNGS]
     import matplotlib.image as mpimg
     for name in PNGS:
         p = tmp_path / "fig" / name
@@ -30,6 +35,132 @@ def test_all_figures_drawn(tmp_path):
         assert img.shape[0] > 300 and img.shape[1] > 300
         # not a blank canvas: many distinct colours were drawn
         assert len(np.unique(img.reshape(-1, img.shape[-1])[::97], axis=0)) > 20
+
+
+def test_module_docstring_lists_every_png():
+    from iwip_tools import figures
+    for name in PNGS:
+        assert f"  {name}" in figures.__doc__, name
+    assert len(figures.FIGURES) == len(PNGS)
+
+
+@pytest.fixture
+def drawn(monkeypatch, tmp_path):
+    """Run a figure function in-process; return {png name: the figure} before
+    it is closed."""
+    from iwip_tools import figures
+    figs = {}
+    real = figures._save
+
+    def keep(fig, out, name):
+        figs[name] = fig  # closing it (pyplot) leaves the Figure and its artists
+        return real(fig, out, name)
+    monkeypatch.setattr(figures, "_save", keep)
+    return figs
+
+
+def _trace(tmp_path, *args):
+    from iwip_tools import trace
+    p = tmp_path / "run.csv"
+    _, summary = run_mil(*args, "--trace", str(p))
+    return trace.load(str(p)), trace.record(str(p)), summary
+
+
+def _hlines(ax):
+    """y of the horizontal lines drawn across the axes (axhline)."""
+    out = []
+    for ln in ax.get_lines():
+        y = np.asarray(ln.get_ydata(), float)
+        x = np.asarray(ln.get_xdata(), float)
+        if len(y) == 2 and y[0] == y[1] and list(x) == [0.0, 1.0]:
+            out.append(float(y[0]))
+    return sorted(out)
+
+
+def test_wheel_panels_draw_the_speed_limit_and_shade_the_limited_periods(tmp_path, drawn):
+    from iwip_tools import figures
+    d, rec, summary = _trace(tmp_path, *LIMITED)
+    lim = rec["drive"]["wheel_speed_limit_rad_s"]
+    assert lim == pytest.approx(summary["wheel_speed_limit_rad_s"])
+    figures.fig_states(d, str(tmp_path), "x", rec["drive"])
+    figures.fig_perturbation(d, str(tmp_path), "x", rec["drive"])
+    limited = (d["drive_bits"].astype(int) & 0x0C) != 0
+    assert limited.any()
+    for png in ("states.png", "perturbation.png"):
+        wheel = drawn[png].axes[-1] if png == "states.png" else drawn[png].axes[2]
+        assert _hlines(wheel) == pytest.approx([-lim, -0.8 * lim, 0.8 * lim, lim])
+        labels = wheel.get_legend_handles_labels()[1]
+        assert any("667 rad/s" in s for s in labels) and "80% of it" in labels
+        assert "drive at current/voltage limit" in labels
+        # the shaded spans cover exactly the limited periods [t, t + Te)
+        spans = figures._limited_spans(d)
+        covered = np.zeros(len(d), bool)
+        for t0, t1 in spans:
+            covered |= (d["t"] >= t0 - 1e-9) & (d["t"] < t1 - 1e-9)
+        assert np.array_equal(covered, limited)
+        assert len([p for p in wheel.patches]) == len(spans)
+    # the tracking panel: reference + lean, dashed, where the firmware leaned
+    assert np.count_nonzero(d["lean"]) > 0
+    ax = drawn["states.png"].axes[0]
+    lean = [ln for ln in ax.get_lines() if ln.get_label() == "reference + lean"]
+    assert len(lean) == 1 and lean[0].get_linestyle() == "--"
+    assert np.allclose(lean[0].get_ydata(), (d["theta1_ref"] + d["lean"]) * 180 / np.pi)
+
+
+def test_ideal_trace_has_no_limit_lines_and_no_lean(tmp_path, drawn):
+    from iwip_tools import figures
+    d, rec, _ = _trace(tmp_path, "ideal_sine")
+    assert rec["drive"]["wheel_speed_limit_rad_s"] == math.inf
+    figures.fig_states(d, str(tmp_path), "x", rec["drive"])
+    assert _hlines(drawn["states.png"].axes[-1]) == []
+    labels = [ln.get_label() for ln in drawn["states.png"].axes[0].get_lines()]
+    assert "reference + lean" not in labels and "reference" in labels
+    assert not drawn["states.png"].axes[-1].patches
+
+
+def test_torque_speed_envelope_and_points(tmp_path, drawn):
+    from iwip_tools import figures
+    d, rec, _ = _trace(tmp_path, *LIMITED)
+    drv = rec["drive"]
+    figures.fig_torque_speed(d, str(tmp_path), "x", drv)
+    assert os.path.exists(tmp_path / "torque_speed.png")
+    ax = drawn["torque_speed.png"].axes[0]
+    kt, r, vbus, imax = (drv[k] for k in ("kt_nm_per_a", "resistance_ohm", "vbus_v",
+                                          "current_max_a"))
+    assert _hlines(ax) == pytest.approx([-kt * imax * 1e3, 0.0, kt * imax * 1e3])
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    up = lines[r"supply $K_t(v_{bus} - K_t\omega)/R$"]
+    lo = lines[r"supply $-K_t(v_{bus} + K_t\omega)/R$"]
+    w = np.asarray(up.get_xdata())
+    assert w[0] == pytest.approx(-1.1 * vbus / kt) and w[-1] == pytest.approx(1.1 * vbus / kt)
+    assert np.allclose(up.get_ydata(), kt * (vbus - kt * w) / r * 1e3)
+    assert np.allclose(lo.get_ydata(), -kt * (vbus + kt * w) / r * 1e3)
+    # the operating points: t_motor of row k against the wheel speed of row k + 1
+    pts = np.vstack([c.get_offsets() for c in ax.collections if c.get_label() in
+                     ("operating points", "at current/voltage limit")])
+    assert len(pts) == len(d) - 1
+    want = np.column_stack([d["theta2_dot"][1:], d["t_motor"][:-1] * 1e3])
+    assert np.allclose(np.sort(pts, axis=0), np.sort(want, axis=0))
+    red = [c for c in ax.collections if c.get_label() == "at current/voltage limit"][0]
+    assert len(red.get_offsets()) == np.count_nonzero(d["drive_bits"][:-1].astype(int) & 0x0C)
+    # the limit was hit within those periods: at their ends the torque is at
+    # it or just off it; elsewhere it is below
+    lim = kt * imax * 1e3
+    at = np.abs(np.asarray(red.get_offsets())[:, 1])
+    assert np.all(at <= lim * (1 + 1e-9)) and np.all(at > 0.95 * lim)
+    assert np.mean(np.isclose(at, lim, rtol=1e-9)) > 0.5
+    blue = [c for c in ax.collections if c.get_label() == "operating points"][0]
+    assert np.all(np.abs(np.asarray(blue.get_offsets())[:, 1]) < lim)
+
+
+def test_torque_speed_of_the_ideal_drive_says_no_envelope(tmp_path, drawn):
+    from iwip_tools import figures
+    d, rec, _ = _trace(tmp_path, "ideal_sine")
+    figures.fig_torque_speed(d, str(tmp_path), "x", rec["drive"])
+    ax = drawn["torque_speed.png"].axes[0]
+    assert "ideal drive: no envelope" in [t.get_text() for t in ax.texts]
+    assert not [ln for ln in ax.get_lines() if "supply" in ln.get_label()]
+    assert sum(len(c.get_offsets()) for c in ax.collections) == len(d) - 1
 
 
 def test_bad_traces_exit_2(tmp_path):
@@ -43,3 +174,22 @@ def test_bad_traces_exit_2(tmp_path):
     empty.write_text("")
     r = _figures(str(empty), "--out", str(tmp_path))
     assert r.returncode == 2
+
+
+def test_an_older_trace_without_the_drive_columns_still_draws(tmp_path):
+    """A trace of before the motor model: no drive line, c2 the command."""
+    from iwip_tools import trace
+    src = tmp_path / "new.csv"
+    run_mil("ideal_sine", "--trace", str(src), "--duration", "1")
+    d = trace.load(str(src))
+    keep = [c for c in d.dtype.names if c not in
+            ("i_motor", "v_motor", "t_motor", "drive_bits", "lean", "wheel_err")]
+    old = tmp_path / "old.csv"
+    with open(old, "w") as f:
+        f.write(",".join(keep) + "\n")
+        for row in d:
+            f.write(",".join(repr(float(row[c])) for c in keep) + "\n")
+    r = _figures(str(old), "--out", str(tmp_path / "fig"))
+    assert r.returncode == 0, r.stderr
+    for name in PNGS:
+        assert (tmp_path / "fig" / name).exists()

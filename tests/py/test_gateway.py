@@ -400,7 +400,8 @@ def c_e2e(tmp_path_factory):
 
 
 def e2e_frames(n=100):
-    """cantools-built frames of the three E2E messages, protected by the Python CRC."""
+    """cantools-built frames of the three E2E messages, protected by the Python CRC
+    (FW_MotorCmd in each of its modes, chosen at random)."""
     import random
 
     rng = random.Random(42)
@@ -408,9 +409,18 @@ def e2e_frames(n=100):
     for cid, name in E2E.items():
         m = DB.get_message_by_name(name)
         alive, crc = E2E_SIGNALS[name]
+        mux = next((s for s in m.signals if s.is_multiplexer), None)
+        modes = sorted({i for s in m.signals for i in (s.multiplexer_ids or [])}
+                       | set(mux.choices or {})) if mux is not None else []
         for k in range(n):
             vals = {}
+            sel = rng.choice(modes) if mux is not None else None  # FW_MotorCmd's CmdMode
             for s in m.signals:
+                if s.is_multiplexer:
+                    vals[s.name] = sel
+                    continue
+                if s.multiplexer_ids is not None and sel not in s.multiplexer_ids:
+                    continue  # not carried in this mode
                 lo = -(1 << (s.length - 1)) if s.is_signed else 0
                 hi = (1 << (s.length - 1)) - 1 if s.is_signed else (1 << s.length) - 1
                 sc, off = s.conversion.scale, s.conversion.offset

@@ -196,6 +196,9 @@ def test_decoded_csv_has_the_physical_values(tmp_path):
         m = DB.get_message_by_name(picks[i % len(picks)])
         values = {}
         for s in m.signals:
+            if s.is_multiplexer:  # FW_MotorCmd's CmdMode: each mode the DBC names
+                values[s.name] = rnd.choice(sorted(s.choices))
+                continue
             lo, hi = s.minimum, s.maximum
             raw = rnd.randint(0, 2 ** s.length - 1)
             v = raw * s.scale + s.offset if not s.is_signed else \
@@ -222,13 +225,22 @@ def test_decoded_csv_has_the_physical_values(tmp_path):
     assert header[:3] == ["timestamp", "id", "message"]
     assert header[3:] == [s.name for m in DB.messages for s in m.signals]
     assert len(rows) == 200
+    modes = collections.Counter()
     for row, (m, vals) in zip(rows, expect):
         assert row["message"] == m.name and int(row["id"], 16) == m.frame_id
-        for s in m.signals:
+        # a multiplexed frame (FW_MotorCmd) carries the signals of its mode only
+        carried = [s for s in m.signals if s.name in vals]
+        assert len(carried) == len(vals)
+        if not m.is_multiplexed():
+            assert len(carried) == len(m.signals)
+        else:
+            modes[int(vals["CmdMode"])] += 1
+        for s in carried:
             assert abs(float(row[s.name]) - vals[s.name]) <= abs(s.scale) / 2 + 1e-12, \
                 (m.name, s.name, row[s.name], vals[s.name])
-        others = [c for c in header[3:] if c not in {s.name for s in m.signals}]
-        assert all(row[c] == "" for c in others)
+        others = [c for c in header[3:] if c not in {s.name for s in carried}]
+        assert all(row[c] == "" for c in others), (m.name, [c for c in others if row[c]])
+    assert sorted(modes) == [0, 1, 2, 3]  # FW_MotorCmd in each of its modes
     # a known value exactly: encoder theta1 = 0.12345678 rad
     enc = DB.get_message_by_name("SIM_Encoder")
     one = [can.Message(timestamp=1.0, arbitration_id=0x110, is_extended_id=False, data=enc.encode(

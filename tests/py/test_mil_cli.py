@@ -20,7 +20,7 @@ def test_help():
 
 def test_trace_has_columns_units_and_one_row_per_step(tmp_path):
     out = tmp_path / "t.csv"
-    r, s = run_mil("paper_sine", "--trace", str(out))
+    r, s = run_mil("ideal_sine", "--trace", str(out))
     rows = list(csv.DictReader(line for line in open(out) if not line.startswith("#")))
     assert all(c in rows[0] for c in COLUMNS)
     assert len(rows) == s["steps"] == 1400
@@ -31,7 +31,7 @@ def test_trace_has_columns_units_and_one_row_per_step(tmp_path):
 
 
 def test_summary_text():
-    r = subprocess.run([mil_path(), "paper_nominal"], capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run([mil_path(), "ideal_nominal"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0
     for needle in ("rms error t>=3s", "% of amplitude", "fell", "max |wheel speed|", "TV(u)"):
         assert needle in r.stdout
@@ -44,7 +44,7 @@ def _err(*args):
 
 def test_bad_scenario_file_names_file_key_problem(tmp_path):
     bad = tmp_path / "bad.ini"
-    bad.write_text(open(os.path.join(ROOT, "scenarios", "paper_sine.ini")).read()
+    bad.write_text(open(os.path.join(ROOT, "scenarios", "ideal_sine.ini")).read()
                    .replace("freq_hz = 0.5", "freq_hz = -3"))
     rc, err = _err(str(bad))
     assert rc == 2
@@ -55,25 +55,25 @@ def test_bad_scenario_file_names_file_key_problem(tmp_path):
 def test_unknown_scenario_and_bad_options(tmp_path):
     rc, err = _err("no_such_scenario")
     assert rc == 2 and "no such scenario" in err
-    rc, err = _err("paper_sine", "--set", "calib.alpha=lots")
+    rc, err = _err("ideal_sine", "--set", "calib.alpha=lots")
     assert rc == 2 and "[hosm] alpha: expected a number" in err
-    rc, err = _err("paper_sine", "--seed", "-1")
+    rc, err = _err("ideal_sine", "--seed", "-1")
     assert rc == 2 and "seed" in err
-    rc, err = _err("paper_sine", "--bogus")
+    rc, err = _err("ideal_sine", "--bogus")
     assert rc == 2
     rc, err = _err()
     assert rc == 2 and "SCENARIO" in err
 
 
 def test_unwritable_trace_is_an_io_error(tmp_path):
-    rc, err = _err("paper_sine", "--trace", str(tmp_path / "no" / "dir" / "t.csv"))
+    rc, err = _err("ideal_sine", "--trace", str(tmp_path / "no" / "dir" / "t.csv"))
     assert rc == 3 and "cannot create trace" in err
 
 
 def test_asan_ubsan_mil_run_is_clean(tmp_path):
-    r, s = run_mil("paper_sine", "--trace", str(tmp_path / "a.csv"), asan=True)
+    r, s = run_mil("ideal_sine", "--trace", str(tmp_path / "a.csv"), asan=True)
     assert r.returncode == 0 and r.stderr == ""
-    ref = run_mil("paper_sine")[1]
+    ref = run_mil("ideal_sine")[1]
     assert s["rms_err_rad"] == ref["rms_err_rad"]
 
 
@@ -84,7 +84,7 @@ def _summary(*args):
 
 def test_record_shows_both_sides(tmp_path):
     """Issue 10: the plant's truth and the firmware's model, under the same keys."""
-    s = _summary("paper_constant", "--set", "plant.mlg_nm=0.5")
+    s = _summary("ideal_constant", "--set", "plant.mlg_nm=0.5")
     assert s["plant"]["mlg_nm"] == 0.5
     assert s["calibration"]["mlg_nm"] == 0.3549
     assert s["calibration"]["path"] == "firmware/config/paper.ini"
@@ -93,18 +93,18 @@ def test_record_shows_both_sides(tmp_path):
     assert s["calibration"]["cvn"].startswith("0x") and len(s["calibration"]["cvn"]) == 10
     # the trace header records both as well
     out = tmp_path / "t.csv"
-    run_mil("paper_constant", "--set", "plant.mlg_scale=1.5", "--trace", str(out))
+    run_mil("ideal_constant", "--set", "plant.mlg_scale=1.5", "--trace", str(out))
     rec = trace.record(str(out))
     assert rec["plant"]["mlg_nm"] == 1.5 * 0.3549
     assert rec["calibration"]["mlg_nm"] == 0.3549
     assert rec["calibration"]["path"] == "firmware/config/paper.ini"
-    assert rec["scenario"] == "scenarios/paper_constant.ini" and rec["seed"] == 1
+    assert rec["scenario"] == "scenarios/ideal_constant.ini" and rec["seed"] == 1
 
 
 def test_tolerances_are_drawn_per_seed():
-    a = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
-    b = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "2")
-    a2 = _summary("paper_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
+    a = _summary("ideal_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
+    b = _summary("ideal_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "2")
+    a2 = _summary("ideal_constant", "--set", "plant.mlg_tol_rel=0.2", "--seed", "1")
     assert a["plant"]["mlg_nm"] != b["plant"]["mlg_nm"]
     assert a == a2
     for s in (a, b):
@@ -114,14 +114,14 @@ def test_tolerances_are_drawn_per_seed():
 
 
 def test_calibration_override_and_cli():
-    s = _summary("paper_sine", "--set", "calib.alpha=700")
+    s = _summary("ideal_sine", "--set", "calib.alpha=700")
     assert s["calibration"]["alpha"] == 700
-    base = _summary("paper_sine")
+    base = _summary("ideal_sine")
     assert s["calibration"]["cvn"] != base["calibration"]["cvn"]
     assert s["rms_err_pct"] != base["rms_err_pct"]
-    lit = _summary("paper_sine", "--calib", "paper_literal")
+    lit = _summary("ideal_sine", "--calib", "paper_literal")
     assert lit["calibration"]["path"] == "firmware/config/paper_literal.ini" and lit["fell"]
-    p = _summary("paper_sine", "--calib", os.path.join(ROOT, "firmware", "config", "paper.ini"))
+    p = _summary("ideal_sine", "--calib", os.path.join(ROOT, "firmware", "config", "paper.ini"))
     assert p["rms_err_pct"] == base["rms_err_pct"] and p["calibration"]["cvn"] == base["calibration"]["cvn"]
 
 
@@ -135,7 +135,7 @@ def test_bad_calibration_input_is_one_line_exit_2(tmp_path):
             (("--calib", str(tmp_path / "none.ini")), "none.ini: cannot open"),
             (("--set", "calib.nosuch=1"), "calib.nosuch: not a calibration key"),
             (("--set", "controller.alpha=1"), "is the firmware's calibration now")):
-        rc, err = _err("paper_sine", *args)
+        rc, err = _err("ideal_sine", *args)
         assert rc == 2, (args, err)
         assert needle in err and len(err.splitlines()) == 1, (args, err)
 
@@ -145,35 +145,35 @@ def test_many_overrides_are_all_kept():
     sets = []
     for k in range(70):
         sets += ["--set", f"noise.seed={k}"]
-    s = _summary("paper_noise", "-d", "0.5", *sets, "-s", "5")
+    s = _summary("ideal_noise", "-d", "0.5", *sets, "-s", "5")
     assert s["seed"] == 5
-    s = _summary("paper_noise", "-d", "0.5", "-s", "5", *sets)
+    s = _summary("ideal_noise", "-d", "0.5", "-s", "5", *sets)
     assert s["seed"] == 69
 
 
 def test_dump_reads_back_as_the_same_run(tmp_path):
-    r = subprocess.run([mil_path(), "paper_sine", "--set", "plant.mlg_tol_rel=0.1",
+    r = subprocess.run([mil_path(), "ideal_sine", "--set", "plant.mlg_tol_rel=0.1",
                         "--set", "noise.seed=4", "--dump"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0 and r.stderr == "", r.stderr
     # the calibration is named by absolute path: the dump reads back from anywhere
     assert f"calibration = {ROOT}/firmware/config/paper.ini\n" in r.stdout
     scn = tmp_path / "dumped.ini"
     scn.write_text(r.stdout)
-    a = _summary("paper_sine", "--set", "plant.mlg_tol_rel=0.1", "--set", "noise.seed=4")
+    a = _summary("ideal_sine", "--set", "plant.mlg_tol_rel=0.1", "--set", "noise.seed=4")
     b = subprocess.run([mil_path(), str(scn), "-q", "-j", "-", "-D", os.path.join(ROOT, "scenarios")],
                        capture_output=True, text=True, cwd=str(tmp_path))
     assert b.returncode == 0, b.stderr
     b = json.loads(b.stdout)
-    for k in ("plant", "rms_err_rad", "max_wheel_speed_rad_s", "seed"):
+    for k in ("plant", "rms_err_rad", "max_abs_wheel_speed_rad_s", "seed"):
         assert a[k] == b[k], k
     # --calib is what the dump names; calibration overrides are said to be lost
-    r = subprocess.run([mil_path(), "paper_sine", "--calib", "paper_literal", "--dump"],
+    r = subprocess.run([mil_path(), "ideal_sine", "--calib", "paper_literal", "--dump"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0 and "/firmware/config/paper_literal.ini\n" in r.stdout
-    r = subprocess.run([mil_path(), "paper_sine", "--set", "calib.alpha=700", "--dump"],
+    r = subprocess.run([mil_path(), "ideal_sine", "--set", "calib.alpha=700", "--dump"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0 and "--dump-calib" in r.stderr
-    rc = subprocess.run([mil_path(), "paper_sine", "--set", "calib.alpha=700", "--dump-calib"],
+    rc = subprocess.run([mil_path(), "ideal_sine", "--set", "calib.alpha=700", "--dump-calib"],
                         capture_output=True, text=True, cwd=ROOT)
     assert rc.returncode == 0 and "[hosm]\nalpha = 700\n" in rc.stdout
 
@@ -181,16 +181,16 @@ def test_dump_reads_back_as_the_same_run(tmp_path):
 def test_every_shorthand_is_checked():
     """--seed abc --seed 5 used to run: both entries shared one buffer."""
     for args in (("--seed", "abc", "--seed", "5"), ("--duration", "-1", "--duration", "2")):
-        rc, err = _err("paper_constant", "-q", *args)
+        rc, err = _err("ideal_constant", "-q", *args)
         assert rc == 2 and ("abc" in err or "-1" in err), (args, err)
 
 
 def test_json_to_stdout_is_json_alone():
-    r = subprocess.run([mil_path(), "paper_constant", "--set", "plant.mlg_nm=0.5", "-j", "-"],
+    r = subprocess.run([mil_path(), "ideal_constant", "--set", "plant.mlg_nm=0.5", "-j", "-"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["plant"]["mlg_nm"] == 0.5
-    rc, err = _err("paper_constant", "-j", "-", "-o", "-")
+    rc, err = _err("ideal_constant", "-j", "-", "-o", "-")
     assert rc == 2 and "cannot both" in err
 
 
@@ -198,8 +198,8 @@ def test_a_tolerance_leaves_the_noise_alone(tmp_path):
     """docs/plant.md: the tolerance draws use a stream of their own, so the
     measurement noise (y - theta1, quantised to 1e-8 rad) is the same sequence."""
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    run_mil("paper_noise", "--trace", str(a))
-    run_mil("paper_noise", "--trace", str(b), "--set", "plant.mlg_tol_rel=0.2",
+    run_mil("ideal_noise", "--trace", str(a))
+    run_mil("ideal_noise", "--trace", str(b), "--set", "plant.mlg_tol_rel=0.2",
             "--set", "plant.inertia_tol_rel=0.1")
     da, db = trace.load(str(a)), trace.load(str(b))
     assert trace.record(str(a))["plant"]["mlg_nm"] != trace.record(str(b))["plant"]["mlg_nm"]
@@ -210,7 +210,7 @@ def test_a_tolerance_leaves_the_noise_alone(tmp_path):
 def test_json_to_stdout_reports_write_errors():
     if not os.path.exists("/dev/full"):
         return
-    r = subprocess.run([mil_path(), "paper_nominal", "-q", "-d", "0.5", "-j", "-"],
+    r = subprocess.run([mil_path(), "ideal_nominal", "-q", "-d", "0.5", "-j", "-"],
                        stdout=open("/dev/full", "w"), stderr=subprocess.PIPE, text=True, cwd=ROOT)
     assert r.returncode == 3 and "write failed" in r.stderr
 
@@ -221,7 +221,7 @@ def test_odd_paths_keep_json_valid_and_the_trace_readable(tmp_path):
     d = tmp_path / 'we"ird\\ dir'
     d.mkdir()
     scn = d / "a\nb.ini"
-    scn.write_text(open(os.path.join(ROOT, "scenarios", "paper_nominal.ini")).read())
+    scn.write_text(open(os.path.join(ROOT, "scenarios", "ideal_nominal.ini")).read())
     out = tmp_path / "t.csv"
     r = subprocess.run([mil_path(), str(scn), "-q", "-d", "0.5", "--trace", str(out), "-j", "-"],
                        capture_output=True, text=True, cwd=ROOT)

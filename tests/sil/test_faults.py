@@ -101,9 +101,11 @@ def test_encoder_silence_enters_the_safe_state_within_n_plus_1_periods(tmp_path)
     onset = struct.unpack("<H", first[4:6])[0]   # EncSync of the first silenced sample
     assert onset == 101                          # encoder k goes out before SYNC k
     tr = rows(p["trace"])
-    c2 = [float(r["c2"]) for r in tr]
-    assert all(v != 0.0 for v in c2[50:onset])  # running before the onset
-    safe = next(k for k in range(onset, len(c2)) if all(v == 0.0 for v in c2[k:]))
+    # the motor's torque (c2 is the net torque on the wheel: the bearing's friction
+    # goes on acting on a spinning wheel after the drive is off)
+    tm = [float(r["t_motor"]) for r in tr]
+    assert all(v != 0.0 for v in tm[50:onset])  # running before the onset
+    safe = next(k for k in range(onset, len(tm)) if all(v == 0.0 for v in tm[k:]))
     assert safe - onset <= n + 1, (onset, safe)
     fw = load_json(p["fw"])
     assert fw["state"] == 3 and fw["faults"] & 1
@@ -160,10 +162,10 @@ def test_drive_watchdog_trips_when_the_firmware_is_killed(tmp_path):
     assert j["complete"] is False
     assert j["drive_watchdog_trips"] == 1, err
     first = j["drive_watchdog_first_step"]
-    c2 = [float(r["c2"]) for r in rows(str(trace) + ".part")]
+    tm = [float(r["t_motor"]) for r in rows(str(trace) + ".part")]
     # the last valid command was for step first - 5 (watchdog: > 4 periods without one);
-    # from the trip on the applied torque is 0 until the simulator gives up
-    assert first > 100 and all(v == 0.0 for v in c2[first:])
-    assert c2[first - 5] != 0.0
-    assert j["drive_watchdog_steps"] == len(c2) - first
+    # from the trip on the motor's torque is 0 until the simulator gives up
+    assert first > 100 and all(v == 0.0 for v in tm[first:])
+    assert tm[first - 5] != 0.0
+    assert j["drive_watchdog_steps"] == len(tm) - first
     assert j["lockstep_step_timeouts"] >= j["drive_watchdog_steps"]

@@ -10,7 +10,7 @@ import pytest
 from conftest import (IFACE, ROOT, Candump, cansend, exe, load_json, mil, run_pair,
                       start_fw, start_sim, trace_load)
 
-PAPER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine"]
+PAPER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine", "ideal_sine"]
 
 
 @pytest.mark.parametrize("scenario", PAPER)
@@ -21,7 +21,7 @@ def test_lockstep_trace_identical_to_mil(scenario, tmp_path):
     assert fw.returncode == 0, fw_err
     mil(scenario, "--trace", str(mil_csv))
     a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
-    assert len(a) == len(b) == 1404  # 3 record lines, the header, 1400 rows
+    assert len(a) == len(b) == 1405  # 4 record lines, the header, 1400 rows
     diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
     assert diff == [], f"first differing row {diff[0]}:\nSIL {a[diff[0]]}\nMIL {b[diff[0]]}"
 
@@ -42,11 +42,11 @@ def test_lockstep_draws_the_same_plant_as_mil(tmp_path):
     mil("paper_tolerance", "--trace", str(other), "--seed", "3")
     assert open(sil_csv).read() == open(mil_csv).read()
     rec, rec3 = trace.record(str(sil_csv)), trace.record(str(other))
-    assert rec["plant"]["params"] == "drawn" and rec["plant"]["mlg_nm"] != 0.3549
+    assert rec["plant"]["params"] == "drawn" and rec["plant"]["mlg_nm"] != 0.478
     assert rec["plant"]["mlg_nm"] != rec3["plant"]["mlg_nm"]
     j = load_json(sil_json)
     assert j["plant"]["mlg_nm"] == rec["plant"]["mlg_nm"]
-    assert j["calibration"]["mlg_nm"] == 0.3549 and j["complete"] is True
+    assert j["calibration"]["mlg_nm"] == 0.478 and j["complete"] is True
 
 
 def test_lockstep_fixed_point_identical_to_mil(tmp_path):
@@ -61,7 +61,7 @@ def test_lockstep_fixed_point_identical_to_mil(tmp_path):
     mil("paper_sine", "--trace", str(mil_csv), *fixed)
     mil("paper_sine", "--trace", str(flt_csv))
     a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
-    assert len(a) == len(b) == 1404
+    assert len(a) == len(b) == 1405
     assert a == b
     assert a[4:] != open(flt_csv).read().splitlines()[4:]  # and it is not the float core
 
@@ -178,8 +178,9 @@ def test_cansend_disturbance_changes_the_response(tmp_path):
     before, after = b["t"] < 3.0, b["t"] >= 3.0
     assert np.all(b["c1"][before] == 0.0) and np.allclose(b["c1"][after], 0.01)
     assert np.array_equal(a["theta1"][before], b["theta1"][before])
-    # rejecting 10 mN m spins the wheel up by ~ (I/i2) C1/I t = 2.2e3 rad/s over 4 s
-    assert b["theta2_dot"][-1] - a["theta2_dot"][-1] > 500.0
+    # rejecting 10 mN m spins the wheel up by ~ C1 t / i2 = 70 rad/s over 4 s (set B;
+    # the momentum loop engages only later, at 150 rad/s)
+    assert b["theta2_dot"][-1] - a["theta2_dot"][-1] > 0.7 * 0.01 * 4.0 / 0.57e-3
     # and the pendulum still tracks
     assert np.sqrt(np.mean((b["theta1"] - b["theta1_ref"])[after] ** 2)) < 0.05 * np.radians(5)
 
@@ -286,4 +287,18 @@ def test_malformed_frames_are_counted_and_ignored(tmp_path):
     assert j["rx_bad_dlc"] >= 1 and j["rx_bad_crc"] >= 1, j
     assert "unknown id 0" not in sim_err and "bad dlc 0," not in sim_err, sim_err
     mil("paper_nominal", "--trace", str(mil_csv))
-    assert open(sil_csv).read() == open(mil_csv).read()
+    # equal to the MIL trace but for the drive's bit 5 (SIM_BIT_CMD_REJECTED: a
+    # malformed FW_MotorCmd in the period), which must show the rejections
+    sil_lines, mil_lines = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
+    assert len(sil_lines) == len(mil_lines)
+    head = next(i for i, line in enumerate(mil_lines) if not line.startswith("#"))
+    assert sil_lines[:head + 1] == mil_lines[:head + 1]
+    col = mil_lines[head].split(",").index("drive_bits")
+    rejected = 0
+    for a, b in zip(sil_lines[head + 1:], mil_lines[head + 1:]):
+        fa, fb = a.split(","), b.split(",")
+        bits_a, bits_b = int(fa[col]), int(fb[col])
+        rejected += (bits_a & 0x20) != 0
+        assert bits_b & 0x20 == 0 and bits_a & ~0x20 == bits_b, (a, b)
+        assert fa[:col] + fa[col + 1:] == fb[:col] + fb[col + 1:], (a, b)
+    assert rejected >= 1

@@ -37,7 +37,7 @@ def test_report_from_the_log_agrees_with_the_simulator(sine_run):
     assert rep["steps"] == sim["steps"] == 1400
     assert rep["fell"] == sim["fell"]
     for k in ("rms_err_rad", "rms_err_pct", "max_err_rad", "max_err_pct",
-              "max_wheel_speed_rad_s", "u_tv_per_s"):
+              "max_abs_wheel_speed_rad_s", "u_tv_per_s"):
         assert abs(rep[k] - sim[k]) <= 1e-6 * abs(sim[k]), (k, rep[k], sim[k])
     # the record from the bus alone: the plant's truth and the firmware's calibration
     assert rep["amplitude_source"] == "firmware"
@@ -46,6 +46,14 @@ def test_report_from_the_log_agrees_with_the_simulator(sine_run):
             assert rep[side][k] == sim[side][k], (side, k, rep[side][k], sim[side][k])
     assert rep["calibration"]["cvn"] == sim["calibration"]["cvn"] == sim["firmware_cvn"]
     assert sim["firmware_calibration_matches"] is True
+    # the drive, its limits and the feasibility figures, from the bus
+    assert rep["actuator"] == sim["actuator"] == "current"
+    for k in ("torque_limit_nm", "wheel_speed_limit_rad_s", "required_torque_nm",
+              "required_wheel_speed_rad_s"):
+        assert abs(rep[k] - sim[k]) <= 1e-9 * abs(sim[k]), (k, rep[k], sim[k])
+    # the bus's peak motor torque is sampled at the period's end: at most the
+    # simulator's sub-step peak, plus the signal's half step
+    assert rep["max_abs_torque_nm"] <= sim["max_abs_torque_nm"] + 5e-5
 
 
 def test_log_replays_with_canplayer_and_decodes_with_cantools(sine_run, tmp_path):
@@ -108,16 +116,18 @@ def test_60s_realtime_run_at_full_rate_loses_no_frame(tmp_path):
     assert n_sync == 12000, f"candump saw {n_sync} of 12000 SYNCs: it dropped frames"
     if mounted:
         subprocess.run(["umount", str(fast)], check=False)
-    # the simulator's 6 cyclic ids every 5 ms (asserted by the SYNC count), the
-    # firmware's 7 on every period it did not miss under emulation
+    # the simulator's 6 cyclic ids every 5 ms (SYNC, encoder, motor status, three
+    # truth frames: asserted by the SYNC count), the firmware's 8 on every period it
+    # did not miss under emulation
     assert sum(dumped.values()) > 60 * 200 * 9, err
     assert logged == dumped
     assert f"{sum(dumped.values())} frames" in out
 
 
 def _run_injected(tmp, name, profile, log=False):
-    """Lockstep paper_nominal with 'iwip-sim --sync-inject' and iwip-inject in
-    synchronised mode (and optionally iwip-log). Returns (trace, log path)."""
+    """Lockstep ideal_nominal (the paper's plant: the injection's effect has a closed
+    form there) with 'iwip-sim --sync-inject' and iwip-inject in synchronised mode
+    (and optionally iwip-log). Returns (trace, log path)."""
     import time
 
     from conftest import start_fw, start_sim
@@ -132,8 +142,8 @@ def _run_injected(tmp, name, profile, log=False):
                             "-c", IFACE, "--idle", "3", *profile], cwd=ROOT, env=TOOLS_ENV,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)  # python, can and cantools import slowly under emulation
-    sim = start_sim("paper_nominal", "--sync-inject", "--trace", str(trace), "--timeout", "5000")
-    fw = start_fw("paper_nominal")
+    sim = start_sim("ideal_nominal", "--sync-inject", "--trace", str(trace), "--timeout", "5000")
+    fw = start_fw("ideal_nominal")
     _, err = sim.communicate(timeout=300)
     fw.communicate(timeout=30)
     _, ierr = inj.communicate(timeout=60)
@@ -160,7 +170,7 @@ def test_inject_constant_shows_in_response_and_log(tmp_path):
     # it), the wheel accelerates at (I/i2) C1/I = C1/i2 = 160 rad/s^2 to reject it
     from conftest import mil
 
-    mil("paper_nominal", "--trace", str(tmp_path / "base.csv"))
+    mil("ideal_nominal", "--trace", str(tmp_path / "base.csv"))
     b = trace_load(tmp_path / "base.csv")
     assert np.array_equal(b["theta1"][before], d["theta1"][before])
     w = d["t"] >= 3.5

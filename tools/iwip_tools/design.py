@@ -1,11 +1,11 @@
 """Design figures: why the differentiator is run as an observer, and the
 discretisation choice, drawn from MIL runs made on the spot.
 
-  observer_vs_plain.png   paper_noise with the pure Levant differentiator
+  observer_vs_plain.png   ideal_noise with the pure Levant differentiator
                           (best tuning found: L = 300, alpha = 200, 5 sub-steps)
                           against the default observer form
   literal.png             paper_literal: the paper's own values, falling
-  discretisation.png      worst RMS over 10 seeds of paper_noise for plain
+  discretisation.png      worst RMS over 10 seeds of ideal_noise for plain
                           Euler / Taylor term / sub-steps
 """
 from __future__ import annotations
@@ -50,10 +50,10 @@ def main(argv=None) -> int:
     plain = ("calib.diff_mode=plain", "calib.L=300", "calib.alpha=200",
              "calib.diff_substeps=5", "calib.taylor=false")
 
-    # 1. observer vs plain on paper_noise
+    # 1. observer vs plain on ideal_noise
     t_obs, t_pl = os.path.join(tmp, "obs.csv"), os.path.join(tmp, "plain.csv")
-    s_obs = mil(a.build, "paper_noise", trace=t_obs)
-    s_pl = mil(a.build, "paper_noise", *plain, trace=t_pl)
+    s_obs = mil(a.build, "ideal_noise", trace=t_obs)
+    s_pl = mil(a.build, "ideal_noise", *plain, trace=t_pl)
     d_obs, d_pl = load(t_obs), load(t_pl)
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     ax[0].plot(d_obs["t"], d_obs["theta1_ref"] * DEG, color="tab:red", lw=1.2, label="reference")
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
     ax[0].set_ylim(-35, 35)
     ax[0].set_ylabel(r"$\theta_1$ [deg]")
     ax[0].legend(loc="lower left", fontsize=8)
-    ax[0].set_title("paper_noise (3.8 % noise): the differentiator as an observer")
+    ax[0].set_title("ideal_noise (3.8 % noise): the differentiator as an observer")
     ax[1].plot(d_obs["t"], d_obs["z2"], lw=0.6, label=r"observer $\hat{\ddot\theta}_1$ (L = 15)")
     ax[1].plot(d_pl["t"], d_pl["z2"], lw=0.6, alpha=0.7, label=r"plain $z_2$ (L = 300)")
     ax[1].set_ylim(-60, 60)
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     plt.close(fig)
     print(os.path.join(a.out, "literal.png"))
 
-    # 3. discretisation variants, worst RMS over 10 seeds of paper_noise
+    # 3. discretisation variants, worst RMS over 10 seeds of ideal_noise
     variants = [("Euler", ("calib.taylor=false", "calib.diff_substeps=1")),
                 ("Euler + Taylor", ("calib.taylor=true", "calib.diff_substeps=1")),
                 ("Euler, 4 sub-steps", ("calib.taylor=false", "calib.diff_substeps=4")),
@@ -107,7 +107,7 @@ def main(argv=None) -> int:
                                                     "calib.diff_substeps=4"))]
     worst, mean = [], []
     for _, sets in variants:
-        r = [mil(a.build, "paper_noise", *sets, seed=k)["rms_err_pct"] for k in range(1, 11)]
+        r = [mil(a.build, "ideal_noise", *sets, seed=k)["rms_err_pct"] for k in range(1, 11)]
         worst.append(max(r))
         mean.append(float(np.mean(r)))
     fig, ax = plt.subplots(figsize=(8, 3.8))
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
     ax.axhline(5.0, color="tab:red", lw=1, ls="--", label="target 5 %")
     ax.set_xticks(x, [v[0] for v in variants], fontsize=8)
     ax.set_ylabel("RMS error after 3 s [% of amplitude]")
-    ax.set_title("paper_noise: differentiator discretisation (alpha = 900, L = 15)")
+    ax.set_title("ideal_noise: differentiator discretisation (alpha = 900, L = 15)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()

@@ -14,7 +14,7 @@ the firmware detected (iwip-fw --json: rx_bad_crc, rx_lost, rx_repeated,
 rx_wrong_seq, samples not accepted = rx_sync - rx_encoder, and enc_missing,
 enc_stale_max, enc_implausible, enc_sync_mismatch, faults, fault_cause,
 safe_state_step where the firmware reports them, else n/a), the step of the
-safe state (torque exactly 0 in the trace from that row to the end; and the
+safe state (motor torque exactly 0 in the trace from that row to the end; and the
 firmware's own safe_state_step) and its latency from the fault onset, in
 periods. The onset is the step of the first frame the gateway faulted (its
 EncSync, read from the fault log); with at_sync=S that is S + 1, the encoder
@@ -87,17 +87,22 @@ def _load(path):
 
 
 def _trace_safe_step(path, onset):
-    """First step >= onset from which the applied torque c2 stays exactly 0."""
+    """First step >= onset from which the motor's torque stays exactly 0: the
+    trace's t_motor (Kt i: an open drive has i = 0), or c2 in a trace without
+    it (before the motor model, c2 was the torque command; now it is the net
+    torque on the wheel, bearing friction included, which a coasting wheel
+    does not bring to 0)."""
     try:
         d = trace.load(path)
     except trace.TraceError:
         return None
+    col = "t_motor" if "t_motor" in d.dtype.names else "c2"
     safe = None
-    for t, c2 in zip(d["t"], d["c2"]):
+    for t, tq in zip(d["t"], d[col]):
         k = int(round(float(t) / TE))
         if onset is not None and k < onset:
             continue
-        if float(c2) == 0.0:
+        if float(tq) == 0.0:
             if safe is None:
                 safe = k
         else:

@@ -1,14 +1,25 @@
 """iwip-report: the run summary of the MIL runner (tracking error after 3 s,
-fall, wheel speed, control activity), computed from a CAN log alone, with
-the run's record the bus carries: "plant" (the simulated plant's truth,
-SIM_PlantInfo) and "calibration" (the firmware's CVN, model and reference
-amplitude, FW_CalibInfo).
+fall, wheel speed, the drive's torque, current and time at a limit, control
+activity), computed from a CAN log alone, with the run's record the bus
+carries: "plant" (the simulated plant's truth, SIM_PlantInfo 0..3),
+"calibration" (the firmware's CVN, model and reference amplitude,
+FW_CalibInfo), and as in the simulator's summary the drive (SIM_PlantInfo
+4..8): actuator, torque_limit_nm and wheel_speed_limit_rad_s (null for the
+ideal drive), required_torque_nm, required_wheel_speed_rad_s, and
+firmware_cvn. A key the log does not carry is null; drive_on_bus lists the
+drive keys the log did carry (a null limit is then the ideal drive's "none",
+not a log too short to hold the record).
 
 The log is decoded through the project's DBC and its frames assigned to
 control steps by the protocol's counters (see logtrace.py); time is simulated
 time t = k * Te. For a lockstep SIL run the figures agree with the
 simulator's own summary (iwip-sim --json) to about 1e-9 relative: the bus
-carries the true state quantised to 1e-8 rad.
+carries the true state quantised to 1e-8 rad. The drive's figures are per
+period where the simulator's are per sub-step (see logtrace.metrics): the
+bus's max |torque| and |current| are at the periods' ends (a lower bound, and
+quantised to 1e-4 N m and 1e-3 A), its time at a limit counts whole periods
+(an upper bound), its wheel speeds stop one period before the simulator's
+final state.
 """
 from __future__ import annotations
 
@@ -17,7 +28,7 @@ import math
 import sys
 
 from . import logtrace
-from .common import TE, Parser, ToolError, run_main
+from .common import TE, Parser, run_main
 from .logio import open_log
 
 PROG = "iwip-report"
@@ -52,16 +63,50 @@ def summarise(path: str, amplitude: float, te: float = TE) -> dict:
     m["amplitude_source"] = source
     m["plant"] = record.get("plant")
     m["calibration"] = record.get("calibration")
+    m["firmware_cvn"] = (record.get("calibration") or {}).get("cvn")
+    for k in DRIVE_KEYS:
+        m[k] = record.get(k)
+    m["drive_on_bus"] = [k for k in DRIVE_KEYS if k in record]
     return m
+
+
+# the drive's record, top-level keys as in the simulator's summary (SIM_PlantInfo 4..8)
+DRIVE_KEYS = ("actuator", "torque_limit_nm", "wheel_speed_limit_rad_s", "required_torque_nm",
+              "required_wheel_speed_rad_s")
 
 
 def _kv(d) -> str:
     return "not on the bus" if not d else " ".join(f"{k}={v}" for k, v in d.items())
 
 
+def _num(v, unit, fmt=".6g") -> str:
+    return "not on the bus" if v is None else f"{v:{fmt}} {unit}"
+
+
+def _drive(m: dict) -> str:
+    seen = m.get("drive_on_bus", [])
+    if "actuator" not in seen:
+        return "not on the bus"
+
+    def lim(k, unit):
+        if k not in seen:
+            return "not on the bus"
+        return "none" if m[k] is None else f"{m[k]:.4g} {unit}"
+
+    def need(k, unit):
+        return f"{m[k]:.4g} {unit}" if k in seen else "not on the bus"
+    return (f"{m['actuator']}; limits {lim('torque_limit_nm', 'N m')}, "
+            f"{lim('wheel_speed_limit_rad_s', 'rad/s')}; needs "
+            f"{need('required_torque_nm', 'N m')}, {need('required_wheel_speed_rad_s', 'rad/s')}")
+
+
 def print_table(m: dict, f=sys.stdout) -> None:
     def pct(v):
         return "n/a" if v is None else f"{v:.3f} %"
+
+    sat = m["saturated_s"]
+    sat_txt = ("not on the bus" if sat is None else
+               f"{sat:.3f} s ({100.0 * sat / m['duration_s']:.2f} %) (whole periods)")
 
     rows = [
         ("log", m["log"]),
@@ -69,8 +114,13 @@ def print_table(m: dict, f=sys.stdout) -> None:
         ("rms error t>=3s", f"{m['rms_err_rad']:.6g} rad ({pct(m['rms_err_pct'])} of amplitude)"),
         ("max error t>=3s", f"{m['max_err_rad']:.6g} rad ({pct(m['max_err_pct'])} of amplitude)"),
         ("fell", "YES at t = %.3f s" % m["fall_time_s"] if m["fell"] else "no"),
-        ("max |wheel speed|", f"{m['max_wheel_speed_rad_s']:.6g} rad/s"),
+        ("max |wheel speed|", f"{m['max_abs_wheel_speed_rad_s']:.6g} rad/s "
+                              f"(last step {m['final_wheel_speed_rad_s']:.6g})"),
+        ("max |torque|", _num(m["max_abs_torque_nm"], "N m") + " (at the periods' ends)"),
+        ("max |current|", _num(m["max_abs_current_a"], "A") + " (at the periods' ends)"),
+        ("at a limit", sat_txt),
         ("TV(u) per second", f"{m['u_tv_per_s']:.6g} rad/s^2/s"),
+        ("drive (bus)", _drive(m)),
         ("plant (bus)", _kv(m.get("plant"))),
         ("calibration (bus)", _kv(m.get("calibration"))),
     ]

@@ -1,6 +1,13 @@
 """Read the trace CSV written by MIL/SIL (host_sim/trace.c): the record lines
-("# scenario: ...", "# plant: k=v ...", "# calibration: PATH cvn=... k=v ..."),
-then the header row and one row per control period."""
+("# scenario: ...", "# plant: k=v ...", "# calibration: PATH cvn=... k=v ...",
+"# drive: actuator=NAME torque_limit_nm=... k=v ..."), then the header row and
+one row per control period.
+
+Row k is the state at t = k Te and what was applied over [t, t + Te): c2 the
+mean net torque on the wheel over the period, i_motor / v_motor / t_motor the
+motor at t + Te, drive_bits the drive's MotorStatusBits of the period, lean and
+wheel_err the firmware's momentum loop of step k. Older traces lack those
+columns (REQUIRED lists the ones every trace has)."""
 from __future__ import annotations
 
 import numpy as np
@@ -28,9 +35,14 @@ def _record_lines(path: str) -> list[str]:
 
 def record(path: str) -> dict:
     """The run's record from the trace's comment lines: {"scenario": path,
-    "seed": int, "plant": {key: value}, "calibration": {"path": ..., key: value}}.
-    Values are floats where they parse as numbers, else strings; {} if the
-    trace has no record (an older trace)."""
+    "seed": int, "plant": {key: value}, "calibration": {"path": ..., key: value},
+    "drive": {"actuator": "ideal"|"current"|"voltage", "torque_limit_nm": ...,
+    "wheel_speed_limit_rad_s": ..., "required_torque_nm": ...,
+    "required_wheel_speed_rad_s": ..., and for a motor drive kt_nm_per_a,
+    resistance_ohm, vbus_v, current_max_a}}. Values are floats where they parse
+    as numbers ("inf": the ideal drive's limits are float('inf')), else strings;
+    a key is absent where the trace has no such line, {} if it has no record
+    (an older trace)."""
     out: dict = {}
     for line in _record_lines(path):
         kind, _, rest = line.partition(": ")
@@ -50,7 +62,7 @@ def record(path: str) -> dict:
             out["scenario"] = fields.get("path")
             if "seed" in fields:
                 out["seed"] = int(fields["seed"])
-        elif kind in ("plant", "calibration"):
+        elif kind in ("plant", "calibration", "drive"):
             out[kind] = fields
     return out
 
