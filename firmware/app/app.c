@@ -32,18 +32,18 @@ static int known_id(uint32_t id)
 unsigned app_rx_ids(const uint32_t **ids)
 {
     *ids = k_rx_ids;
-    return (unsigned)(sizeof k_rx_ids / sizeof k_rx_ids[0]);
+    return (unsigned)((sizeof k_rx_ids) / (sizeof k_rx_ids[0]));
 }
 
 int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
 {
     const law_ops_t *ops = law.ops;
     const uint8_t monitored = ((cfg->wheel_speed_max > 0u) || (cfg->need_motor != 0u)) ? 1u : 0u;
-    if (cfg->enc_timeout == 0u || cfg->heartbeat_steps == 0u || ops == NULL ||
-        ops->reset == NULL || ops->step == NULL || ops->telemetry == NULL ||
-        (monitored != 0u && cfg->mot_timeout == 0u) || cfg->cmd_mode < 1u ||
-        cfg->cmd_mode > 3u || cfg->cmd_max_raw > (uint32_t)INT32_MAX ||
-        (cfg->engage_raw > 0u && cfg->abort_raw > 0u && cfg->engage_raw > cfg->abort_raw)) {
+    if ((cfg->enc_timeout == 0u) || (cfg->heartbeat_steps == 0u) || (ops == NULL) ||
+        (ops->reset == NULL) || (ops->step == NULL) || (ops->telemetry == NULL) ||
+        ((monitored != 0u) && (cfg->mot_timeout == 0u)) || (cfg->cmd_mode < 1u) ||
+        (cfg->cmd_mode > 3u) || (cfg->cmd_max_raw > (uint32_t)INT32_MAX) ||
+        ((cfg->engage_raw > 0u) && (cfg->abort_raw > 0u) && (cfg->engage_raw > cfg->abort_raw))) {
         return IWIP_EINVAL;
     }
     memset(a, 0, sizeof(*a));
@@ -53,7 +53,7 @@ int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
     a->state = APP_INIT;
     a->safe_state_step = -1;
     /* accept counter jumps up to the stale limit: more lost frames is a fault anyway */
-    e2e_rx_init(&a->enc_e2e, (uint8_t)(cfg->enc_timeout < 14u ? cfg->enc_timeout + 1u : 14u));
+    e2e_rx_init(&a->enc_e2e, (uint8_t)((cfg->enc_timeout < 14u) ? (cfg->enc_timeout + 1u) : 14u));
     e2e_rx_init(&a->mot_e2e, 14u);
     if (port.ops != NULL) {
         can_frame_t hb;
@@ -102,16 +102,16 @@ static int encoder_plausible(app_t *a, int32_t th, uint8_t status)
         a->n.enc_invalid++;
         return 0;
     }
-    if (a->cfg.enc_theta_max > 0u && uabs32(th) > a->cfg.enc_theta_max) {
+    if ((a->cfg.enc_theta_max > 0u) && (uabs32(th) > a->cfg.enc_theta_max)) {
         a->n.enc_range++;
         return 0;
     }
-    if (a->cfg.enc_jump_max > 0u && a->have_ref) {
+    if ((a->cfg.enc_jump_max > 0u) && a->have_ref) {
         /* d >= 1: two samples in one period are compared with one period's bound */
-        const uint32_t d = (a->n.steps > a->ref_step) ? a->n.steps - a->ref_step : 1u;
+        const uint32_t d = (a->n.steps > a->ref_step) ? (a->n.steps - a->ref_step) : 1u;
         const uint64_t bound = (uint64_t)a->cfg.enc_jump_max * d;
         const int64_t diff = (int64_t)th - (int64_t)a->ref_theta;
-        const uint64_t adiff = (uint64_t)(diff < 0 ? -diff : diff);
+        const uint64_t adiff = (uint64_t)((diff < 0) ? -diff : diff);
         if (adiff > bound) {
             a->n.enc_jump++;
             return 0;
@@ -249,11 +249,13 @@ static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *caus
     *code = 0x1000u; /* generic error: unreachable with a known flag */
     *reg = 0x01u;
     *cause = why;
-    for (unsigned i = sizeof k / sizeof k[0]; i-- > 0u;) {
-        if ((why & k[i].flag) != 0u) {
-            *code = k[i].code;
-            *reg = k[i].reg;
-            *cause = k[i].flag;
+    /* backwards: the first flag of the table that is set wins */
+    for (unsigned i = (sizeof k) / (sizeof k[0]); i > 0u; i--) {
+        const unsigned j = i - 1u;
+        if ((why & k[j].flag) != 0u) {
+            *code = k[j].code;
+            *reg = k[j].reg;
+            *cause = k[j].flag;
         }
     }
 }
@@ -274,7 +276,8 @@ static void enter_fault(app_t *a, uint16_t why)
 
 static uint16_t age_inc(uint16_t age)
 {
-    return (uint16_t)(age < UINT16_MAX ? age + 1u : UINT16_MAX);
+    /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
+    return (uint16_t)((age < UINT16_MAX) ? (age + 1u) : UINT16_MAX);
 }
 
 void app_step(app_t *a)
@@ -317,17 +320,17 @@ void app_step(app_t *a)
     a->mot_fresh = 0u;
     const uint8_t speed_on = (cfg->wheel_speed_max > 0u) ? 1u : 0u;
     const uint8_t monitored = (speed_on || cfg->need_motor) ? 1u : 0u;
-    const uint8_t mot_stale = (monitored && a->mot_age > cfg->mot_timeout) ? 1u : 0u;
+    const uint8_t mot_stale = (monitored && (a->mot_age > cfg->mot_timeout)) ? 1u : 0u;
     const uint8_t overspeed =
-        (speed_on && uabs32(a->wheel_speed) >= cfg->wheel_speed_max) ? 1u : 0u;
-    const uint8_t wrong_mode = (a->have_motor && a->drive_mode != cfg->cmd_mode) ? 1u : 0u;
-    const uint8_t in_engage =
-        (usable && (cfg->engage_raw == 0u || uabs32(a->enc_theta) <= cfg->engage_raw)) ? 1u : 0u;
+        (speed_on && (uabs32(a->wheel_speed) >= cfg->wheel_speed_max)) ? 1u : 0u;
+    const uint8_t wrong_mode = (a->have_motor && (a->drive_mode != cfg->cmd_mode)) ? 1u : 0u;
+    const uint8_t in_engage = (usable && ((cfg->engage_raw == 0u) ||
+                                          (uabs32(a->enc_theta) <= cfg->engage_raw))) ? 1u : 0u;
     /* the drive is ready for the law: fresh, in its mode (when the law needs it) */
     const uint8_t drive_ok = (!wrong_mode && (!cfg->need_motor || mot_fresh)) ? 1u : 0u;
 
     /* 2. reset: only in FAULT, only once the causes have cleared */
-    if (a->state == APP_FAULT && a->reset_request) {
+    if ((a->state == APP_FAULT) && a->reset_request) {
         if (in_engage && drive_ok && !mot_stale && !overspeed) {
             a->state = APP_INIT;
             a->faults = 0u;
@@ -338,7 +341,7 @@ void app_step(app_t *a)
     }
     a->reset_request = 0u;
 
-    if (a->state == APP_INIT && usable) {
+    if ((a->state == APP_INIT) && usable) {
         if (in_engage && drive_ok) {
             law->ops->reset(law->self, a->enc_theta);
             a->state = APP_WARMUP;
@@ -350,7 +353,7 @@ void app_step(app_t *a)
     }
 
     /* 3. monitors of the running loop */
-    if (a->state == APP_WARMUP || a->state == APP_RUN) {
+    if ((a->state == APP_WARMUP) || (a->state == APP_RUN)) {
         a->n.enc_stale = a->enc_age;
         if (!usable) {
             a->n.enc_missing++;
@@ -368,7 +371,7 @@ void app_step(app_t *a)
         why |= overspeed ? APP_FAULT_WHEEL_SPEED : 0u;
         why |= mot_stale ? APP_FAULT_MOTOR_STALE : 0u;
         why |= wrong_mode ? APP_FAULT_DRIVE_MODE : 0u;
-        if (usable && cfg->abort_raw > 0u && uabs32(a->enc_theta) > cfg->abort_raw) {
+        if (usable && (cfg->abort_raw > 0u) && (uabs32(a->enc_theta) > cfg->abort_raw)) {
             why |= APP_FAULT_TILT;
         }
         if (why != 0u) {
@@ -376,7 +379,7 @@ void app_step(app_t *a)
             entered = 1u;
         }
     }
-    if (a->state == APP_WARMUP || a->state == APP_RUN) {
+    if ((a->state == APP_WARMUP) || (a->state == APP_RUN)) {
         /* a missing sample (age 1..enc_timeout) is a pure prediction */
         const law_in_t in = {a->enc_theta, a->wheel_speed, usable, mot_fresh};
         law_out_t out;
@@ -387,14 +390,14 @@ void app_step(app_t *a)
         /* law_f32 returns INT32_MIN for a non-finite command; both extremes
          * also mean |C2| >= 21.47 N m, the int32 saturation of the law; a law
          * that commands another mode than the calibration's is broken */
-        if (out.c2 == INT32_MIN || out.c2 == INT32_MAX || out.mode != cfg->cmd_mode ||
-            (cfg->cmd_absurd_raw > 0u && uabs32(out.c2) > cfg->cmd_absurd_raw)) {
+        if ((out.c2 == INT32_MIN) || (out.c2 == INT32_MAX) || (out.mode != cfg->cmd_mode) ||
+            ((cfg->cmd_absurd_raw > 0u) && (uabs32(out.c2) > cfg->cmd_absurd_raw))) {
             enter_fault(a, APP_FAULT_LAW);
             entered = 1u;
             cmd = 0;
             mode = 0u;
             running = 0u;
-        } else if (cfg->cmd_max_raw > 0u && uabs32(cmd) > cfg->cmd_max_raw) {
+        } else if ((cfg->cmd_max_raw > 0u) && (uabs32(cmd) > cfg->cmd_max_raw)) {
             cmd = (cmd < 0) ? -(int32_t)cfg->cmd_max_raw : (int32_t)cfg->cmd_max_raw;
             a->n.torque_clamped++;
         }
@@ -424,11 +427,14 @@ void app_step(app_t *a)
     for (unsigned i = 0; i < IWIP_TLM_FRAMES; i++) {
         send(a, &f[i]);
     }
-    if (!entered && ++a->hb_count >= cfg->heartbeat_steps) {
-        a->hb_count = 0u;
-        msg_heartbeat_pack(&f[0], IWIP_FW_HEARTBEAT_FRAME_ID,
-                           a->state == APP_FAULT ? NMT_STOPPED : NMT_OPERATIONAL);
-        send(a, &f[0]);
-        send_calib_info(a);
+    if (!entered) {
+        a->hb_count++;
+        if (a->hb_count >= cfg->heartbeat_steps) {
+            a->hb_count = 0u;
+            msg_heartbeat_pack(&f[0], IWIP_FW_HEARTBEAT_FRAME_ID,
+                               (a->state == APP_FAULT) ? NMT_STOPPED : NMT_OPERATIONAL);
+            send(a, &f[0]);
+            send_calib_info(a);
+        }
     }
 }

@@ -10,10 +10,11 @@
  * From 2^23 on every float is an integer and is converted exactly. */
 static int32_t round_away(float x)
 {
-    if (x >= 8388608.0f || x <= -8388608.0f) {
+    if ((x >= 8388608.0f) || (x <= -8388608.0f)) {
         return (int32_t)x;
     }
-    return (int32_t)((x < 0.0f) ? x - 0.5f : x + 0.5f);
+    /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
+    return (int32_t)((x < 0.0f) ? (x - 0.5f) : (x + 0.5f));
 }
 
 int32_t law_f32_q32(float v, float inv_scale)
@@ -62,11 +63,12 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
     ctrl_f32_t *c = (ctrl_f32_t *)self;
     /* a missing sample is a NaN for the float core: pure prediction (the
      * angle), the last value (the wheel speed) */
-    const float w = in->wheel_fresh ? (float)in->wheel_speed * 0.002f : NAN;
+    const float w = in->wheel_fresh ? ((float)in->wheel_speed * 0.002f) : NAN;
     const float x = ctrl_f32_step(c, in->theta_fresh ? theta_rad(in->theta) : NAN, w) * 1e8f;
     /* the common case in one compare: |C2| < 0.084 N m, rounded as law_f32_q32 */
     if (fabsf(x) < 8388608.0f) {
-        out->c2 = (int32_t)((x < 0.0f) ? x - 0.5f : x + 0.5f);
+        /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
+        out->c2 = (int32_t)((x < 0.0f) ? (x - 0.5f) : (x + 0.5f));
     } else if (!(x == x)) {
         /* a diverged core (NaN state): INT32_MIN, which the app takes as a law
          * fault (app.c), never the silent 0 that law_f32_q32 makes of a NaN;

@@ -31,7 +31,8 @@ static void q31_reset(void *self, int32_t theta)
     ctrl_q31_reset((ctrl_q31_t *)self, law_q31_theta(theta));
 }
 
-int32_t law_q31_wheel(int32_t raw)
+/* WheelSpeed raw (0.002 rad/s) to Q12.19 rad/s, saturated at +-4096 rad/s. */
+static int32_t law_q31_wheel(int32_t raw)
 {
     /* 2^19 * 0.002 = 1048.576 ~ 2199023256 / 2^21 (relative error 2e-10) */
     return law_q31_rescale(raw, 2199023256u, 21u);

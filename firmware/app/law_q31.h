@@ -18,7 +18,4 @@ int32_t law_q31_rescale(int32_t x, uint32_t m, unsigned s);
 /* Theta1 raw (1e-8 rad) to Q3.28 rad, saturated at +-8 rad. */
 int32_t law_q31_theta(int32_t raw);
 
-/* WheelSpeed raw (0.002 rad/s) to Q12.19 rad/s, saturated at +-4096 rad/s. */
-int32_t law_q31_wheel(int32_t raw);
-
 #endif /* LAW_Q31_H */

@@ -146,7 +146,8 @@ int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN]
         static const int k_motor[] = {CALIB_IDX_kt_nm_per_a, CALIB_IDX_resistance_ohm,
                                       CALIB_IDX_vbus_v, CALIB_IDX_current_max_a};
         for (unsigned i = 0; i < sizeof k_motor / sizeof k_motor[0]; i++) {
-            const double v = *(const double *)((const char *)c + calib_keys[k_motor[i]].off);
+            double v;
+            memcpy(&v, (const char *)c + calib_keys[k_motor[i]].off, sizeof v);
             if (!(v > 0.0)) {
                 return bad(err, origin, k_motor[i], "required (> 0) with drive = current or duty");
             }

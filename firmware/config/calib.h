@@ -128,10 +128,11 @@ enum {
     CALIB_NKEYS
 };
 
-extern const char *const calib_law_names[];
-extern const char *const calib_arith_names[];
-extern const char *const calib_mode_names[];
-extern const char *const calib_drive_names[];
+/* the names of the ENUM keys' values (the index is the value), NULL-terminated */
+extern const char *const calib_law_names[2];
+extern const char *const calib_arith_names[3];
+extern const char *const calib_mode_names[3];
+extern const char *const calib_drive_names[4];
 extern const ini_key_t calib_keys[CALIB_NKEYS];
 
 /* The defaults of every key (the model keys 0: they are required). */

@@ -123,6 +123,21 @@ static int print_app(const calib_t *c)
     return 0;
 }
 
+/* --fixed: the fixed-point core's configuration, converted here on the host */
+static int print_law_q31(const ctrl_f32_cfg_t *cfg)
+{
+    ctrl_q31_cfg_t q;
+    memset(&q, 0, sizeof q);
+    if (ctrl_q31_cfg_from_f32(&q, cfg) != IWIP_OK) {
+        fprintf(stderr, "gen_calib: does not fit the fixed-point formats\n");
+        return 2;
+    }
+#define VAL q
+    PRINT_CHECKED(ctrl_q31_cfg_t, Q31_FIELDS, "fw_calib_law_q31");
+#undef VAL
+    return 0;
+}
+
 static int print_law(const calib_t *c, int fixed)
 {
     ctrl_f32_cfg_t cfg;
@@ -133,16 +148,7 @@ static int print_law(const calib_t *c, int fixed)
 #undef VAL
         return 0;
     }
-    ctrl_q31_cfg_t q;
-    memset(&q, 0, sizeof q);
-    if (ctrl_q31_cfg_from_f32(&q, &cfg) != IWIP_OK) {
-        fprintf(stderr, "gen_calib: does not fit the fixed-point formats\n");
-        return 2;
-    }
-#define VAL q
-    PRINT_CHECKED(ctrl_q31_cfg_t, Q31_FIELDS, "fw_calib_law_q31");
-#undef VAL
-    return 0;
+    return print_law_q31(&cfg);
 }
 
 /* A C string literal of s (a path: printable, but escape what C needs). */

@@ -6,14 +6,15 @@
 int act_q31_init(act_q31_t *a, const act_q31_cfg_t *cfg)
 {
     const act_q31_cfg_t *c = cfg;
-    if (c->a_cap < 0 || (c->mode != (uint8_t)ACT_MODE_TORQUE && c->mode != (uint8_t)ACT_MODE_CURRENT &&
-                         c->mode != (uint8_t)ACT_MODE_DUTY)) {
+    if ((c->a_cap < 0) || ((c->mode != (uint8_t)ACT_MODE_TORQUE) &&
+                           (c->mode != (uint8_t)ACT_MODE_CURRENT) &&
+                           (c->mode != (uint8_t)ACT_MODE_DUTY))) {
         return IWIP_EINVAL;
     }
-    if (c->mode != (uint8_t)ACT_MODE_TORQUE &&
-        (c->a_lim <= 0 || c->a0 <= 0 || c->a1 < 0 || c->inv_kt <= 0 || c->d_c2 < 0 ||
-         c->d_w < 0 || c->tc < 0 || c->b < 0 || c->w_c < 0 || (c->tc > 0 && c->w_c <= 0) ||
-         c->inv_i <= 0)) {
+    if ((c->mode != (uint8_t)ACT_MODE_TORQUE) &&
+        ((c->a_lim <= 0) || (c->a0 <= 0) || (c->a1 < 0) || (c->inv_kt <= 0) || (c->d_c2 < 0) ||
+         (c->d_w < 0) || (c->tc < 0) || (c->b < 0) || (c->w_c < 0) ||
+         ((c->tc > 0) && (c->w_c <= 0)) || (c->inv_i <= 0))) {
         return IWIP_EINVAL;
     }
     a->cfg = *cfg;
@@ -37,8 +38,8 @@ static int32_t min32(int32_t a, int32_t b)
 /* Q21 -> Q23, saturated (32-bit only) */
 static int32_t shl2_sat(int32_t x)
 {
-    const int32_t lim = INT32_MAX >> 2;
-    return (x > lim) ? INT32_MAX : (x < -lim - 1) ? INT32_MIN : q_u2s((uint32_t)x << 2);
+    const int32_t lim = q_asr32(INT32_MAX, 2u);
+    return (x > lim) ? INT32_MAX : (x < (-lim - 1)) ? INT32_MIN : q_u2s((uint32_t)x << 2);
 }
 
 int32_t act_q31_friction(const act_q31_t *a, int32_t w)
@@ -69,7 +70,8 @@ void act_q31_u_bounds(const act_q31_t *a, int32_t w, int32_t *lo, int32_t *hi)
      * and saturated back to Q8.23 */
     const int32_t t = q_gain(w, &a->g_a1);
     const int32_t fu = q_asr32(q_gain(act_q31_friction(a, w), &a->g_inv_i), 2u);
-    const int32_t lim = q_asr32(c->a_lim, 2u), a0 = q_asr32(c->a0, 2u);
+    const int32_t lim = q_asr32(c->a_lim, 2u);
+    const int32_t a0 = q_asr32(c->a0, 2u);
     const int32_t cap21 = q_asr32(cap, 2u);
     int32_t h = min32(q_add(min32(lim, q_add(a0, t)), fu), cap21);
     int32_t l = q_neg(min32(q_sub(min32(lim, q_sub(a0, t)), fu), cap21));

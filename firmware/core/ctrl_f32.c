@@ -31,19 +31,19 @@ int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg)
     k.qc.dt = k.dt;
     k.mom.dt = k.dt;
     int rc = act_f32_check(&k.act);
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = red_f32_init(&c->diff, &k.diff);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = qc3_f32_init(&c->qc, &k.qc);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = refgen_f32_init(&c->ref, &k.ref);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = mom_f32_init(&c->mom, &k.mom);
     }
-    if (rc != IWIP_OK) {
+    if (rc != (int)IWIP_OK) {
         return rc;
     }
     c->cfg = k;
@@ -84,7 +84,7 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
 
     red_f32_step(&c->diff, y, u_prev);
 
-    if (isfinite(w)) {
+    if (isfinite(w) != 0) {
         c->w = w;
     }
     const float lean = mom_f32_step(&c->mom, w, tl->ref[1]);
@@ -96,7 +96,8 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     tl->sigma[2] = red_f32_accel(&c->diff, u_prev) - r1[2];
 
     /* the torque the actuator can give now, as bounds on u = -C2 / I */
-    float c2_lo, c2_hi;
+    float c2_lo;
+    float c2_hi;
     act_f32_bounds(&c->cfg.act, c->w, &c2_lo, &c2_hi);
     const float u = qc3_f32_step(&c->qc, tl->sigma[0], tl->sigma[1], tl->sigma[2],
                                  -c2_hi * c->inv_inertia, -c2_lo * c->inv_inertia);
@@ -113,8 +114,9 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     tl->wheel_err = c->mom.e;
     tl->lean = lean;
     tl->running = (c->qc.k > c->qc.k_hold) ? 1u : 0u; /* qc.k * dt > t0 */
-    tl->sat = (uint8_t)(((tl->running != 0u && c2 >= c2_hi) ? 1u : 0u) |
-                        ((tl->running != 0u && c2 <= c2_lo) ? 2u : 0u) | (c->mom.sat ? 4u : 0u));
+    tl->sat = (uint8_t)((((tl->running != 0u) && (c2 >= c2_hi)) ? 1u : 0u) |
+                        (((tl->running != 0u) && (c2 <= c2_lo)) ? 2u : 0u) |
+                        (c->mom.sat ? 4u : 0u));
     if (c->k < UINT32_MAX) {
         c->k++;
     }

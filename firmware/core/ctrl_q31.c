@@ -9,24 +9,24 @@
 int ctrl_q31_init(ctrl_q31_t *c, const ctrl_q31_cfg_t *cfg)
 {
     ctrl_q31_cfg_t k = *cfg;
-    if (k.dt <= 0 || k.inertia <= 0) {
+    if ((k.dt <= 0) || (k.inertia <= 0)) {
         return IWIP_EINVAL;
     }
     k.diff.model_a = k.model_a;
     int rc = act_q31_init(&c->act, &k.act);
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = red_q31_init(&c->diff, &k.diff);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = qc3_q31_init(&c->qc, &k.qc);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = refgen_q31_init(&c->ref, &k.ref);
     }
-    if (rc == IWIP_OK) {
+    if (rc == (int)IWIP_OK) {
         rc = mom_q31_init(&c->mom, &k.mom);
     }
-    if (rc != IWIP_OK) {
+    if (rc != (int)IWIP_OK) {
         return rc;
     }
     c->cfg = k;
@@ -65,7 +65,7 @@ int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int fresh, int32_t w, int w_fres
 
     red_q31_step(&c->diff, y, 1, u_prev);
 
-    if (w_fresh) {
+    if (w_fresh != 0) {
         c->w = w;
     }
     const int32_t lean = mom_q31_step(&c->mom, w, w_fresh, tl->ref[1]);
@@ -77,7 +77,8 @@ int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int fresh, int32_t w, int w_fres
     tl->sigma[2] = q_sub(red_q31_accel(&c->diff, u_prev), r1[2]);
 
     /* the torque the actuator can give now, as bounds on u */
-    int32_t u_lo, u_hi;
+    int32_t u_lo;
+    int32_t u_hi;
     act_q31_u_bounds(&c->act, c->w, &u_lo, &u_hi);
     const int32_t u = qc3_q31_step(&c->qc, tl->sigma[0], tl->sigma[1], tl->sigma[2], u_lo, u_hi);
     const int32_t c2 = q_neg(q_gain(u, &c->g_inertia)); /* Q23 * Q31 -> Q27 */
@@ -91,8 +92,8 @@ int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int fresh, int32_t w, int w_fres
     tl->lean = lean;
     tl->running = (c->qc.k > c->qc.cfg.k0) ? 1u : 0u;
     /* u at its lower bound is C2 at its upper one */
-    tl->sat = (uint8_t)(((tl->running != 0u && u <= u_lo) ? 1u : 0u) |
-                        ((tl->running != 0u && u >= u_hi) ? 2u : 0u) | (c->mom.sat ? 4u : 0u));
+    tl->sat = (uint8_t)((((tl->running != 0u) && (u <= u_lo)) ? 1u : 0u) |
+                        (((tl->running != 0u) && (u >= u_hi)) ? 2u : 0u) | (c->mom.sat ? 4u : 0u));
     if (c->k < UINT32_MAX) {
         c->k++;
     }

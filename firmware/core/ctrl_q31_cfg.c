@@ -34,11 +34,11 @@ static int fit(double x, unsigned frac, int32_t *out, int pos)
         return -1;
     }
     const double v = ldexp(x, (int)frac);
-    if (!(v < 2147483647.0 && v > -2147483648.0)) {
+    if (!((v < 2147483647.0) && (v > -2147483648.0))) {
         return -1;
     }
     *out = (int32_t)llround(v);
-    if (pos && *out <= 0) {
+    if (pos && (*out <= 0)) {
         return -1;
     }
     return 0;
@@ -46,7 +46,7 @@ static int fit(double x, unsigned frac, int32_t *out, int pos)
 
 static int finite_pos(float x)
 {
-    return isfinite(x) && x > 0.0f;
+    return isfinite(x) && (x > 0.0f);
 }
 
 int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
@@ -56,21 +56,22 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     memset(&o, 0, sizeof(o));
     /* the float checks of ctrl_f32_init / red_f32_init / qc3 / refgen */
     const mom_f32_cfg_t *m = &f->mom;
-    if (act_f32_check(&f->act) != IWIP_OK || !isfinite(m->k_ff) || m->k_ff < 0.0f ||
-        !isfinite(m->kp) || m->kp < 0.0f || !isfinite(m->ki) || m->ki < 0.0f ||
-        !isfinite(m->a) || !(m->a > 0.0f) || m->a > 1.0f || !isfinite(m->lean_max) ||
-        m->lean_max < 0.0f || !isfinite(m->e_on) || m->e_on < 0.0f) {
+    if ((act_f32_check(&f->act) != (int)IWIP_OK) || !isfinite(m->k_ff) || (m->k_ff < 0.0f) ||
+        !isfinite(m->kp) || (m->kp < 0.0f) || !isfinite(m->ki) || (m->ki < 0.0f) ||
+        !isfinite(m->a) || !(m->a > 0.0f) || (m->a > 1.0f) || !isfinite(m->lean_max) ||
+        (m->lean_max < 0.0f) || !isfinite(m->e_on) || (m->e_on < 0.0f)) {
         return IWIP_EINVAL;
     }
     if (!finite_pos(f->dt) || !finite_pos(f->inertia) || !isfinite(f->model_a) ||
         !finite_pos(d->L) || !finite_pos(d->lambda0) ||
-        !finite_pos(d->lambda1) || !finite_pos(d->lambda2) || !isfinite(d->eps) || d->eps < 0.0f ||
-        d->substeps == 0u || (d->mode != RED_MODE_PLAIN && d->mode != RED_MODE_OBSERVER) ||
-        d->filter != 0u /* filtering differentiator: float build only */ ||
-        !isfinite(f->qc.alpha) || !isfinite(f->qc.t0) || f->qc.t0 < 0.0f ||
+        !finite_pos(d->lambda1) || !finite_pos(d->lambda2) || !isfinite(d->eps) ||
+        (d->eps < 0.0f) || (d->substeps == 0u) ||
+        ((d->mode != RED_MODE_PLAIN) && (d->mode != RED_MODE_OBSERVER)) ||
+        (d->filter != 0u) /* filtering differentiator: float build only */ ||
+        !isfinite(f->qc.alpha) || !isfinite(f->qc.t0) || (f->qc.t0 < 0.0f) ||
         !isfinite(f->ref.offset) || !isfinite(f->ref.amplitude) || !isfinite(f->ref.freq) ||
         !isfinite(f->ref.phase) || !isfinite(f->ref.step_time) || !isfinite(f->ref.step) ||
-        f->ref.amplitude < 0.0f || f->ref.freq < 0.0f || f->ref.step_time < 0.0f) {
+        (f->ref.amplitude < 0.0f) || (f->ref.freq < 0.0f) || (f->ref.step_time < 0.0f)) {
         return IWIP_EINVAL;
     }
     const double dt = f->dt;
@@ -87,7 +88,9 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         o.act.mode = a->mode;
         bad |= fit((double)a->c2_max / in, RED_Q31_ACC_FRAC, &o.act.a_cap, 0);
         if (a->mode != (uint8_t)ACT_MODE_TORQUE) {
-            const double kt = a->kt, r = a->r, vb = a->vbus;
+            const double kt = a->kt;
+            const double r = a->r;
+            const double vb = a->vbus;
             bad |= fit(kt * (double)a->i_max / in, RED_Q31_ACC_FRAC, &o.act.a_lim, 1);
             /* a0 only matters below a_lim: saturate it rather than refuse */
             bad |= fit(fmin(kt * vb / (r * in), 255.0), RED_Q31_ACC_FRAC, &o.act.a0, 1);
@@ -129,8 +132,8 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         if (kk > 4.0e9) {
             return IWIP_EINVAL;
         }
-        uint32_t k0 = (kk > 2.0) ? (uint32_t)kk - 2u : 0u;
-        while ((float)(k0 + 1u) * f->dt <= f->qc.t0) {
+        uint32_t k0 = (kk > 2.0) ? ((uint32_t)kk - 2u) : 0u;
+        while (((float)(k0 + 1u) * f->dt) <= f->qc.t0) {
             k0++;
         }
         o.qc.k0 = k0;
@@ -160,8 +163,8 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         if (kk > 4.0e9) {
             return IWIP_EINVAL;
         }
-        uint32_t ks = (kk > 2.0) ? (uint32_t)kk - 2u : 0u;
-        while (!((float)ks * f->dt >= f->ref.step_time)) {
+        uint32_t ks = (kk > 2.0) ? ((uint32_t)kk - 2u) : 0u;
+        while (!(((float)ks * f->dt) >= f->ref.step_time)) {
             ks++;
         }
         o.ref.step_k = ks;

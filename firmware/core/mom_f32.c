@@ -9,10 +9,10 @@
 int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg)
 {
     const mom_f32_cfg_t *c = cfg;
-    if (!isfinite(c->dt) || !(c->dt > 0.0f) || !isfinite(c->k_ff) || c->k_ff < 0.0f ||
-        !isfinite(c->kp) || c->kp < 0.0f || !isfinite(c->ki) || c->ki < 0.0f ||
-        !isfinite(c->a) || !(c->a > 0.0f) || c->a > 1.0f || !isfinite(c->lean_max) ||
-        c->lean_max < 0.0f || !isfinite(c->e_on) || c->e_on < 0.0f) {
+    if (!isfinite(c->dt) || !(c->dt > 0.0f) || !isfinite(c->k_ff) || (c->k_ff < 0.0f) ||
+        !isfinite(c->kp) || (c->kp < 0.0f) || !isfinite(c->ki) || (c->ki < 0.0f) ||
+        !isfinite(c->a) || !(c->a > 0.0f) || (c->a > 1.0f) || !isfinite(c->lean_max) ||
+        (c->lean_max < 0.0f) || !isfinite(c->e_on) || (c->e_on < 0.0f)) {
         return IWIP_EINVAL;
     }
     m->cfg = *cfg;
@@ -37,8 +37,8 @@ float mom_f32_step(mom_f32_t *m, float w, float ref_dot)
     if (!(c->lean_max > 0.0f)) {
         return 0.0f;
     }
-    if (isfinite(w)) {
-        m->e = w + c->k_ff * ref_dot;
+    if (isfinite(w) != 0) {
+        m->e = w + (c->k_ff * ref_dot);
     }
     m->ef += c->a * (m->e - m->ef);
     const float p = c->kp * m->ef;
@@ -50,7 +50,7 @@ float mom_f32_step(mom_f32_t *m, float w, float ref_dot)
         m->iq = fm_clampf(-p, -c->lean_max - p, c->lean_max - p); /* lean 0 */
     }
     /* the integral may hold at most what the limit leaves to it */
-    const float iq = m->iq + m->kidt * m->e;
+    const float iq = m->iq + (m->kidt * m->e);
     m->iq = fm_clampf(iq, -c->lean_max - p, c->lean_max - p);
     m->sat = (m->iq != iq) ? 1u : 0u;
     /* -(p + iq) is within the limit but for rounding: clamp that too */

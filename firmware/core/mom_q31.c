@@ -6,8 +6,8 @@
 int mom_q31_init(mom_q31_t *m, const mom_q31_cfg_t *cfg)
 {
     const mom_q31_cfg_t *c = cfg;
-    if (c->k_ff < 0 || c->kp < 0 || c->kidt < 0 || c->a <= 0 || c->a > Q_ONE30 ||
-        c->lean_max < 0 || c->e_on < 0) {
+    if ((c->k_ff < 0) || (c->kp < 0) || (c->kidt < 0) || (c->a <= 0) || (c->a > Q_ONE30) ||
+        (c->lean_max < 0) || (c->e_on < 0)) {
         return IWIP_EINVAL;
     }
     m->cfg = *cfg;
@@ -38,7 +38,7 @@ int32_t mom_q31_step(mom_q31_t *m, int32_t w, int fresh, int32_t ref_dot)
     if (lm <= 0) {
         return 0;
     }
-    if (fresh) {
+    if (fresh != 0) {
         m->e = q_add(w, q_gain(ref_dot, &m->g_kff));
     }
     m->ef = q_add(m->ef, q_gain(q_sub(m->e, m->ef), &m->g_a));

@@ -29,8 +29,12 @@ typedef struct {
     q_gain_t g_kp;    /* ef Q19 -> Q28 */
     q_gain_t g_kidt;  /* e Q19 -> Q28 */
     q_gain_t g_a;     /* Q19 -> Q19 */
-    int32_t e, ef, iq, lean;
-    uint8_t on, sat;
+    int32_t e;        /* last error, Q19 */
+    int32_t ef;       /* filtered error, Q19 */
+    int32_t iq;       /* integral part, Q28 */
+    int32_t lean;     /* Q28 */
+    uint8_t on;       /* engaged (latched until reset) */
+    uint8_t sat;      /* the lean is at its limit */
 } mom_q31_t;
 
 /* @retval IWIP_OK  @retval IWIP_EINVAL a constant out of its range. */

@@ -404,7 +404,7 @@ uint32_t q_ratio_u(uint32_t a, uint32_t d)
 int32_t q_sg(int32_t t, int32_t eps)
 {
     if (eps <= 0) {
-        return t > 0 ? Q_ONE30 : (t < 0 ? -Q_ONE30 : 0);
+        return (t > 0) ? Q_ONE30 : ((t < 0) ? -Q_ONE30 : 0);
     }
     const uint32_t a = q_absu(t);
     const uint32_t s = q_ratio_u(a, a + (uint32_t)eps); /* <= 2^31 + 2^31 - 1: no wrap */

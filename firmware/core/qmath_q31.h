@@ -27,7 +27,7 @@
 
 #include <stdint.h>
 
-#define Q_ONE30 ((int32_t)1 << 30) /* 1.0 in Q1.30 */
+#define Q_ONE30 ((int32_t)0x40000000) /* 1.0 in Q1.30 (2^30) */
 
 /* int64 -> int32, saturated. */
 static inline int32_t q_sat64(int64_t x)

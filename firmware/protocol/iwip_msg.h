@@ -60,7 +60,7 @@ typedef struct {
     uint8_t bits;
     uint8_t drive_mode;
 } msg_motor_t;
-int msg_motor_unpack(const can_frame_t *f, msg_motor_t *m);
+int msg_motor_unpack(const can_frame_t *f, msg_motor_t *out);
 int msg_sync_unpack(const can_frame_t *f, uint16_t *counter);
 int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command);
 

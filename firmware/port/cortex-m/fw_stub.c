@@ -23,11 +23,12 @@ int fw_stub_init(fw_stub_t *s, const law_t *law)
 /* 2 deg, then a triangle of +-1.5 deg over 2 s, plus a +-1e-4 rad LCG dither */
 static int32_t angle_raw(uint16_t k, uint32_t *lcg)
 {
-    const int32_t tri = (int32_t)(k % 400u);
-    const int32_t ramp = (tri < 200) ? tri : 400 - tri; /* 0..200 */
-    *lcg = *lcg * 1664525u + 1013904223u;
-    const int32_t dither = (int32_t)((*lcg >> 16) % 20001u) - 10000; /* 1e-8 rad */
-    return 3490659 + (ramp - 100) * 26180 + dither;
+    const int32_t tri = (int32_t)k % 400;
+    const int32_t ramp = (tri < 200) ? tri : (400 - tri); /* 0..200 */
+    *lcg = (*lcg * 1664525u) + 1013904223u;
+    const uint32_t r = (*lcg >> 16) % 20001u; /* 0..20000 */
+    const int32_t dither = (int32_t)r - 10000; /* 1e-8 rad */
+    return 3490659 + ((ramp - 100) * 26180) + dither;
 }
 
 void fw_stub_period(fw_stub_t *s)
@@ -46,8 +47,9 @@ void fw_stub_period(fw_stub_t *s)
      * triangle over 8 s (0.002 rad/s units) */
     struct iwip_sim_motor_status_t ms;
     (void)memset(&ms, 0, sizeof ms);
-    const int32_t tri = (int32_t)(s->k % 1600u);
-    ms.wheel_speed = ((tri < 800) ? tri - 400 : 1200 - tri) * 62;
+    const int32_t tri = (int32_t)s->k % 1600;
+    /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
+    ms.wheel_speed = ((tri < 800) ? (tri - 400) : (1200 - tri)) * 62;
     ms.motor_status_bits = 1u;
     ms.drive_mode = fw_calib_app.cmd_mode;
     f.id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;
@@ -66,8 +68,8 @@ void fw_stub_period(fw_stub_t *s)
         struct iwip_fw_motor_cmd_t m;
         (void)memset(&m, 0, sizeof m);
         const enum e2e_status st = e2e_check(&s->cmd_e2e, f.data, IWIP_FW_MOTOR_CMD_FRAME_ID);
-        if (iwip_fw_motor_cmd_unpack(&m, f.data, f.dlc) != 0 ||
-            (st != E2E_OK && st != E2E_INITIAL)) {
+        if ((iwip_fw_motor_cmd_unpack(&m, f.data, f.dlc) != 0) ||
+            ((st != E2E_OK) && (st != E2E_INITIAL))) {
             s->bad_commands++;
             continue;
         }

@@ -22,10 +22,13 @@ typedef struct {
     can_port_t peer;      /* the stand-in's end */
     app_t app;
     uint16_t k;           /* SYNC counter */
-    uint8_t enc_alive, mot_alive;
+    uint8_t enc_alive;    /* E2E alive counters of the stand-in's frames */
+    uint8_t mot_alive;
     uint32_t lcg;         /* the angle pattern's dither generator */
     e2e_rx_t cmd_e2e;
-    uint32_t commands, bad_commands, other_frames;
+    uint32_t commands;
+    uint32_t bad_commands;
+    uint32_t other_frames;
     uint32_t crc;         /* CRC-32 of the command values (mode << 28 folded in), in order */
     int32_t last_c2;      /* the last command value */
 } fw_stub_t;

@@ -18,24 +18,24 @@ int pil_law_init(law_t *law, const ctrl_f32_cfg_t *cfg)
 void pil_law_out(const law_t *law, const law_out_t *out, uint32_t w[PIL_OUT_WORDS])
 {
     const ctrl_q31_tlm_t *t = ctrl_q31_telemetry((const ctrl_q31_t *)law->self);
-    unsigned i = 0;
-    w[i++] = (uint32_t)out->cmd;
-    w[i++] = (uint32_t)out->c2;
-    w[i++] = (uint32_t)out->mode;
-    w[i++] = (uint32_t)t->c2;
-    w[i++] = (uint32_t)t->u;
-    w[i++] = (uint32_t)t->psi;
+    /* the record's words in their order (PIL_OUT_WORDS of them, pil_vec.h) */
+    w[0] = (uint32_t)out->cmd;
+    w[1] = (uint32_t)out->c2;
+    w[2] = (uint32_t)out->mode;
+    w[3] = (uint32_t)t->c2;
+    w[4] = (uint32_t)t->u;
+    w[5] = (uint32_t)t->psi;
     for (unsigned k = 0; k < 3u; k++) {
-        w[i++] = (uint32_t)t->sigma[k];
+        w[6u + k] = (uint32_t)t->sigma[k];
     }
     for (unsigned k = 0; k < 3u; k++) {
-        w[i++] = (uint32_t)t->z[k];
+        w[9u + k] = (uint32_t)t->z[k];
     }
-    w[i++] = (uint32_t)t->zeta_hat;
-    w[i++] = (uint32_t)t->ref[0];
-    w[i++] = (uint32_t)t->cmd;
-    w[i++] = (uint32_t)t->w;
-    w[i++] = (uint32_t)t->wheel_err;
-    w[i++] = (uint32_t)t->lean;
-    w[i++] = (uint32_t)t->sat;
+    w[12] = (uint32_t)t->zeta_hat;
+    w[13] = (uint32_t)t->ref[0];
+    w[14] = (uint32_t)t->cmd;
+    w[15] = (uint32_t)t->w;
+    w[16] = (uint32_t)t->wheel_err;
+    w[17] = (uint32_t)t->lean;
+    w[18] = (uint32_t)t->sat;
 }
