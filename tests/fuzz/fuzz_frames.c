@@ -85,7 +85,7 @@ static void rig_ctrl_cfg(ctrl_f32_cfg_t *c, float c2_max)
     ctrl_f32_cfg_default(c, 0.005f);
     c->inertia = 4.572e-3f;
     c->model_a = 77.6f;
-    c->c2_max = c2_max;
+    c->act.c2_max = c2_max;
     c->diff.mode = RED_MODE_OBSERVER;
     c->diff.L = 20.0f;
     c->qc.alpha = 750.0f;
@@ -151,13 +151,13 @@ static void codec_roundtrip(const can_frame_t *f)
 static void direct_checks(const can_frame_t *f)
 {
     int32_t i32;
-    int16_t i16;
+    msg_motor_t mot;
     uint16_t u16;
     uint8_t u8, v8;
     FUZZ_CHECK((msg_encoder_unpack(f, &i32, &u16, &u8) == IWIP_OK) ==
                    (f->dlc == IWIP_SIM_ENCODER_LENGTH),
                "dlc %u", f->dlc);
-    FUZZ_CHECK((msg_motor_unpack(f, &i32, &i16, &u8) == IWIP_OK) ==
+    FUZZ_CHECK((msg_motor_unpack(f, &mot) == IWIP_OK) ==
                    (f->dlc == IWIP_SIM_MOTOR_STATUS_LENGTH),
                "dlc %u", f->dlc);
     FUZZ_CHECK((msg_sync_unpack(f, &u16) == IWIP_OK) == (f->dlc == IWIP_SYNC_LENGTH), "dlc %u",

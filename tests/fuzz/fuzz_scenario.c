@@ -124,8 +124,10 @@ static void run_cores(const scenario_t *s)
     FUZZ_CHECK(rf == IWIP_OK, "ctrl_f32_init returned %d on an accepted calibration", rf);
     ctrl_f32_reset(&cf, (float)s->th1_0);
     for (int k = 0; k < N_STEPS; k++) {
+        /* a missing angle at k = 3, a missing wheel speed at k = 5 */
         const float y = (k == 3) ? NAN : (float)s->th1_0;
-        check_c2(ctrl_f32_step(&cf, y), fc.c2_max, "ctrl_f32");
+        const float w = (k == 5) ? NAN : (float)s->th2d_0;
+        check_c2(ctrl_f32_step(&cf, y, w), fc.act.c2_max, "ctrl_f32");
     }
 
     ctrl_q31_cfg_t qc;
@@ -140,10 +142,12 @@ static void run_cores(const scenario_t *s)
         FUZZ_CHECK(ri == IWIP_OK || ri == IWIP_EINVAL, "ctrl_q31_init returned %d", ri);
         if (ri == IWIP_OK) {
             const int32_t y = ctrl_q31_from_double(s->th1_0, CTRL_Q31_Y_FRAC);
+            const int32_t w = ctrl_q31_from_double(s->th2d_0, CTRL_Q31_W_FRAC);
             ctrl_q31_reset(&cq, y);
             for (int k = 0; k < N_STEPS; k++) {
-                const int32_t c2 = ctrl_q31_step(&cq, y, k != 3);
-                check_c2((float)ctrl_q31_to_double(c2, CTRL_Q31_C2_FRAC), fc.c2_max, "ctrl_q31");
+                const int32_t c2 = ctrl_q31_step(&cq, y, k != 3, w, k != 5);
+                check_c2((float)ctrl_q31_to_double(c2, CTRL_Q31_C2_FRAC), fc.act.c2_max,
+                         "ctrl_q31");
             }
         }
     }
