@@ -13,6 +13,8 @@
 #   make sil GATEWAY="id=0x110,kind=drop,rate=0.05,seed=1;..."   SIL through the fault gateway
 #   make table [DURATION=60] [SEEDS=1000] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table (20 seeds),
 #                                 and the model-error block (plant mlg/I x0.5 .. x2 of the calibration)
+#   make sweep SWEEP=sweeps/robustness.toml [SWEEP_ARGS="--resume"|"--scheduler tcp://H:P"]
+#                                 parameter sweep / Monte Carlo on dask (build/sweep/NAME/)
 #   make design-figures           why the observer form and the discretisation (PNGs)
 #   make docs-tables              rewrite the key tables of docs/calibration.md, scenarios/README.md
 # Every target that needs packages first runs tools/install-deps.sh, which
@@ -61,7 +63,7 @@ TEST_SRC   := $(wildcard tests/c/*.c)
 HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
               host_sim/*.h tests/c/*.h)
 
-.PHONY: all deps demo mil sil figures design-figures docs-tables table test test-c test-py test-sil test-pil \
+.PHONY: all deps demo mil sil figures design-figures docs-tables table sweep test test-c test-py test-sil test-pil \
         test-fuzz bench clean help
 
 SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
@@ -136,6 +138,10 @@ design-figures: deps $(BUILD)/mil
 docs-tables: $(BUILD)/mil $(GEN_CALIB)
 	$(PYTHON) tools/docs_tables.py --build $(BUILD) --write
 
+SWEEP ?= sweeps/smoke.toml
+sweep: deps $(BUILD)/mil
+	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.sweep $(SWEEP) $(SWEEP_ARGS)
+
 table: deps $(BUILD)/mil
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.seeds $(if $(DURATION),--duration $(DURATION)) $(if $(SEEDS),--seeds $(SEEDS)) $(SET_ARGS)
 
@@ -188,6 +194,8 @@ bench: deps $(BUILD)/mil cross $(PIL_HOST) $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(
 	@tools/bench-cross.sh $(BUILD)
 	@echo
 	@tools/bench.sh $(BUILD)
+	@echo
+	@PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m iwip_tools.sweep_bench
 	@echo "SIL, measured inside one vcan guest run (emulated timings):"
 	@tools/vcan run -- tools/bench-sil.sh $(BUILD)
 

@@ -1,0 +1,747 @@
+"""iwip-sweep: parameter sweeps and Monte Carlo over MIL runs, on dask.distributed.
+
+A sweep file (TOML) names a scenario, a grid over any scenario, plant or
+calibration key (the full cross product), random draws per run, a number of
+seeds and the metrics to keep::
+
+    name = "robustness"             # results in build/sweep/<name>/ (default: the file's stem)
+    scenario = "paper_constant"     # the base scenario (a grid key "scenario" varies it)
+    seeds = 50                      # seeds 1..N per grid point, or a list: [1, 2, 7]
+    duration_s = 7                  # optional: override [run] duration_s
+    set = ["calib.alpha=1300"]      # optional: fixed overrides for every run
+    metrics = ["rms_err_pct", ...]  # optional: the summary keys kept per run ("plant.mlg_nm": nested)
+
+    [grid]                          # KEY = [values]: every combination, in file order
+    "plant.mlg_scale" = [0.5, 1, 2]
+    "noise.std_rel" = [0, 0.038]
+
+    [draw]                          # KEY = {uniform = [lo, hi]}: drawn per run from its seed
+    "plant.theta1_bias_deg" = {uniform = [-0.5, 0.5]}
+
+    [plot]                          # heat maps: fall rate and worst RMS over x and y,
+    x = "plant.mlg_scale"           # one figure per combination of the other grid keys
+    y = "noise.std_rel"
+
+Every run is one `build/mil SCENARIO --seed N --set KEY=VALUE ... --json -`.
+Runs are grouped into batches (one dask task each) so that scheduling costs
+little against a 7 s run's few milliseconds. By default a LocalCluster with one
+single-threaded worker process per core is started and stopped here;
+`--scheduler tcp://HOST:PORT` uses an existing cluster instead (its workers must
+see this repository at the same path: they run the same `build/mil`).
+`--serial` runs in this process, without dask (the reference the tests compare
+the cluster against).
+
+Every finished batch is appended to `runs.jsonl` at once (flushed and synced),
+so Ctrl-C (exit 130) or a killed sweep keeps every finished run, and
+`--resume` runs only the ones missing. At the end: `results.parquet` (one row
+per run: its keys, seed, draws and metrics), `summary.json` and `summary.md`
+(one row per grid point: its keys, law, seeds, falls, RMS median / p95 / max
+over the runs that stayed up, the largest wheel speed) and the heat maps
+`map_*.png`.
+
+Exit status: 0 done, 1 a run failed (its error is printed; the finished runs
+are kept), 2 a bad sweep file or a key the simulator refuses, 3 an I/O error,
+130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+import os
+import random
+import re
+import shutil
+import signal
+import statistics
+import subprocess
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+DEFAULT_METRICS = ["fell", "fall_time_s", "rms_err_pct", "max_err_pct", "max_abs_wheel_speed_rad_s",
+                   "final_wheel_speed_rad_s", "max_abs_torque_nm", "saturated_s", "u_tv_per_s",
+                   "steps"]
+TOP_KEYS = {"name", "scenario", "seeds", "duration_s", "set", "metrics", "grid", "draw", "plot"}
+KEY_RE = re.compile(r"^(scenario|[a-z][a-z0-9_]*\.[A-Za-z][A-Za-z0-9_]*)$")
+SEEDS_MAX = 1_000_000
+
+
+class SweepError(Exception):
+    """A bad sweep file or argument: one line, exit 2."""
+
+
+class SchedulerUnreachable(Exception):
+    """--scheduler names no running scheduler: one line, exit 3."""
+
+
+@dataclass
+class Sweep:
+    name: str
+    path: str
+    scenario: str
+    seeds: list[int]
+    duration_s: float | None
+    sets: list[str]
+    metrics: list[str]
+    grid: list[tuple[str, list]]           # [(key, values)] in file order
+    draws: list[tuple[str, float, float]]  # [(key, lo, hi)]
+    plot: tuple[str, str] | None
+    spec_hash: str = ""
+    points: list[dict] = field(default_factory=list)
+
+
+def _fmt(v) -> str:
+    """A value as the simulator's --set takes it (and as the tables show it)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return str(int(v))
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def load(path: str) -> Sweep:
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(1 << 20)
+            if f.read(1):
+                raise SweepError(f"{path}: larger than 1 MiB")
+    except OSError as e:
+        raise SweepError(f"{path}: {e.strerror}") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise SweepError(f"{path}: not valid TOML: {e}") from None
+
+    def err(msg):
+        return SweepError(f"{path}: {msg}")
+
+    unknown = sorted(set(doc) - TOP_KEYS)
+    if unknown:
+        raise err(f"unknown key '{unknown[0]}' (known: {', '.join(sorted(TOP_KEYS))})")
+    name = doc.get("name", os.path.splitext(os.path.basename(path))[0])
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name) or name[0] == ".":
+        raise err("name: 1-64 characters of A-Z a-z 0-9 _ . -, not starting with '.'")
+    scenario = doc.get("scenario")
+    if not isinstance(scenario, str) or not scenario:
+        raise err("scenario: a scenario name or path is required")
+    seeds = doc.get("seeds", 1)
+    if isinstance(seeds, bool):
+        raise err("seeds: a count or a list of seeds")
+    if isinstance(seeds, int):
+        if not 1 <= seeds <= SEEDS_MAX:
+            raise err(f"seeds: {seeds} is out of range [1, {SEEDS_MAX}]")
+        seeds = list(range(1, seeds + 1))
+    elif isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool)
+                                                   and 0 <= s < 2**64 for s in seeds):
+        if len(set(seeds)) != len(seeds):
+            raise err("seeds: a seed is listed twice")
+    else:
+        raise err("seeds: a count or a non-empty list of seeds (integers >= 0)")
+    duration = doc.get("duration_s")
+    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
+                                 or not 0 < duration <= 3600):
+        raise err("duration_s: a number of seconds in (0, 3600]")
+    sets = doc.get("set", [])
+    if not isinstance(sets, list) or not all(isinstance(s, str) and "=" in s for s in sets):
+        raise err("set: a list of 'SEC.KEY=VALUE' strings")
+    metrics = doc.get("metrics", DEFAULT_METRICS)
+    if (not isinstance(metrics, list) or not metrics
+            or not all(isinstance(m, str) and re.fullmatch(r"[a-z_0-9]+(\.[A-Za-z_0-9]+)?", m)
+                       for m in metrics)):
+        raise err("metrics: a non-empty list of summary keys ('rms_err_pct', 'plant.mlg_nm')")
+    for need in ("fell", "rms_err_pct", "max_abs_wheel_speed_rad_s"):
+        if need not in metrics:
+            metrics = [*metrics, need]  # the summary needs them
+    grid_t = doc.get("grid", {})
+    if not isinstance(grid_t, dict):
+        raise err("[grid]: a table of KEY = [values]")
+    grid = []
+    for k, vals in grid_t.items():
+        if not KEY_RE.match(k):
+            raise err(f"[grid] '{k}': a key is 'scenario' or SECTION.KEY (plant.mlg_nm, calib.alpha)")
+        if (not isinstance(vals, list) or not vals
+                or not all(isinstance(v, (int, float, str, bool)) for v in vals)):
+            raise err(f"[grid] {k}: a non-empty list of numbers or strings")
+        if any(isinstance(v, float) and not math.isfinite(v) for v in vals):
+            raise err(f"[grid] {k}: not a finite number")
+        if len({_fmt(v) for v in vals}) != len(vals):
+            raise err(f"[grid] {k}: a value is listed twice")
+        if k == "scenario" and not all(isinstance(v, str) and v for v in vals):
+            raise err("[grid] scenario: a list of scenario names or paths")
+        grid.append((k, vals))
+    draw_t = doc.get("draw", {})
+    if not isinstance(draw_t, dict):
+        raise err("[draw]: a table of KEY = {uniform = [lo, hi]}")
+    draws = []
+    for k, spec in draw_t.items():
+        if not KEY_RE.match(k) or k == "scenario":
+            raise err(f"[draw] '{k}': a key is SECTION.KEY")
+        if k in grid_t:
+            raise err(f"[draw] {k}: also a grid key")
+        u = spec.get("uniform") if isinstance(spec, dict) and set(spec) == {"uniform"} else None
+        if (not isinstance(u, list) or len(u) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                           and math.isfinite(x) for x in u) or not u[0] < u[1]):
+            raise err(f"[draw] {k}: {{uniform = [lo, hi]}} with lo < hi")
+        draws.append((k, float(u[0]), float(u[1])))
+    plot = None
+    plot_t = doc.get("plot")
+    if plot_t is not None:
+        if not isinstance(plot_t, dict) or set(plot_t) != {"x", "y"}:
+            raise err("[plot]: x = KEY and y = KEY, two grid keys")
+        x, y = plot_t["x"], plot_t["y"]
+        for a in (x, y):
+            if a not in grid_t:
+                raise err(f"[plot] '{a}' is not a grid key")
+        if x == y:
+            raise err("[plot]: x and y are the same key")
+        plot = (x, y)
+    sw = Sweep(name, os.path.abspath(path), scenario, seeds, duration, sets, metrics, grid, draws,
+               plot)
+    keys = [k for k, _ in grid]
+    sw.points = [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in grid])]
+    spec = {"scenario": scenario, "seeds": seeds, "duration_s": duration, "set": sets,
+            "metrics": metrics, "grid": [[k, [_fmt(v) for v in vals]] for k, vals in grid],
+            "draw": draws}
+    sw.spec_hash = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+    return sw
+
+
+# --- one run ---------------------------------------------------------------------------------
+def draw_values(sw: Sweep, point_index: int, seed: int) -> dict:
+    """The run's random draws: a stream of its own per (point, seed, key), so adding a
+    draw or a point leaves the others' values unchanged."""
+    out = {}
+    for k, lo, hi in sw.draws:
+        h = hashlib.sha256(f"{sw.spec_hash}|{point_index}|{seed}|{k}".encode()).digest()
+        out[k] = lo + (hi - lo) * random.Random(int.from_bytes(h[:8], "little")).random()
+    return out
+
+
+def make_jobs(sw: Sweep) -> list[dict]:
+    jobs = []
+    for pi, point in enumerate(sw.points):
+        for seed in sw.seeds:
+            d = draw_values(sw, pi, seed)
+            jobs.append({"run": f"{pi}:{seed}", "point": pi, "seed": seed, "draws": d,
+                         **make_jobs_for(sw, pi, point, seed, d)})
+    return jobs
+
+
+def _metric(summary: dict, name: str):
+    v = summary
+    for part in name.split("."):
+        if not isinstance(v, dict) or part not in v:
+            return None
+        v = v[part]
+    return v
+
+
+def run_batch(mil: str, cwd: str, metrics: list[str], jobs: list[dict]) -> list[dict]:
+    """Run a batch of MIL runs; one result row per run. Raises RuntimeError with the
+    simulator's message when a run fails (a worker-side error reaches the client)."""
+    rows = []
+    for j in jobs:
+        r = subprocess.run([mil, j["scenario"], "--quiet", "--json", "-", *j["args"]], cwd=cwd,
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            msg = (r.stderr.strip().splitlines() or [f"exit {r.returncode}"])[-1]
+            raise RuntimeError(f"run {j['run']} ({j['scenario']} {' '.join(j['args'])}): {msg}")
+        s = json.loads(r.stdout)
+        rows.append({"run": j["run"], "point": j["point"], "seed": j["seed"],
+                     "draws": j["draws"], "law": _metric(s, "calibration.law"),
+                     "metrics": {m: _metric(s, m) for m in metrics}})
+    return rows
+
+
+# --- the journal -----------------------------------------------------------------------------
+def read_journal(path: str, spec_hash: str) -> dict[str, dict]:
+    """Rows of an earlier run of the same sweep, by run id. A torn last line (a sweep
+    killed while writing) is skipped with a warning; another sweep's journal is refused."""
+    done: dict[str, dict] = {}
+    if not os.path.exists(path):
+        return done
+    with open(path, encoding="utf-8") as f:
+        lines = f.read().split("\n")
+    for i, line in enumerate(lines):
+        if not line:
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            if i >= len(lines) - 2:  # the last line, torn
+                print(f"iwip-sweep: warning: {path}: line {i + 1} incomplete (a killed sweep); "
+                      "that run is done again", file=sys.stderr)
+                continue
+            raise SweepError(f"{path}:{i + 1}: not a journal line") from None
+        if rec.get("spec") != spec_hash:
+            raise SweepError(f"{path}: the results of another sweep file (or of an edited one); "
+                             "run without --resume to start again")
+        done[rec["run"]] = rec
+    return done
+
+
+class Journal:
+    def __init__(self, path: str, spec_hash: str, fresh: bool):
+        self.path, self.spec = path, spec_hash
+        if fresh and os.path.exists(path):
+            os.remove(path)
+        if os.path.exists(path):
+            # a torn last line from a killed sweep (read_journal warned): cut it off
+            with open(path, "rb+") as r:
+                data = r.read()
+                if data and not data.endswith(b"\n"):
+                    r.truncate(data.rfind(b"\n") + 1)
+        self.f = open(path, "a", encoding="utf-8")
+
+    def add(self, rows: list[dict]) -> None:
+        self.f.write("".join(json.dumps({**r, "spec": self.spec}, separators=(",", ":")) + "\n"
+                             for r in rows))
+        self.f.flush()
+        os.fsync(self.f.fileno())
+
+    def close(self) -> None:
+        self.f.close()
+
+
+# --- execution -------------------------------------------------------------------------------
+class Progress:
+    def __init__(self, total: int, done: int, quiet: bool):
+        self.total, self.done, self.quiet = total, done, quiet
+        self.t0, self.last = time.monotonic(), 0.0
+        self.tty = sys.stderr.isatty()
+
+    def add(self, n: int) -> None:
+        self.done += n
+        now = time.monotonic()
+        if self.quiet or (not self.tty and now - self.last < 5.0 and self.done < self.total):
+            return
+        self.last = now
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(30 * frac)
+        line = (f"iwip-sweep: [{bar:30}] {self.done}/{self.total} runs, "
+                f"{now - self.t0:.0f} s")
+        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n",
+              file=sys.stderr, flush=True)
+
+    def end(self) -> None:
+        if self.tty and not self.quiet:
+            print(file=sys.stderr)
+
+
+def batches(jobs: list[dict], size: int) -> list[list[dict]]:
+    return [jobs[i:i + size] for i in range(0, len(jobs), size)]
+
+
+def execute(sw: Sweep, todo: list[dict], mil: str, journal: Journal, a, prog: Progress,
+            timing: dict) -> None:
+    """Run the jobs; every finished batch goes to the journal at once. timing gets
+    'start_s' (until the cluster is up) and 'runs_s' (from then to the last result)."""
+    t0 = time.monotonic()
+    if a.serial:
+        timing["start_s"] = 0.0
+        for b in batches(todo, 1):
+            journal.add(run_batch(mil, ROOT, sw.metrics, b))
+            prog.add(len(b))
+        timing["runs_s"] = time.monotonic() - t0
+        return
+    import logging
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if a.scheduler:
+        try:
+            client = Client(a.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise SchedulerUnreachable(f"cannot reach the dask scheduler {a.scheduler}: "
+                                       f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
+                                       ) from None
+    else:
+        n = a.workers or os.cpu_count() or 1
+        # the workers (and the runs they start) ignore SIGINT: a Ctrl-C at the
+        # terminal reaches the whole process group, and only this process is to
+        # act on it (stop, keep the finished runs); an ignored signal stays
+        # ignored across exec, and Python then installs no KeyboardInterrupt handler
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+        finally:
+            signal.signal(signal.SIGINT, old)
+        client = Client(cluster)
+    try:
+        t1 = time.monotonic()
+        timing["start_s"] = t1 - t0
+        workers = max(1, sum(client.nthreads().values()))
+        size = a.batch or max(1, min(100, math.ceil(len(todo) / (8 * workers))))
+        futs = [client.submit(run_batch, mil, ROOT, sw.metrics, b, pure=False)
+                for b in batches(todo, size)]
+        try:
+            for fut in as_completed(futs):
+                rows = fut.result()
+                journal.add(rows)
+                prog.add(len(rows))
+            timing["runs_s"] = time.monotonic() - t1
+            timing["workers"] = workers
+        except BaseException:
+            # stopping mid-sweep: the cluster's own shutdown chatter is not news
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+            client.cancel(futs)
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --- results ---------------------------------------------------------------------------------
+def table_rows(sw: Sweep, done: dict[str, dict]) -> list[dict]:
+    """One flat row per run, in grid order."""
+    out = []
+    for j in make_jobs(sw):
+        rec = done.get(j["run"])
+        if rec is None:
+            continue
+        row = {"run": j["run"], "scenario": j["scenario"]}
+        row.update({k: v for k, v in sw.points[j["point"]].items() if k != "scenario"})
+        row["seed"] = j["seed"]
+        row["law"] = rec["law"]
+        row.update(rec["draws"])
+        row.update(rec["metrics"])
+        out.append(row)
+    return out
+
+
+def _pct(vals: list[float], q: float) -> float:
+    """The q-quantile by linear interpolation (numpy's default)."""
+    s = sorted(vals)
+    pos = (len(s) - 1) * q
+    lo = math.floor(pos)
+    hi = min(lo + 1, len(s) - 1)
+    return s[lo] + (s[hi] - s[lo]) * (pos - lo)
+
+
+def summarise(sw: Sweep, rows: list[dict]) -> list[dict]:
+    by_point: dict[tuple, list[dict]] = {}
+    keys = [k for k, _ in sw.grid]
+    for r in rows:
+        kp = tuple(_fmt(r["scenario"] if k == "scenario" else r[k]) for k in keys)
+        by_point.setdefault(kp, []).append(r)
+    out = []
+    for point in sw.points:
+        kp = tuple(_fmt(point[k]) for k in keys)
+        rs = by_point.get(kp, [])
+        if not rs:
+            continue
+        up = [r["rms_err_pct"] for r in rs if not r["fell"] and r["rms_err_pct"] is not None]
+        wheel = [r["max_abs_wheel_speed_rad_s"] for r in rs
+                 if r["max_abs_wheel_speed_rad_s"] is not None]
+        out.append({**point, "scenario": point.get("scenario", sw.scenario),
+                    "law": rs[0]["law"], "seeds": len(rs), "falls": sum(bool(r["fell"]) for r in rs),
+                    "rms_pct_median": statistics.median(up) if up else None,
+                    "rms_pct_p95": _pct(up, 0.95) if up else None,
+                    "rms_pct_max": max(up) if up else None,
+                    "max_abs_wheel_speed_rad_s": max(wheel) if wheel else None})
+    return out
+
+
+def write_results(sw: Sweep, outdir: str, rows: list[dict], summary: list[dict], total: int) -> list[str]:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tmp = os.path.join(outdir, ".results.parquet.part")
+    pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({}), tmp)
+    os.replace(tmp, os.path.join(outdir, "results.parquet"))
+    meta = {"sweep": sw.path, "name": sw.name, "spec": sw.spec_hash, "runs": len(rows),
+            "runs_planned": total, "complete": len(rows) == total, "points": summary}
+    _atomic(os.path.join(outdir, "summary.json"), json.dumps(meta, indent=1) + "\n")
+    _atomic(os.path.join(outdir, "summary.md"), summary_md(sw, summary, len(rows), total))
+    return heat_maps(sw, outdir, summary) if sw.plot else []
+
+
+def _atomic(path: str, text: str) -> None:
+    tmp = os.path.join(os.path.dirname(path), "." + os.path.basename(path) + ".part")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _num(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def summary_md(sw: Sweep, summary: list[dict], runs: int, total: int) -> str:
+    keys = ["scenario", *[k for k, _ in sw.grid if k != "scenario"]]
+    head = [*keys, "law", "seeds", "falls", "RMS % median", "RMS % p95", "RMS % max",
+            "max wheel rad/s"]
+    lines = [f"# Sweep {sw.name}", "",
+             f"`{os.path.relpath(sw.path, ROOT)}`: {runs} of {total} runs"
+             + ("" if runs == total else " (incomplete: `--resume` completes it)")
+             + "; RMS over the runs that stayed up.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for p in summary:
+        cells = [_fmt(p[k]) for k in keys] + [
+            str(p["law"]), str(p["seeds"]), str(p["falls"]), _num(p["rms_pct_median"], ".3f"),
+            _num(p["rms_pct_p95"], ".3f"), _num(p["rms_pct_max"], ".3f"),
+            _num(p["max_abs_wheel_speed_rad_s"], ".0f")]
+        lines.append("| " + " | ".join(cells) + " |")
+    if sw.plot:
+        lines += matrices_md(sw, summary)
+    return "\n".join(lines) + "\n"
+
+
+def matrices_md(sw: Sweep, summary: list[dict]) -> list[str]:
+    """The heat maps as text: per combination of the other grid keys, y down and x
+    across, each cell 'falls/seeds worst-RMS %' ('-' where every run fell)."""
+    x, y = sw.plot
+    xs = next(v for k, v in sw.grid if k == x)
+    ys = next(v for k, v in sw.grid if k == y)
+    others = [k for k, _ in sw.grid if k not in (x, y)]
+    facets: dict[tuple, dict] = {}
+    for p in summary:
+        facets.setdefault(tuple(_fmt(p[k]) for k in others), {})[(_fmt(p[y]), _fmt(p[x]))] = p
+    out = []
+    for facet, cells in facets.items():
+        title = ", ".join(f"{k} = {v}" for k, v in zip(others, facet)) or sw.scenario
+        out += ["", f"{title}: falls of seeds, worst RMS % ({y} down, {x} across)", "",
+                "| " + " | ".join([f"{y} \\ {x}", *[_fmt(v) for v in xs]]) + " |",
+                "|" + "---|" * (len(xs) + 1)]
+        for yv in ys:
+            row = [_fmt(yv)]
+            for xv in xs:
+                p = cells.get((_fmt(yv), _fmt(xv)))
+                row.append("" if p is None else
+                           f"{p['falls']}/{p['seeds']} {_num(p['rms_pct_max'], '.1f')}")
+            out.append("| " + " | ".join(row) + " |")
+    return out
+
+
+def heat_maps(sw: Sweep, outdir: str, summary: list[dict]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    x, y = sw.plot
+    xs = next(v for k, v in sw.grid if k == x)
+    ys = next(v for k, v in sw.grid if k == y)
+    others = [k for k, _ in sw.grid if k not in (x, y)]
+    facets: dict[tuple, list[dict]] = {}
+    for p in summary:
+        facets.setdefault(tuple(_fmt(p[k]) for k in others), []).append(p)
+    paths = []
+    for facet, pts in facets.items():
+        fall = np.full((len(ys), len(xs)), np.nan)
+        worst = np.full((len(ys), len(xs)), np.nan)
+        for p in pts:
+            i = [_fmt(v) for v in ys].index(_fmt(p[y]))
+            j = [_fmt(v) for v in xs].index(_fmt(p[x]))
+            fall[i, j] = 100.0 * p["falls"] / p["seeds"]
+            worst[i, j] = np.nan if p["rms_pct_max"] is None else p["rms_pct_max"]
+        fig, axes = plt.subplots(1, 2, figsize=(11, 0.6 * len(ys) + 2.6))
+        title = ", ".join(f"{k} = {v}" for k, v in zip(others, facet))
+        for ax, data, what, cmap, fmt in (
+                (axes[0], fall, "falls [% of seeds]", "Reds", "{:.0f}"),
+                (axes[1], worst, "worst RMS [% of amplitude], runs that stayed up", "viridis",
+                 "{:.1f}")):
+            masked = np.ma.masked_invalid(data)
+            im = ax.imshow(masked, cmap=cmap, aspect="auto", origin="lower",
+                           vmin=0.0 if what.startswith("falls") else None,
+                           vmax=100.0 if what.startswith("falls") else None)
+            ax.set_xticks(range(len(xs)), [_fmt(v) for v in xs])
+            ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys])
+            ax.set_xlabel(x)
+            ax.set_ylabel(y)
+            ax.set_title(what, fontsize=10)
+            ax.set_facecolor("0.85")  # a cell without a value (every run fell): grey
+            top = np.nanmax(data) if np.isfinite(data).any() else 1.0
+            for i in range(len(ys)):
+                for j in range(len(xs)):
+                    v = data[i, j]
+                    if np.isnan(v):
+                        txt, col = ("all fell" if fall[i, j] == 100.0 else ""), "black"
+                    else:
+                        txt = fmt.format(v)
+                        light = v < 0.6 * top  # light cells of Reds, dark ones of viridis
+                        col = ("black" if light else "white") if what.startswith("falls") else (
+                            "white" if light else "black")
+                    ax.text(j, i, txt, ha="center", va="center", fontsize=8, color=col)
+            fig.colorbar(im, ax=ax, shrink=0.85)
+        seeds = max(p["seeds"] for p in pts)
+        fig.suptitle(f"sweep {sw.name}: {title or sw.scenario} ({seeds} seeds per cell)",
+                     fontsize=11)
+        fig.tight_layout()
+        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", "_".join(f"{k}-{v}" for k, v in zip(others, facet)))
+        path = os.path.join(outdir, f"map_{slug or 'all'}.png")
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+# --- the command -----------------------------------------------------------------------------
+def preflight(sw: Sweep, mil: str) -> None:
+    """Every grid point (with the draws at both ends of their ranges) through
+    `mil --dump`: a key or value the simulator refuses stops the sweep before a
+    cluster starts, with the simulator's own one-line message."""
+    for pi, point in enumerate(sw.points):
+        for end in (0, 1) if sw.draws else (0,):
+            job = make_jobs_for(sw, pi, point, sw.seeds[0],
+                                {k: (lo, hi)[end] for k, lo, hi in sw.draws})
+            r = subprocess.run([mil, job["scenario"], "--dump", *job["args"]], cwd=ROOT,
+                               capture_output=True, text=True)
+            if r.returncode != 0:
+                msg = (r.stderr.strip().splitlines() or [f"exit {r.returncode}"])[-1]
+                raise SweepError(f"{os.path.relpath(sw.path)}: grid point {pi + 1} "
+                                 f"({', '.join(f'{k}={_fmt(v)}' for k, v in point.items())}): {msg}")
+
+
+def make_jobs_for(sw: Sweep, pi: int, point: dict, seed: int, draws: dict) -> dict:
+    args = ["--seed", str(seed)]
+    if sw.duration_s is not None:
+        args += ["--duration", _fmt(sw.duration_s)]
+    for s in sw.sets:
+        args += ["--set", s]
+    for k, v in point.items():
+        if k != "scenario":
+            args += ["--set", f"{k}={_fmt(v)}"]
+    for k, v in draws.items():
+        args += ["--set", f"{k}={v!r}"]
+    return {"scenario": point.get("scenario", sw.scenario), "args": args}
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="iwip-sweep",
+        description="Parameter sweeps and Monte Carlo over MIL runs on dask.distributed "
+                    "(sweep file format: python -m iwip_tools.sweep --help-format).")
+    p.add_argument("sweep", nargs="?", help="the sweep file (TOML), e.g. sweeps/smoke.toml")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this existing dask cluster (default: a LocalCluster of one "
+                        "single-threaded worker per core, started and stopped here)")
+    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster workers (default: cores)")
+    p.add_argument("--serial", action="store_true", help="run in this process, without dask")
+    p.add_argument("--batch", type=int, metavar="N",
+                   help="runs per task (default: about 8 tasks per worker, at most 100 runs)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished runs of an earlier (interrupted) run of the same "
+                        "sweep and do only the others")
+    p.add_argument("--out", metavar="DIR", help="results directory (default: BUILD/sweep/NAME)")
+    p.add_argument("--mil", metavar="PATH",
+                   help="the MIL binary (default: $IWIP_BUILD/mil, IWIP_BUILD default 'build')")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.add_argument("--help-format", action="store_true", help="print the sweep file format")
+    a = p.parse_args(argv)
+    if a.help_format:
+        print(__doc__.split("\n\n", 1)[1].split("Every run is one")[0].rstrip())
+        return 0
+    if not a.sweep:
+        p.error("a sweep file is required")
+    for opt in ("workers", "batch"):
+        v = getattr(a, opt)
+        if v is not None and not 1 <= v <= 10_000:
+            p.error(f"--{opt}: {v} is out of range [1, 10000]")
+    if a.serial and a.scheduler:
+        p.error("--serial and --scheduler exclude each other")
+    if a.scheduler and not re.fullmatch(r"(tcp|tls|inproc|ws|wss)://\S+", a.scheduler):
+        p.error(f"--scheduler: '{a.scheduler}' is not an address like tcp://HOST:PORT")
+    build = os.environ.get("IWIP_BUILD", "build")
+    mil = os.path.abspath(a.mil or os.path.join(ROOT, build, "mil"))
+    if not os.access(mil, os.X_OK):
+        print(f"iwip-sweep: {mil}: no MIL binary (make {os.path.relpath(mil, ROOT)})",
+              file=sys.stderr)
+        return 2
+    try:
+        sw = load(a.sweep)
+        preflight(sw, mil)
+    except SweepError as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        return 2
+    outdir = os.path.abspath(a.out or os.path.join(ROOT, build, "sweep", sw.name))
+    jobs = make_jobs(sw)
+    try:
+        os.makedirs(outdir, exist_ok=True)
+        jpath = os.path.join(outdir, "runs.jsonl")
+        try:
+            done = read_journal(jpath, sw.spec_hash) if a.resume else {}
+        except SweepError as e:
+            print(f"iwip-sweep: {e}", file=sys.stderr)
+            return 2
+        if not a.resume and os.path.exists(jpath):
+            print(f"iwip-sweep: {os.path.relpath(outdir)}: replacing an earlier run's results "
+                  "(--resume would have kept them)", file=sys.stderr)
+        journal = Journal(jpath, sw.spec_hash, fresh=not a.resume)
+    except OSError as e:
+        print(f"iwip-sweep: {outdir}: {e.strerror}", file=sys.stderr)
+        return 3
+    todo = [j for j in jobs if j["run"] not in done]
+    if a.resume and not a.quiet:
+        print(f"iwip-sweep: resuming: {len(jobs) - len(todo)} of {len(jobs)} runs already done",
+              file=sys.stderr)
+    prog = Progress(len(jobs), len(jobs) - len(todo), a.quiet)
+    status, t0, timing = 0, time.monotonic(), {}
+    # SIGTERM as Ctrl-C: the same clean stop
+    signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        if todo:
+            execute(sw, todo, mil, journal, a, prog, timing)
+    except KeyboardInterrupt:
+        status = 130
+    except SchedulerUnreachable as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        status = 3
+    except RuntimeError as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        status = 1
+    except OSError as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        status = 3
+    except Exception as e:  # a worker lost (distributed.KilledWorker), a cluster that failed
+        print(f"iwip-sweep: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}",
+              file=sys.stderr)
+        status = 1
+    finally:
+        prog.end()
+        journal.close()
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        done = read_journal(jpath, sw.spec_hash)
+        rows = table_rows(sw, done)
+        summary = summarise(sw, rows)
+        maps = write_results(sw, outdir, rows, summary, len(jobs))
+    except (OSError, SweepError) as e:
+        print(f"iwip-sweep: {outdir}: {e}", file=sys.stderr)
+        return 3
+    wall = time.monotonic() - t0
+    rel = os.path.relpath(outdir)
+    if status == 130:
+        print(f"iwip-sweep: interrupted: {len(rows)} of {len(jobs)} runs kept in {rel}; "
+              f"iwip-sweep {a.sweep} --resume completes it", file=sys.stderr)
+    elif status == 0 and not a.quiet:
+        steps = sum(r.get("steps") or 0 for r in rows)
+        print(f"iwip-sweep: {len(rows)} runs ({len(todo)} run now, {wall:.1f} s: "
+              f"start {timing.get('start_s', 0.0):.2f} s, runs {timing.get('runs_s', 0.0):.2f} s "
+              f"on {timing.get('workers', 1)} worker(s); {steps} steps in all) -> "
+              f"{rel}/results.parquet, summary.json, summary.md"
+              + (f", {len(maps)} heat map(s)" if maps else ""), file=sys.stderr)
+    if status == 0:
+        sys.stdout.write(summary_md(sw, summary, len(rows), len(jobs)))
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
