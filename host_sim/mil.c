@@ -251,6 +251,12 @@ int main(int argc, char **argv)
         return 3;
     }
     static law_record_t rec;
+    if (a.vec != NULL && sc.calib.c.law != CALIB_LAW_HOSM) {
+        fprintf(stderr, "mil: --pil-vec: a PIL vector records the HOSM cores only (law = %s "
+                        "runs on the host only)\n", calib_law_names[sc.calib.c.law]);
+        (void)trace_close(&tr, 0);
+        return 2;
+    }
     if (a.vec != NULL) {
         ctrl_f32_cfg_t cc;
         calib_ctrl_f32_cfg(&sc.calib.c, &cc);

@@ -12,7 +12,7 @@
 
 #define DEG (M_PI / 180.0)
 
-const char *const calib_law_names[] = {"hosm", NULL};
+const char *const calib_law_names[] = {"hosm", "lqg", NULL};
 const char *const calib_arith_names[] = {"float", "fixed", NULL};
 const char *const calib_mode_names[] = {"plain", "observer", NULL};
 const char *const calib_drive_names[] = {"torque", "current", "duty", NULL};
@@ -87,6 +87,32 @@ void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
     }
 }
 
+void calib_lqg_f32_cfg(const calib_t *c, lqg_f32_cfg_t *o)
+{
+    ctrl_f32_cfg_t f; /* the drive and the reference as the HOSM gets them */
+    calib_ctrl_f32_cfg(c, &f);
+    memset(o, 0, sizeof *o);
+    o->dt = (float)c->te_s;
+    o->inertia = (float)c->inertia_kgm2;
+    o->wheel_inertia = (float)c->wheel_inertia_kgm2;
+    o->model_a = (float)(c->mlg_nm / c->inertia_kgm2);
+    o->t0 = (float)c->t0_s;
+    o->k[0] = (float)c->k_e;
+    o->k[1] = (float)c->k_rate;
+    o->k[2] = (float)c->k_wheel;
+    o->kd = (float)c->kd;
+    const double m[4][2] = {{c->m_e_e, c->m_e_w},
+                            {c->m_rate_e, c->m_rate_w},
+                            {c->m_wheel_e, c->m_wheel_w},
+                            {c->m_dist_e, c->m_dist_w}};
+    for (unsigned i = 0; i < 4u; i++) {
+        o->m[i][0] = (float)m[i][0];
+        o->m[i][1] = (float)m[i][1];
+    }
+    o->act = f.act;
+    o->ref = f.ref;
+}
+
 /* x / scale to the nearest integer; the table's ranges keep it in uint32 */
 static uint32_t raw_u32(double x, double scale)
 {
@@ -139,8 +165,23 @@ static int bad(char *err, const char *origin, int idx, const char *what)
 
 int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN])
 {
-    if (c->law != CALIB_LAW_HOSM) {
+    if (c->law != CALIB_LAW_HOSM && c->law != CALIB_LAW_LQG) {
         return bad(err, origin, CALIB_IDX_law, "unknown law");
+    }
+    if (c->law == CALIB_LAW_LQG) {
+        if (c->arithmetic != CALIB_ARITH_FLOAT) {
+            return bad(err, origin, CALIB_IDX_arithmetic, "law = lqg has a float core only");
+        }
+        if (c->k_e == 0.0 && c->k_rate == 0.0 && c->m_e_e == 0.0) {
+            return bad(err, origin, CALIB_IDX_k_e,
+                       "law = lqg needs the [lqg] gains (tools/iwip_tools/lqg_design.py)");
+        }
+        lqg_f32_cfg_t l;
+        calib_lqg_f32_cfg(c, &l);
+        lqg_f32_t lprobe;
+        if (lqg_f32_init(&lprobe, &l) != IWIP_OK) {
+            return bad(err, origin, CALIB_IDX_law, "the LQG core rejects this calibration");
+        }
     }
     if (c->drive != CALIB_DRIVE_TORQUE) {
         static const int k_motor[] = {CALIB_IDX_kt_nm_per_a, CALIB_IDX_resistance_ohm,
@@ -182,6 +223,12 @@ int calib_law_bind(const calib_t *c, law_t *law, calib_law_storage_t *st)
 {
     ctrl_f32_cfg_t f;
     calib_ctrl_f32_cfg(c, &f);
+    if (c->law == CALIB_LAW_LQG) {
+        lqg_f32_cfg_t l;
+        calib_lqg_f32_cfg(c, &l);
+        return (c->arithmetic == CALIB_ARITH_FLOAT) ? law_lqg_f32_init(law, &st->lqg, &l)
+                                                    : IWIP_EINVAL;
+    }
     if (c->law != CALIB_LAW_HOSM) {
         return IWIP_EINVAL;
     }

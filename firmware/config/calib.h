@@ -25,11 +25,12 @@
 
 #include "../app/app.h"
 #include "../app/law_f32.h"
+#include "../app/law_lqg_f32.h"
 #include "../app/law_q31.h"
 #include "../core/ctrl_f32.h"
 #include "ini_keys.h"
 
-enum calib_law { CALIB_LAW_HOSM = 0 };
+enum calib_law { CALIB_LAW_HOSM = 0, CALIB_LAW_LQG = 1 };
 enum calib_arith { CALIB_ARITH_FLOAT = 0, CALIB_ARITH_FIXED = 1 };
 /* the drive's mode; + 1 is the bus's CmdMode (enum act_mode) */
 enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_DUTY = 2 };
@@ -38,7 +39,8 @@ enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_
  * type: REAL (double), UINT (unsigned), BOOL (bool), ENUM (int, index into names) */
 #define CALIB_FIELDS(X)                                                                            \
     X(law, law, ENUM, CALIB_LAW_HOSM, 0, 0, 0, calib_law_names, "",                               \
-      "control law: hosm = Levant's quasi-continuous 3-sliding controller on his differentiator")   \
+      "control law: hosm = Levant's quasi-continuous 3-sliding controller on his differentiator; "  \
+      "lqg = the LQR + Kalman yardstick ([lqg], float only)")                                      \
     X(law, arithmetic, ENUM, CALIB_ARITH_FLOAT, 0, 0, 0, calib_arith_names, "",                   \
       "float: the float core (ctrl_f32); fixed: the fixed-point core (ctrl_q31)")                   \
     X(law, te_s, REAL, 0.005, 1e-4, 0.1, 0, NULL, "s",                                              \
@@ -64,6 +66,20 @@ enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_
     X(hosm, filter_order, UINT, 0, 0, 1, 0, NULL, "", "1 = Levant-Livne filtering differentiator") \
     X(hosm, c2_max_nm, REAL, 0, 0, 20, 0, NULL, "N m",                                             \
       "the law's torque clamp, also bounds the integrated u; 0 = none")                             \
+    X(lqg, k_e, REAL, 0, -1e6, 1e6, 0, NULL, "N m/rad",                                          \
+      "LQR gain on the angle error (tools/iwip_tools/lqg_design.py writes the [lqg] gains)")        \
+    X(lqg, k_rate, REAL, 0, -1e6, 1e6, 0, NULL, "N m s/rad", "LQR gain on the rate error")          \
+    X(lqg, k_wheel, REAL, 0, -1e6, 1e6, 0, NULL, "N m s/rad",                                     \
+      "LQR gain on the wheel speed against the reference's own")                                   \
+    X(lqg, kd, REAL, 1, 0, 2, 0, NULL, "", "share of the estimated disturbance cancelled")          \
+    X(lqg, m_e_e, REAL, 0, -1e6, 1e6, 0, NULL, "", "Kalman gain: angle error from the angle")       \
+    X(lqg, m_e_w, REAL, 0, -1e6, 1e6, 0, NULL, "rad s", "Kalman gain: angle error from the wheel") \
+    X(lqg, m_rate_e, REAL, 0, -1e6, 1e6, 0, NULL, "1/s", "Kalman gain: rate from the angle")        \
+    X(lqg, m_rate_w, REAL, 0, -1e6, 1e6, 0, NULL, "", "Kalman gain: rate from the wheel")           \
+    X(lqg, m_wheel_e, REAL, 0, -1e6, 1e6, 0, NULL, "1/s", "Kalman gain: wheel from the angle")      \
+    X(lqg, m_wheel_w, REAL, 0, -1e6, 1e6, 0, NULL, "", "Kalman gain: wheel from the wheel")         \
+    X(lqg, m_dist_e, REAL, 0, -1e6, 1e6, 0, NULL, "1/s²", "Kalman gain: disturbance from the angle") \
+    X(lqg, m_dist_w, REAL, 0, -1e6, 1e6, 0, NULL, "1/s", "Kalman gain: disturbance from the wheel") \
     X(actuator, drive, ENUM, CALIB_DRIVE_TORQUE, 0, 0, 0, calib_drive_names, "",                   \
       "the command the drive takes: torque (an ideal drive, N m), current (a torque-mode drive: "   \
       "C2 / Kt), duty (a PWM drive: (R C2 / Kt + Kt w) / vbus)")                                    \
@@ -129,7 +145,7 @@ enum {
 };
 
 /* the names of the ENUM keys' values (the index is the value), NULL-terminated */
-extern const char *const calib_law_names[2];
+extern const char *const calib_law_names[3];
 extern const char *const calib_arith_names[3];
 extern const char *const calib_mode_names[3];
 extern const char *const calib_drive_names[4];
@@ -163,7 +179,11 @@ int64_t calib_info_raw(double x);
 typedef struct {
     ctrl_f32_t f32;
     ctrl_q31_t q31;
+    lqg_f32_t lqg;
 } calib_law_storage_t;
+
+/* The LQG yardstick's configuration (law = lqg). */
+void calib_lqg_f32_cfg(const calib_t *c, lqg_f32_cfg_t *out);
 
 /* Initialise the core `arithmetic` names from the calibration and bind it to
  * *law. @retval IWIP_OK  @retval IWIP_EINVAL rejected (calib_check says why) */

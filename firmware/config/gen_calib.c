@@ -233,6 +233,12 @@ int main(int argc, char **argv)
     if (mode == GEN_CANON) {
         return calib_ini_write(stdout, &f) == 0 ? 0 : 3;
     }
+    if (f.c.law != CALIB_LAW_HOSM) {
+        /* the targets link the HOSM cores only (law_f32 / law_q31) */
+        fprintf(stderr, "gen_calib: %s: [law] law: %s runs on the host only (MIL, SIL); the "
+                        "target images carry law = hosm\n", path, calib_law_names[f.c.law]);
+        return 2;
+    }
     if (fabs(te_us - (double)llround(te_us)) > 1e-6) {
         /* a target's timer counts whole microseconds at best */
         fprintf(stderr, "gen_calib: %s: [law] te_s: %.9g s is not a whole number of "

@@ -1,0 +1,67 @@
+/* law_lqg_f32.c - the LQG yardstick behind the app's law interface: the same
+ * bus conversions as law_f32.c (law_f32_q32), the telemetry mapped onto the
+ * HOSM's frames (z = the estimated angle and rate, zeta = the estimated
+ * disturbance, sigma = the estimated tracking error, u = -C2 / I). */
+#include "law_lqg_f32.h"
+
+#include <math.h>
+
+#include "../core/iwip_err.h"
+#include "law_f32.h"
+
+static void lqg_reset(void *self, int32_t theta)
+{
+    lqg_f32_reset((lqg_f32_t *)self, (float)theta * 1e-8f);
+}
+
+static void lqg_step(void *self, const law_in_t *in, law_out_t *out)
+{
+    lqg_f32_t *c = (lqg_f32_t *)self;
+    const float w = (in->wheel_fresh != 0u) ? ((float)in->wheel_speed * 0.002f) : NAN;
+    const float y = (in->theta_fresh != 0u) ? ((float)in->theta * 1e-8f) : NAN;
+    const float c2 = lqg_f32_step(c, y, w);
+    /* a diverged state (NaN) is a law fault for the app (INT32_MIN), never 0 */
+    out->c2 = isfinite(c2) ? law_f32_q32(c2, 1e8f) : INT32_MIN;
+    out->mode = c->cfg.act.mode;
+    const float cmd = c->tlm.cmd;
+    if (out->mode == (uint8_t)ACT_MODE_CURRENT) {
+        out->cmd = law_f32_q32(cmd, 1e6f);
+    } else if (out->mode == (uint8_t)ACT_MODE_DUTY) {
+        out->cmd = law_f32_q32(cmd, 1e9f);
+    } else {
+        out->cmd = out->c2;
+    }
+}
+
+static uint8_t lqg_telemetry(const void *self, msg_tlm_t *o)
+{
+    const lqg_f32_t *c = (const lqg_f32_t *)self;
+    const lqg_f32_tlm_t *t = lqg_f32_telemetry(c);
+    o->ref[0] = law_f32_q32(t->ref[0], 1e8f);
+    o->ref[1] = law_f32_q32(t->ref[1], 1e7f);
+    o->z[0] = law_f32_q32(t->x[0] + t->ref[0], 1e8f);
+    o->z[1] = law_f32_q32(t->x[1] + t->ref[1], 1e7f);
+    o->z2 = 0;
+    o->u = law_f32_q32(-t->c2 / c->cfg.inertia, 1e6f);
+    o->sigma[0] = law_f32_q32(t->x[0], 1e8f);
+    o->sigma[1] = law_f32_q32(t->x[1], 1e7f);
+    o->sigma2 = 0;
+    o->zeta = law_f32_q32(t->x[3], 1e6f);
+    o->psi = 0;
+    o->lean = 0;
+    o->wheel_err = law_f32_q32(t->x[2], 1e4f);
+    o->sat = t->sat;
+    return t->running;
+}
+
+int law_lqg_f32_init(law_t *law, lqg_f32_t *storage, const lqg_f32_cfg_t *cfg)
+{
+    static const law_ops_t k_lqg_ops = {lqg_reset, lqg_step, lqg_telemetry};
+    const int rc = lqg_f32_init(storage, cfg);
+    if (rc != (int)IWIP_OK) {
+        return rc;
+    }
+    law->ops = &k_lqg_ops;
+    law->self = storage;
+    return IWIP_OK;
+}
