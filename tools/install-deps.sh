@@ -43,7 +43,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 if ! "$PYTHON" - <<'PY' 2>/dev/null
-import numpy, matplotlib, pytest, can, cantools, dask, distributed, pyarrow
+import numpy, matplotlib, pytest, can, cantools, dask, distributed, pyarrow, control
 assert cantools.__version__ == "45.1.0", "pinned: the committed codec is compared"
 PY
 then

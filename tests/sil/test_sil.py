@@ -66,6 +66,21 @@ def test_lockstep_fixed_point_identical_to_mil(tmp_path):
     assert a[4:] != open(flt_csv).read().splitlines()[4:]  # and it is not the float core
 
 
+def test_lockstep_lqg_identical_to_mil(tmp_path):
+    """The LQG yardstick over the bus (iwip-fw --set calib.law=lqg) computes exactly
+    what it computes in MIL, so make compare's MIL figures hold for SIL too."""
+    lqg = ["--set", "calib.law=lqg"]
+    sil_csv, mil_csv = tmp_path / "sil.csv", tmp_path / "mil.csv"
+    sim, fw, sim_err, fw_err = run_pair("paper_sine", sim_args=["--trace", str(sil_csv), *lqg],
+                                        fw_args=lqg)
+    assert sim.returncode == 0, sim_err
+    assert fw.returncode == 0, fw_err
+    mil("paper_sine", "--trace", str(mil_csv), *lqg)
+    a, b = open(sil_csv).read().splitlines(), open(mil_csv).read().splitlines()
+    assert len(a) == len(b) == 1405
+    assert a == b
+
+
 def test_lockstep_under_asan_ubsan(tmp_path):
     """Firmware and simulator built with ASan+UBSan (build/asan/, leaks on) run a
     paper scenario over the bus with zero findings and the MIL trace."""
