@@ -12,8 +12,8 @@ seeds and the metrics to keep::
     metrics = ["rms_err_pct", ...]  # optional: the summary keys kept per run ("plant.mlg_nm": nested)
 
     [grid]                          # KEY = [values]: every combination, in file order
-    "plant.mlg_scale" = [0.5, 1, 2]
-    "noise.std_rel" = [0, 0.038]
+    "plant.mlg_scale" = [0.5, 1, 2] # ([[grid]] tables instead: each one's combinations
+    "noise.std_rel" = [0, 0.038]    #  in turn, a key absent from a table not set there)
 
     [draw]                          # KEY = {uniform = [lo, hi]}: drawn per run from its seed
     "plant.theta1_bias_deg" = {uniform = [-0.5, 0.5]}
@@ -97,6 +97,8 @@ class Sweep:
 
 def _fmt(v) -> str:
     """A value as the simulator's --set takes it (and as the tables show it)."""
+    if v is None:
+        return "-"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
@@ -157,23 +159,37 @@ def load(path: str) -> Sweep:
     for need in ("fell", "rms_err_pct", "max_abs_wheel_speed_rad_s"):
         if need not in metrics:
             metrics = [*metrics, need]  # the summary needs them
-    grid_t = doc.get("grid", {})
-    if not isinstance(grid_t, dict):
-        raise err("[grid]: a table of KEY = [values]")
-    grid = []
-    for k, vals in grid_t.items():
-        if not KEY_RE.match(k):
-            raise err(f"[grid] '{k}': a key is 'scenario' or SECTION.KEY (plant.mlg_nm, calib.alpha)")
-        if (not isinstance(vals, list) or not vals
-                or not all(isinstance(v, (int, float, str, bool)) for v in vals)):
-            raise err(f"[grid] {k}: a non-empty list of numbers or strings")
-        if any(isinstance(v, float) and not math.isfinite(v) for v in vals):
-            raise err(f"[grid] {k}: not a finite number")
-        if len({_fmt(v) for v in vals}) != len(vals):
-            raise err(f"[grid] {k}: a value is listed twice")
-        if k == "scenario" and not all(isinstance(v, str) and v for v in vals):
-            raise err("[grid] scenario: a list of scenario names or paths")
-        grid.append((k, vals))
+    grid_doc = doc.get("grid", {})
+    tables = grid_doc if isinstance(grid_doc, list) else [grid_doc]
+    if not tables or not all(isinstance(t, dict) for t in tables):
+        raise err("[grid]: a table of KEY = [values], or [[grid]] tables (their points in turn)")
+    grids = []
+    for n, grid_t in enumerate(tables):
+        where = "[grid]" if len(tables) == 1 else f"[[grid]] {n + 1}"
+        grid = []
+        for k, vals in grid_t.items():
+            if not KEY_RE.match(k):
+                raise err(f"{where} '{k}': a key is 'scenario' or SECTION.KEY (plant.mlg_nm, "
+                          "calib.alpha)")
+            if (not isinstance(vals, list) or not vals
+                    or not all(isinstance(v, (int, float, str, bool)) for v in vals)):
+                raise err(f"{where} {k}: a non-empty list of numbers or strings")
+            if any(isinstance(v, float) and not math.isfinite(v) for v in vals):
+                raise err(f"{where} {k}: not a finite number")
+            if len({_fmt(v) for v in vals}) != len(vals):
+                raise err(f"{where} {k}: a value is listed twice")
+            if k == "scenario" and not all(isinstance(v, str) and v for v in vals):
+                raise err(f"{where} scenario: a list of scenario names or paths")
+            grid.append((k, vals))
+        grids.append(grid)
+    # the union of the tables' keys and values, in order of appearance (the axes)
+    union: dict[str, list] = {}
+    for grid in grids:
+        for k, vals in grid:
+            seen = union.setdefault(k, [])
+            seen += [v for v in vals if _fmt(v) not in {_fmt(x) for x in seen}]
+    grid_t = union
+    grid = list(union.items())
     draw_t = doc.get("draw", {})
     if not isinstance(draw_t, dict):
         raise err("[draw]: a table of KEY = {uniform = [lo, hi]}")
@@ -203,10 +219,19 @@ def load(path: str) -> Sweep:
         plot = (x, y)
     sw = Sweep(name, os.path.abspath(path), scenario, seeds, duration, sets, metrics, grid, draws,
                plot)
-    keys = [k for k, _ in grid]
-    sw.points = [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in grid])]
+    for g in grids:
+        keys = [k for k, _ in g]
+        sw.points += [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in g])]
+    seen_points: set[tuple] = set()
+    for pt in sw.points:
+        kp = tuple(sorted((k, _fmt(v)) for k, v in pt.items()))
+        if kp in seen_points:
+            raise err(f"[[grid]]: the point {', '.join(f'{k}={v}' for k, v in kp)} is listed twice")
+        seen_points.add(kp)
     spec = {"scenario": scenario, "seeds": seeds, "duration_s": duration, "set": sets,
-            "metrics": metrics, "grid": [[k, [_fmt(v) for v in vals]] for k, vals in grid],
+            "metrics": metrics,
+            "grid": [[[k, [_fmt(v) for v in vals]] for k, vals in g] for g in grids]
+            if len(grids) > 1 else [[k, [_fmt(v) for v in vals]] for k, vals in grid],
             "draw": draws}
     sw.spec_hash = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
     return sw
@@ -371,7 +396,7 @@ def execute(sw: Sweep, todo: list[dict], mil: str, journal: Journal, a, prog: Pr
         old = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
         finally:
             signal.signal(signal.SIGINT, old)
         client = Client(cluster)
@@ -410,7 +435,8 @@ def table_rows(sw: Sweep, done: dict[str, dict]) -> list[dict]:
         if rec is None:
             continue
         row = {"run": j["run"], "scenario": j["scenario"]}
-        row.update({k: v for k, v in sw.points[j["point"]].items() if k != "scenario"})
+        point = sw.points[j["point"]]
+        row.update({k: point.get(k) for k, _ in sw.grid if k != "scenario"})
         row["seed"] = j["seed"]
         row["law"] = rec["law"]
         row.update(rec["draws"])
@@ -429,21 +455,18 @@ def _pct(vals: list[float], q: float) -> float:
 
 
 def summarise(sw: Sweep, rows: list[dict]) -> list[dict]:
-    by_point: dict[tuple, list[dict]] = {}
-    keys = [k for k, _ in sw.grid]
+    by_point: dict[int, list[dict]] = {}
     for r in rows:
-        kp = tuple(_fmt(r["scenario"] if k == "scenario" else r[k]) for k in keys)
-        by_point.setdefault(kp, []).append(r)
+        by_point.setdefault(int(r["run"].split(":")[0]), []).append(r)
     out = []
-    for point in sw.points:
-        kp = tuple(_fmt(point[k]) for k in keys)
-        rs = by_point.get(kp, [])
+    for pi, point in enumerate(sw.points):
+        rs = by_point.get(pi, [])
         if not rs:
             continue
         up = [r["rms_err_pct"] for r in rs if not r["fell"] and r["rms_err_pct"] is not None]
         wheel = [r["max_abs_wheel_speed_rad_s"] for r in rs
                  if r["max_abs_wheel_speed_rad_s"] is not None]
-        out.append({**point, "scenario": point.get("scenario", sw.scenario),
+        out.append({**{k: point.get(k) for k, _ in sw.grid}, "scenario": point.get("scenario", sw.scenario),
                     "law": rs[0]["law"], "seeds": len(rs), "falls": sum(bool(r["fell"]) for r in rs),
                     "rms_pct_median": statistics.median(up) if up else None,
                     "rms_pct_p95": _pct(up, 0.95) if up else None,
@@ -508,6 +531,8 @@ def matrices_md(sw: Sweep, summary: list[dict]) -> list[str]:
     others = [k for k, _ in sw.grid if k not in (x, y)]
     facets: dict[tuple, dict] = {}
     for p in summary:
+        if p[x] is None or p[y] is None:
+            continue  # a point of another [[grid]] table, without these axes
         facets.setdefault(tuple(_fmt(p[k]) for k in others), {})[(_fmt(p[y]), _fmt(p[x]))] = p
     out = []
     for facet, cells in facets.items():
@@ -538,6 +563,8 @@ def heat_maps(sw: Sweep, outdir: str, summary: list[dict]) -> list[str]:
     others = [k for k, _ in sw.grid if k not in (x, y)]
     facets: dict[tuple, list[dict]] = {}
     for p in summary:
+        if p[x] is None or p[y] is None:
+            continue
         facets.setdefault(tuple(_fmt(p[k]) for k in others), []).append(p)
     paths = []
     for facet, pts in facets.items():
