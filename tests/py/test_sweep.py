@@ -72,7 +72,7 @@ def test_smoke_serial_is_complete_and_summarised(serial):
     assert len({row["plant.theta1_bias_deg"] for row in t.values()}) == 18
     md = open(os.path.join(serial, "summary.md")).read()
     assert md.count("\n| paper_constant |") == 6
-    png = os.path.join(serial, "map_calib.law-hosm.png")
+    png = os.path.join(serial, "map_01_calib.law-hosm.png")
     assert os.path.getsize(png) > 10_000
 
 
@@ -206,7 +206,13 @@ def test_missing_file_and_bad_options(tmp_path):
     r = sweep(str(tmp_path / "none.toml"))
     assert r.returncode == 2 and "No such file" in r.stderr
     r = sweep(SMOKE, "--serial", "--scheduler", "tcp://h:1")
-    assert r.returncode == 2 and "exclude each other" in r.stderr
+    assert r.returncode == 2 and "--serial runs in this process" in r.stderr
+    r = sweep(SMOKE, "--serial", "--workers", "2")
+    assert r.returncode == 2 and "do not apply" in r.stderr
+    r = sweep(SMOKE, "--scheduler", "tcp://[::1")
+    assert r.returncode == 2 and "tcp://HOST:PORT" in r.stderr
+    r = sweep(SMOKE, "--out", "")
+    assert r.returncode == 2 and "empty" in r.stderr
     r = sweep(SMOKE, "--scheduler", "h:1")
     assert r.returncode == 2 and "tcp://HOST:PORT" in r.stderr
     r = sweep(SMOKE, "--workers", "0")
@@ -220,3 +226,125 @@ def test_resume_refuses_another_sweeps_results(serial, tmp_path):
     f.write_text(open(SMOKE).read().replace("seeds = 3", "seeds = 2"))
     r = sweep(str(f), "--out", serial, "--resume", "--serial", "-q")
     assert r.returncode == 2 and "another sweep file" in r.stderr
+
+
+def test_a_wrong_scheduler_leaves_the_earlier_results(serial, tmp_path):
+    out = str(tmp_path / "keep")
+    assert sweep(SMOKE, "--serial", "--out", out, "-q").returncode == 0
+    before = open(os.path.join(out, "runs.jsonl")).read()
+    r = sweep(SMOKE, "--scheduler", f"tcp://127.0.0.1:{_free_port()}", "--out", out, "-q",
+              timeout=120)
+    assert r.returncode == 3 and "cannot reach the dask scheduler" in r.stderr
+    assert open(os.path.join(out, "runs.jsonl")).read() == before
+    assert table(out) == table(serial)
+
+
+def test_something_else_listening_is_not_a_hang(tmp_path):
+    """A port that accepts and never answers (not a dask scheduler): exit 3 in bounded time."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    try:
+        t0 = time.monotonic()
+        r = sweep(SMOKE, "--scheduler", f"tcp://127.0.0.1:{srv.getsockname()[1]}", "--out",
+                  str(tmp_path / "x"), "-q", timeout=120)
+        assert r.returncode == 3 and "dask scheduler" in r.stderr, r.stderr
+        assert r.stderr.strip().count("\n") == 0, r.stderr
+        assert time.monotonic() - t0 < 40
+    finally:
+        srv.close()
+
+
+def test_a_scheduler_without_workers_times_out(tmp_path):
+    port = _free_port()
+    sched = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        r = sweep(SMOKE, "--scheduler", f"tcp://127.0.0.1:{port}", "--worker-timeout", "3",
+                  "--out", str(tmp_path / "x"), timeout=120)
+        assert r.returncode == 3 and "no workers after 3 s" in r.stderr, r.stderr
+        assert "has no workers yet; waiting up to 3 s" in r.stderr
+    finally:
+        sched.terminate()
+        sched.wait(timeout=20)
+
+
+def test_a_bad_last_journal_line_is_redone(serial, tmp_path):
+    out = str(tmp_path / "bad")
+    assert sweep(SMOKE, "--serial", "--out", out, "-q").returncode == 0
+    j = os.path.join(out, "runs.jsonl")
+    lines = open(j).read().splitlines()
+    open(j, "w").write("\n".join(lines[:15]) + "\ngarbage{\n")
+    r = sweep(SMOKE, "--serial", "--out", out, "--resume", "-q")
+    assert r.returncode == 0 and "incomplete" in r.stderr, r.stderr
+    assert table(out) == table(serial)
+    # a bad line before the last is not a torn write: refused, nothing rewritten
+    lines = open(j).read().splitlines()
+    open(j, "w").write(lines[0] + "\n[]\n" + "\n".join(lines[1:]) + "\n")
+    r = sweep(SMOKE, "--serial", "--out", out, "--resume", "-q")
+    assert r.returncode == 2 and "runs.jsonl:2: not a journal line" in r.stderr
+
+
+def test_ctrl_c_while_the_cluster_starts(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('name = "s"\nscenario = "paper_noise"\nseeds = 200\n')
+    out = tmp_path / "s"
+    p = subprocess.Popen([sys.executable, "-m", "iwip_tools.sweep", str(f), "--out", str(out),
+                          "-q"], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)  # importing dask and starting the workers takes longer
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert err.strip().count("\n") == 0, err
+
+
+@pytest.mark.parametrize("text, msg", [
+    ('scenario = "--help"\n', "not starting with '-'"),
+    ('scenario = "paper_noise"\n[grid]\nscenario = ["--version"]\n', "not starting with '-'"),
+    ('scenario = "paper_noise"\n[grid]\n"calib.law" = ["hosm\\nx"]\n', "control character"),
+    ('scenario = "paper_noise"\nmetrics = ["run"]\n', "'run' is a column of its own"),
+    ('scenario = "paper_noise"\nmetrics = ["plant.mlg_scale"]\n[grid]\n"plant.mlg_scale" = [1]\n',
+     "a column of its own"),
+    ('scenario = "paper_noise"\nseeds = 1000000\n[grid]\n"plant.mlg_scale" = [1, 2]\n',
+     "more than 1000000"),
+    ('scenario = "paper_noise"\n[grid]\n"plant.mlg_scale" = [1]\n[plot]\nx = ["a"]\ny = "b"\n',
+     "two grid keys"),
+])
+def test_more_bad_sweep_files(tmp_path, text, msg):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    r = sweep(str(f), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2, r.stderr
+    assert msg in r.stderr and r.stderr.strip().count("\n") == 0, r.stderr
+
+
+def test_an_unknown_metric_stops_at_the_first_run(tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text('scenario = "paper_noise"\nseeds = 2\nmetrics = ["nosuch"]\n')
+    r = sweep(str(f), "--serial", "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "metric 'nosuch' is not in the run's summary" in r.stderr
+
+
+def test_maps_do_not_collide_and_stale_ones_go(tmp_path):
+    f = tmp_path / "maps.toml"
+    f.write_text('scenario = "paper_noise"\nseeds = 1\nduration_s = 4\n[grid]\n'
+                 'scenario = ["scenarios/paper_noise.ini", "scenarios//paper_noise.ini"]\n'
+                 '"plant.mlg_scale" = [1, 2]\n"noise.std_rel" = [0, 0.01]\n'
+                 '[plot]\nx = "plant.mlg_scale"\ny = "noise.std_rel"\n')
+    out = tmp_path / "o"
+    assert sweep(str(f), "--serial", "--out", str(out), "-q").returncode == 0
+    maps = sorted(p for p in os.listdir(out) if p.startswith("map_"))
+    assert len(maps) == 2, maps
+    f.write_text(f.read_text().replace('"scenarios//paper_noise.ini"', '"paper_sine"'))
+    (out / "map_99_old.png").write_bytes(b"x")
+    assert sweep(str(f), "--serial", "--out", str(out), "-q").returncode == 0
+    assert "map_99_old.png" not in os.listdir(out)

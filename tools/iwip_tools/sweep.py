@@ -31,9 +31,11 @@ see this repository at the same path: they run the same `build/mil`).
 `--serial` runs in this process, without dask (the reference the tests compare
 the cluster against).
 
-Every finished batch is appended to `runs.jsonl` at once (flushed and synced),
-so Ctrl-C (exit 130) or a killed sweep keeps every finished run, and
-`--resume` runs only the ones missing. At the end: `results.parquet` (one row
+Every finished batch (of --batch runs) is appended to `runs.jsonl` at once
+(flushed and synced), so Ctrl-C (exit 130) or a killed sweep keeps every
+finished batch, and `--resume` runs only the runs missing. The journal is tied
+to the sweep file's content and to the `mil` binary: after an edit or a
+rebuild, `--resume` refuses it. At the end: `results.parquet` (one row
 per run: its keys, seed, draws and metrics), `summary.json` and `summary.md`
 (one row per grid point: its keys, law, seeds, falls, RMS median / p95 / max
 over the runs that stayed up, the largest wheel speed) and the heat maps
@@ -69,6 +71,7 @@ DEFAULT_METRICS = ["fell", "fall_time_s", "rms_err_pct", "max_err_pct", "max_abs
 TOP_KEYS = {"name", "scenario", "seeds", "duration_s", "set", "metrics", "grid", "draw", "plot"}
 KEY_RE = re.compile(r"^(scenario|[a-z][a-z0-9_]*\.[A-Za-z][A-Za-z0-9_]*)$")
 SEEDS_MAX = 1_000_000
+MAX_RUNS = 1_000_000
 
 
 class SweepError(Exception):
@@ -108,6 +111,10 @@ def _fmt(v) -> str:
 
 def load(path: str) -> Sweep:
     try:
+        import stat
+
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise SweepError(f"{path}: not a regular file")
         with open(path, "rb") as f:
             raw = f.read(1 << 20)
             if f.read(1):
@@ -125,12 +132,15 @@ def load(path: str) -> Sweep:
     unknown = sorted(set(doc) - TOP_KEYS)
     if unknown:
         raise err(f"unknown key '{unknown[0]}' (known: {', '.join(sorted(TOP_KEYS))})")
-    name = doc.get("name", os.path.splitext(os.path.basename(path))[0])
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", os.path.splitext(os.path.basename(path))[0])[:64]
+    name = doc.get("name", stem.lstrip(".") or "sweep")
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name) or name[0] == ".":
         raise err("name: 1-64 characters of A-Z a-z 0-9 _ . -, not starting with '.'")
     scenario = doc.get("scenario")
     if not isinstance(scenario, str) or not scenario:
         raise err("scenario: a scenario name or path is required")
+    if scenario.startswith("-") or not scenario.isprintable():
+        raise err("scenario: a name or path, not starting with '-', without control characters")
     seeds = doc.get("seeds", 1)
     if isinstance(seeds, bool):
         raise err("seeds: a count or a list of seeds")
@@ -156,7 +166,7 @@ def load(path: str) -> Sweep:
             or not all(isinstance(m, str) and re.fullmatch(r"[a-z_0-9]+(\.[A-Za-z_0-9]+)?", m)
                        for m in metrics)):
         raise err("metrics: a non-empty list of summary keys ('rms_err_pct', 'plant.mlg_nm')")
-    for need in ("fell", "rms_err_pct", "max_abs_wheel_speed_rad_s"):
+    for need in ("fell", "rms_err_pct", "max_abs_wheel_speed_rad_s", "steps"):
         if need not in metrics:
             metrics = [*metrics, need]  # the summary needs them
     grid_doc = doc.get("grid", {})
@@ -178,8 +188,12 @@ def load(path: str) -> Sweep:
                 raise err(f"{where} {k}: not a finite number")
             if len({_fmt(v) for v in vals}) != len(vals):
                 raise err(f"{where} {k}: a value is listed twice")
-            if k == "scenario" and not all(isinstance(v, str) and v for v in vals):
-                raise err(f"{where} scenario: a list of scenario names or paths")
+            if k == "scenario" and not all(isinstance(v, str) and v and not v.startswith("-")
+                                           for v in vals):
+                raise err(f"{where} scenario: a list of scenario names or paths (not starting "
+                          "with '-')")
+            if any(isinstance(v, str) and not v.isprintable() for v in vals):
+                raise err(f"{where} {k}: a value with a control character")
             grid.append((k, vals))
         grids.append(grid)
     # the union of the tables' keys and values, in order of appearance (the axes)
@@ -208,7 +222,8 @@ def load(path: str) -> Sweep:
     plot = None
     plot_t = doc.get("plot")
     if plot_t is not None:
-        if not isinstance(plot_t, dict) or set(plot_t) != {"x", "y"}:
+        if (not isinstance(plot_t, dict) or set(plot_t) != {"x", "y"}
+                or not all(isinstance(v, str) for v in plot_t.values())):
             raise err("[plot]: x = KEY and y = KEY, two grid keys")
         x, y = plot_t["x"], plot_t["y"]
         for a in (x, y):
@@ -217,6 +232,17 @@ def load(path: str) -> Sweep:
         if x == y:
             raise err("[plot]: x and y are the same key")
         plot = (x, y)
+    reserved = {"run", "scenario", "seed", "law", "point"} | set(grid_t) | {k for k, _, _ in draws}
+    clash = [m for m in metrics if m in reserved]
+    if clash:
+        raise err(f"metrics: '{clash[0]}' is a column of its own (a run's id, key or draw)")
+    n_points = sum(math.prod(len(v) for _, v in g) for g in grids)
+    if n_points * len(seeds) > MAX_RUNS:
+        raise err(f"{n_points} grid points x {len(seeds)} seeds = {n_points * len(seeds)} runs, "
+                  f"more than {MAX_RUNS}: split the sweep")
+    if duration is not None and duration <= 3.0:
+        print(f"iwip-sweep: warning: {path}: duration_s = {duration:g} s: no RMS (it is taken "
+              "over t >= 3 s)", file=sys.stderr)
     sw = Sweep(name, os.path.abspath(path), scenario, seeds, duration, sets, metrics, grid, draws,
                plot)
     for g in grids:
@@ -239,8 +265,9 @@ def load(path: str) -> Sweep:
 
 # --- one run ---------------------------------------------------------------------------------
 def draw_values(sw: Sweep, point_index: int, seed: int) -> dict:
-    """The run's random draws: a stream of its own per (point, seed, key), so adding a
-    draw or a point leaves the others' values unchanged."""
+    """The run's random draws: a stream of its own per (sweep file content, point,
+    seed, key): the same sweep file draws the same values on any cluster and in any
+    order; an edited one draws new ones."""
     out = {}
     for k, lo, hi in sw.draws:
         h = hashlib.sha256(f"{sw.spec_hash}|{point_index}|{seed}|{k}".encode()).digest()
@@ -258,11 +285,14 @@ def make_jobs(sw: Sweep) -> list[dict]:
     return jobs
 
 
-def _metric(summary: dict, name: str):
+_ABSENT = object()
+
+
+def _metric(summary: dict, name: str, absent=None):
     v = summary
     for part in name.split("."):
         if not isinstance(v, dict) or part not in v:
-            return None
+            return absent
         v = v[part]
     return v
 
@@ -278,6 +308,10 @@ def run_batch(mil: str, cwd: str, metrics: list[str], jobs: list[dict]) -> list[
             msg = (r.stderr.strip().splitlines() or [f"exit {r.returncode}"])[-1]
             raise RuntimeError(f"run {j['run']} ({j['scenario']} {' '.join(j['args'])}): {msg}")
         s = json.loads(r.stdout)
+        for m in metrics:
+            if _metric(s, m, _ABSENT) is _ABSENT:
+                raise RuntimeError(f"metric '{m}' is not in the run's summary (its keys: "
+                                   f"{', '.join(sorted(s))})")
         rows.append({"run": j["run"], "point": j["point"], "seed": j["seed"],
                      "draws": j["draws"], "law": _metric(s, "calibration.law"),
                      "metrics": {m: _metric(s, m) for m in metrics}})
@@ -285,28 +319,54 @@ def run_batch(mil: str, cwd: str, metrics: list[str], jobs: list[dict]) -> list[
 
 
 # --- the journal -----------------------------------------------------------------------------
-def read_journal(path: str, spec_hash: str) -> dict[str, dict]:
-    """Rows of an earlier run of the same sweep, by run id. A torn last line (a sweep
-    killed while writing) is skipped with a warning; another sweep's journal is refused."""
+def _valid_record(rec) -> bool:
+    return (isinstance(rec, dict) and isinstance(rec.get("run"), str)
+            and isinstance(rec.get("metrics"), dict) and isinstance(rec.get("draws"), dict)
+            and "spec" in rec)
+
+
+def _journal_lines(data: bytes) -> tuple[list[bytes], int]:
+    """The journal's lines, and the byte offset where a bad last line (torn by a
+    killed sweep: cut short, or not a record) starts (len(data) if none)."""
+    lines = data.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()
+    if not lines:
+        return [], len(data)
+    last = lines[-1]
+    try:
+        ok = _valid_record(json.loads(last)) and data.endswith(b"\n")
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        ok = False
+    if ok:
+        return lines, len(data)
+    return lines[:-1], len(data) - len(last) - (1 if data.endswith(b"\n") else 0)
+
+
+def read_journal(path: str, spec_hash: str, warn: bool = True) -> dict[str, dict]:
+    """Rows of an earlier run of the same sweep, by run id. A bad last line (a sweep
+    killed while writing) is skipped with a warning (and cut off by Journal); a bad
+    line before it, or another sweep's journal, is refused."""
     done: dict[str, dict] = {}
     if not os.path.exists(path):
         return done
-    with open(path, encoding="utf-8") as f:
-        lines = f.read().split("\n")
+    with open(path, "rb") as f:
+        data = f.read()
+    lines, cut = _journal_lines(data)
+    if cut < len(data) and warn:
+        print(f"iwip-sweep: warning: {path}: its last line is incomplete (a killed sweep); "
+              "that run is done again", file=sys.stderr)
     for i, line in enumerate(lines):
-        if not line:
-            continue
         try:
             rec = json.loads(line)
-        except json.JSONDecodeError:
-            if i >= len(lines) - 2:  # the last line, torn
-                print(f"iwip-sweep: warning: {path}: line {i + 1} incomplete (a killed sweep); "
-                      "that run is done again", file=sys.stderr)
-                continue
-            raise SweepError(f"{path}:{i + 1}: not a journal line") from None
-        if rec.get("spec") != spec_hash:
-            raise SweepError(f"{path}: the results of another sweep file (or of an edited one); "
-                             "run without --resume to start again")
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            rec = None
+        if not _valid_record(rec):
+            raise SweepError(f"{path}:{i + 1}: not a journal line; run without --resume to "
+                             "start again")
+        if rec["spec"] != spec_hash:
+            raise SweepError(f"{path}: the results of another sweep file, an edited one or "
+                             "another build of mil; run without --resume to start again")
         done[rec["run"]] = rec
     return done
 
@@ -317,11 +377,12 @@ class Journal:
         if fresh and os.path.exists(path):
             os.remove(path)
         if os.path.exists(path):
-            # a torn last line from a killed sweep (read_journal warned): cut it off
+            # a bad last line from a killed sweep (read_journal warned): cut it off
             with open(path, "rb+") as r:
                 data = r.read()
-                if data and not data.endswith(b"\n"):
-                    r.truncate(data.rfind(b"\n") + 1)
+                _, cut = _journal_lines(data)
+                if cut < len(data):
+                    r.truncate(cut)
         self.f = open(path, "a", encoding="utf-8")
 
     def add(self, rows: list[dict]) -> None:
@@ -363,67 +424,126 @@ def batches(jobs: list[dict], size: int) -> list[list[dict]]:
     return [jobs[i:i + size] for i in range(0, len(jobs), size)]
 
 
+class Interrupted(Exception):
+    """SIGTERM, or a SIGINT that arrived while the workers started."""
+
+
+def _block_sigint():
+    """Block SIGINT in this thread while the worker processes start: they (and the
+    runs they start) inherit the blocked mask across exec, so a Ctrl-C at the
+    terminal, which reaches the whole process group, stops only this process;
+    here it stays pending until _unblock_sigint."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def _unblock_sigint():
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending one fires now
+
+
+def _client_of(address: str, connect_s: float):
+    """A client of an existing scheduler, or SchedulerUnreachable within about
+    connect_s (the connection, the handshake, something else listening there).
+    The connection is made in a daemon thread: one that hangs in a handshake
+    with something that is not a scheduler does not keep the process alive."""
+    import threading
+
+    from dask.distributed import Client
+
+    box: dict = {}
+
+    def attempt():
+        try:
+            box["client"] = Client(address, timeout=f"{connect_s:g}s")
+        except BaseException as e:  # noqa: BLE001 - reported by the caller
+            box["error"] = e
+
+    t = threading.Thread(target=attempt, name="iwip-sweep-connect", daemon=True)
+    t.start()
+    t.join(connect_s + 5.0)
+    if t.is_alive():
+        raise SchedulerUnreachable(f"cannot reach the dask scheduler {address}: no answer in "
+                                   f"{connect_s + 5.0:g} s (is it a dask scheduler?)")
+    if "error" in box:
+        e = box["error"]
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise SchedulerUnreachable(f"cannot reach the dask scheduler {address}: {msg[:200]}")
+    return box["client"]
+
+
+def connect(a, quiet: bool):
+    """(client, cluster or None) before anything is written: a LocalCluster of
+    single-threaded workers, or the scheduler of --scheduler with at least one
+    worker (waited for up to --worker-timeout s)."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    if a.scheduler:
+        client = _client_of(a.scheduler, 10.0)
+        if not client.nthreads():
+            if not quiet:
+                print(f"iwip-sweep: {a.scheduler} has no workers yet; waiting up to "
+                      f"{a.worker_timeout:g} s", file=sys.stderr)
+            try:
+                client.wait_for_workers(1, timeout=a.worker_timeout)
+            except Exception:  # distributed raises TimeoutError (asyncio's or its own)
+                client.close()
+                raise SchedulerUnreachable(f"the dask scheduler {a.scheduler} has no workers "
+                                           f"after {a.worker_timeout:g} s") from None
+        return client, None
+    _block_sigint()
+    cluster = client = None
+    try:
+        cluster = LocalCluster(n_workers=a.workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.CRITICAL)
+        client = Client(cluster)
+    finally:
+        try:
+            _unblock_sigint()  # a Ctrl-C during the start raises here
+        except BaseException:
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+            raise
+    return client, cluster
+
+
 def execute(sw: Sweep, todo: list[dict], mil: str, journal: Journal, a, prog: Progress,
-            timing: dict) -> None:
+            timing: dict, client) -> None:
     """Run the jobs; every finished batch goes to the journal at once. timing gets
-    'start_s' (until the cluster is up) and 'runs_s' (from then to the last result)."""
-    t0 = time.monotonic()
-    if a.serial:
-        timing["start_s"] = 0.0
+    'runs_s' (the runs, from the first submission to the last result)."""
+    t1 = time.monotonic()
+    if client is None:  # --serial
         for b in batches(todo, 1):
             journal.add(run_batch(mil, ROOT, sw.metrics, b))
             prog.add(len(b))
-        timing["runs_s"] = time.monotonic() - t0
+        timing["runs_s"] = time.monotonic() - t1
         return
     import logging
 
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
-    cluster = None
-    if a.scheduler:
-        try:
-            client = Client(a.scheduler, timeout="10s")
-        except (OSError, TimeoutError) as e:
-            raise SchedulerUnreachable(f"cannot reach the dask scheduler {a.scheduler}: "
-                                       f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
-                                       ) from None
-    else:
-        n = a.workers or os.cpu_count() or 1
-        # the workers (and the runs they start) ignore SIGINT: a Ctrl-C at the
-        # terminal reaches the whole process group, and only this process is to
-        # act on it (stop, keep the finished runs); an ignored signal stays
-        # ignored across exec, and Python then installs no KeyboardInterrupt handler
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
-        finally:
-            signal.signal(signal.SIGINT, old)
-        client = Client(cluster)
+    workers = max(1, sum(client.nthreads().values()))
+    size = a.batch or max(1, min(100, math.ceil(len(todo) / (8 * workers))))
+    futs = [client.submit(run_batch, mil, ROOT, sw.metrics, b, pure=False)
+            for b in batches(todo, size)]
     try:
-        t1 = time.monotonic()
-        timing["start_s"] = t1 - t0
-        workers = max(1, sum(client.nthreads().values()))
-        size = a.batch or max(1, min(100, math.ceil(len(todo) / (8 * workers))))
-        futs = [client.submit(run_batch, mil, ROOT, sw.metrics, b, pure=False)
-                for b in batches(todo, size)]
-        try:
-            for fut in as_completed(futs):
-                rows = fut.result()
-                journal.add(rows)
-                prog.add(len(rows))
-            timing["runs_s"] = time.monotonic() - t1
-            timing["workers"] = workers
-        except BaseException:
-            # stopping mid-sweep: the cluster's own shutdown chatter is not news
-            for name in ("distributed", "tornado", "asyncio"):
-                logging.getLogger(name).setLevel(logging.CRITICAL)
-            client.cancel(futs)
-            raise
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        for fut in as_completed(futs):
+            rows = fut.result()
+            journal.add(rows)
+            prog.add(len(rows))
+        timing["runs_s"] = time.monotonic() - t1
+        timing["workers"] = workers
+    except BaseException:
+        # stopping mid-sweep: the cluster's own shutdown chatter is not news
+        for name in ("distributed", "tornado", "asyncio"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        client.cancel(futs)
+        raise
 
 
 # --- results ---------------------------------------------------------------------------------
@@ -480,8 +600,13 @@ def write_results(sw: Sweep, outdir: str, rows: list[dict], summary: list[dict],
     import pyarrow.parquet as pq
 
     tmp = os.path.join(outdir, ".results.parquet.part")
-    pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({}), tmp)
-    os.replace(tmp, os.path.join(outdir, "results.parquet"))
+    try:
+        pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({}), tmp)
+        os.replace(tmp, os.path.join(outdir, "results.parquet"))
+    except OSError:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
     meta = {"sweep": sw.path, "name": sw.name, "spec": sw.spec_hash, "runs": len(rows),
             "runs_planned": total, "complete": len(rows) == total, "points": summary}
     _atomic(os.path.join(outdir, "summary.json"), json.dumps(meta, indent=1) + "\n")
@@ -491,11 +616,16 @@ def write_results(sw: Sweep, outdir: str, rows: list[dict], summary: list[dict],
 
 def _atomic(path: str, text: str) -> None:
     tmp = os.path.join(os.path.dirname(path), "." + os.path.basename(path) + ".part")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
 
 
 def _num(v, fmt: str) -> str:
@@ -566,7 +696,10 @@ def heat_maps(sw: Sweep, outdir: str, summary: list[dict]) -> list[str]:
         if p[x] is None or p[y] is None:
             continue
         facets.setdefault(tuple(_fmt(p[k]) for k in others), []).append(p)
-    paths = []
+    paths: list[str] = []
+    for old in os.listdir(outdir):  # the maps of an earlier run of another grid
+        if old.startswith("map_") and old.endswith(".png"):
+            os.remove(os.path.join(outdir, old))
     for facet, pts in facets.items():
         fall = np.full((len(ys), len(xs)), np.nan)
         worst = np.full((len(ys), len(xs)), np.nan)
@@ -581,35 +714,43 @@ def heat_maps(sw: Sweep, outdir: str, summary: list[dict]) -> list[str]:
                 (axes[0], fall, "falls [% of seeds]", "Reds", "{:.0f}"),
                 (axes[1], worst, "worst RMS [% of amplitude], runs that stayed up", "viridis",
                  "{:.1f}")):
+            falls_panel = what.startswith("falls")
             masked = np.ma.masked_invalid(data)
-            im = ax.imshow(masked, cmap=cmap, aspect="auto", origin="lower",
-                           vmin=0.0 if what.startswith("falls") else None,
-                           vmax=100.0 if what.startswith("falls") else None)
+            finite = data[np.isfinite(data)]
+            vmin, vmax = ((0.0, 100.0) if falls_panel else
+                          ((float(finite.min()), float(finite.max())) if finite.size else (0, 1)))
+            im = ax.imshow(masked, cmap=cmap, aspect="auto", origin="lower", vmin=vmin,
+                           vmax=vmax if vmax > vmin else vmin + 1.0)
             ax.set_xticks(range(len(xs)), [_fmt(v) for v in xs])
             ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys])
             ax.set_xlabel(x)
             ax.set_ylabel(y)
             ax.set_title(what, fontsize=10)
-            ax.set_facecolor("0.85")  # a cell without a value (every run fell): grey
-            top = np.nanmax(data) if np.isfinite(data).any() else 1.0
+            ax.set_facecolor("0.85")  # a cell without a value: grey
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     v = data[i, j]
-                    if np.isnan(v):
+                    if np.isnan(fall[i, j]):
+                        txt, col = "not run", "black"
+                    elif np.isnan(v):
                         txt, col = ("all fell" if fall[i, j] == 100.0 else ""), "black"
                     else:
                         txt = fmt.format(v)
-                        light = v < 0.6 * top  # light cells of Reds, dark ones of viridis
-                        col = ("black" if light else "white") if what.startswith("falls") else (
-                            "white" if light else "black")
+                        level = (v - vmin) / (vmax - vmin) if vmax > vmin else 0.0
+                        # Reds is light at the bottom, viridis dark
+                        dark = (level > 0.55) if falls_panel else (level < 0.6)
+                        col = "white" if dark else "black"
                     ax.text(j, i, txt, ha="center", va="center", fontsize=8, color=col)
             fig.colorbar(im, ax=ax, shrink=0.85)
-        seeds = max(p["seeds"] for p in pts)
-        fig.suptitle(f"sweep {sw.name}: {title or sw.scenario} ({seeds} seeds per cell)",
-                     fontsize=11)
+        partial = (len(pts) < len(xs) * len(ys) or any(p["seeds"] < len(sw.seeds) for p in pts))
+        least = min(p["seeds"] for p in pts)
+        title = (f"{title or sw.scenario} ({len(sw.seeds)} seeds per cell"
+                 + (f"; INCOMPLETE: some cells not run or with {least} only" if partial else "")
+                 + ")")
+        fig.suptitle(f"sweep {sw.name}: {title}", fontsize=11)
         fig.tight_layout()
         slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", "_".join(f"{k}-{v}" for k, v in zip(others, facet)))
-        path = os.path.join(outdir, f"map_{slug or 'all'}.png")
+        path = os.path.join(outdir, f"map_{len(paths) + 1:02d}_{slug or 'all'}"[:120] + ".png")
         fig.savefig(path, dpi=90)
         plt.close(fig)
         paths.append(path)
@@ -651,6 +792,14 @@ def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
+def _sha256_file(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()[:16]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="iwip-sweep",
@@ -660,7 +809,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run on this existing dask cluster (default: a LocalCluster of one "
                         "single-threaded worker per core, started and stopped here)")
-    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster workers (default: cores)")
+    p.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
+                   help="with --scheduler: how long to wait for a first worker (default 60)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster workers (default: cores, at most one per run)")
     p.add_argument("--serial", action="store_true", help="run in this process, without dask")
     p.add_argument("--batch", type=int, metavar="N",
                    help="runs per task (default: about 8 tasks per worker, at most 100 runs)")
@@ -682,82 +834,129 @@ def main(argv: list[str] | None = None) -> int:
         v = getattr(a, opt)
         if v is not None and not 1 <= v <= 10_000:
             p.error(f"--{opt}: {v} is out of range [1, 10000]")
-    if a.serial and a.scheduler:
-        p.error("--serial and --scheduler exclude each other")
-    if a.scheduler and not re.fullmatch(r"(tcp|tls|inproc|ws|wss)://\S+", a.scheduler):
-        p.error(f"--scheduler: '{a.scheduler}' is not an address like tcp://HOST:PORT")
+    if a.serial and (a.scheduler or a.workers or a.batch):
+        p.error("--serial runs in this process: --scheduler, --workers and --batch do not apply")
+    if a.scheduler and a.workers:
+        p.error("--workers is for the LocalCluster; an existing cluster has its own")
+    if not 0 < a.worker_timeout <= 86400:
+        p.error("--worker-timeout: a number of seconds in (0, 86400]")
+    if a.out is not None and not a.out.strip():
+        p.error("--out: an empty directory name")
+    if a.scheduler:
+        m = re.fullmatch(r"(tcp|tls|inproc|ws|wss)://(\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+)(:(\d+))?",
+                         a.scheduler)
+        if not m or (m.group(4) is not None and not 0 < int(m.group(4)) < 65536):
+            p.error(f"--scheduler: '{a.scheduler}' is not an address like tcp://HOST:PORT")
     build = os.environ.get("IWIP_BUILD", "build")
     mil = os.path.abspath(a.mil or os.path.join(ROOT, build, "mil"))
     if not os.access(mil, os.X_OK):
         print(f"iwip-sweep: {mil}: no MIL binary (make {os.path.relpath(mil, ROOT)})",
               file=sys.stderr)
         return 2
+    # SIGTERM as Ctrl-C: the same clean stop, from here on
+    signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        return _run(a, mil, build)
+    except KeyboardInterrupt:
+        print("iwip-sweep: interrupted before any run; nothing written", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _run(a, mil: str, build: str) -> int:
     try:
         sw = load(a.sweep)
         preflight(sw, mil)
     except SweepError as e:
         print(f"iwip-sweep: {e}", file=sys.stderr)
         return 2
+    # the journal's identity: the sweep file's spec and the mil build that ran it
+    journal_spec = hashlib.sha256(f"{sw.spec_hash}|{_sha256_file(mil)}".encode()).hexdigest()[:16]
     outdir = os.path.abspath(a.out or os.path.join(ROOT, build, "sweep", sw.name))
     jobs = make_jobs(sw)
+    jpath = os.path.join(outdir, "runs.jsonl")
     try:
-        os.makedirs(outdir, exist_ok=True)
-        jpath = os.path.join(outdir, "runs.jsonl")
-        try:
-            done = read_journal(jpath, sw.spec_hash) if a.resume else {}
-        except SweepError as e:
-            print(f"iwip-sweep: {e}", file=sys.stderr)
-            return 2
-        if not a.resume and os.path.exists(jpath):
-            print(f"iwip-sweep: {os.path.relpath(outdir)}: replacing an earlier run's results "
-                  "(--resume would have kept them)", file=sys.stderr)
-        journal = Journal(jpath, sw.spec_hash, fresh=not a.resume)
+        done = read_journal(jpath, journal_spec) if a.resume else {}
+    except SweepError as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        return 2
     except OSError as e:
-        print(f"iwip-sweep: {outdir}: {e.strerror}", file=sys.stderr)
+        print(f"iwip-sweep: {jpath}: {e.strerror}", file=sys.stderr)
         return 3
     todo = [j for j in jobs if j["run"] not in done]
-    if a.resume and not a.quiet:
-        print(f"iwip-sweep: resuming: {len(jobs) - len(todo)} of {len(jobs)} runs already done",
-              file=sys.stderr)
-    prog = Progress(len(jobs), len(jobs) - len(todo), a.quiet)
-    status, t0, timing = 0, time.monotonic(), {}
-    # SIGTERM as Ctrl-C: the same clean stop
-    signal.signal(signal.SIGTERM, _sigterm)
+    # the cluster first: a scheduler that is not there leaves the results as they were
+    t0, timing = time.monotonic(), {}
+    client = cluster = None
+    if todo and not a.serial:
+        if not a.scheduler:
+            a.workers = min(a.workers or os.cpu_count() or 1, len(todo))
+        try:
+            client, cluster = connect(a, a.quiet)
+        except SchedulerUnreachable as e:
+            print(f"iwip-sweep: {e}", file=sys.stderr)
+            return 3
+    timing["start_s"] = time.monotonic() - t0
+    status = 0
     try:
-        if todo:
-            execute(sw, todo, mil, journal, a, prog, timing)
-    except KeyboardInterrupt:
-        status = 130
-    except SchedulerUnreachable as e:
-        print(f"iwip-sweep: {e}", file=sys.stderr)
-        status = 3
-    except RuntimeError as e:
-        print(f"iwip-sweep: {e}", file=sys.stderr)
-        status = 1
-    except OSError as e:
-        print(f"iwip-sweep: {e}", file=sys.stderr)
-        status = 3
-    except Exception as e:  # a worker lost (distributed.KilledWorker), a cluster that failed
-        print(f"iwip-sweep: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}",
-              file=sys.stderr)
-        status = 1
+        try:
+            os.makedirs(outdir, exist_ok=True)
+            if not a.resume and os.path.exists(jpath) and not a.quiet:
+                print(f"iwip-sweep: {os.path.relpath(outdir)}: replacing an earlier run's results "
+                      "(--resume would have kept them)", file=sys.stderr)
+            journal = Journal(jpath, journal_spec, fresh=not a.resume)
+        except OSError as e:
+            print(f"iwip-sweep: {outdir}: {e.strerror}", file=sys.stderr)
+            return 3
+        if a.resume and not a.quiet:
+            print(f"iwip-sweep: resuming: {len(jobs) - len(todo)} of {len(jobs)} runs already "
+                  "done", file=sys.stderr)
+        prog = Progress(len(jobs), len(jobs) - len(todo), a.quiet)
+        try:
+            if todo:
+                execute(sw, todo, mil, journal, a, prog, timing, client)
+        except KeyboardInterrupt:
+            status = 130
+        except RuntimeError as e:
+            print(f"iwip-sweep: {e}", file=sys.stderr)
+            status = 1
+        except OSError as e:
+            print(f"iwip-sweep: {jpath}: {e.strerror or e}", file=sys.stderr)
+            status = 3
+        except Exception as e:  # a worker lost (distributed.KilledWorker), a cluster that failed
+            print(f"iwip-sweep: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}",
+                  file=sys.stderr)
+            status = 1
+        finally:
+            prog.end()
+            try:
+                journal.close()
+            except OSError as e:
+                print(f"iwip-sweep: {jpath}: {e.strerror}", file=sys.stderr)
+                status = 3
     finally:
-        prog.end()
-        journal.close()
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     try:
-        done = read_journal(jpath, sw.spec_hash)
+        done = read_journal(jpath, journal_spec, warn=False)
         rows = table_rows(sw, done)
         summary = summarise(sw, rows)
         maps = write_results(sw, outdir, rows, summary, len(jobs))
-    except (OSError, SweepError) as e:
-        print(f"iwip-sweep: {outdir}: {e}", file=sys.stderr)
+    except SweepError as e:
+        print(f"iwip-sweep: {e}", file=sys.stderr)
+        return 3
+    except OSError as e:
+        print(f"iwip-sweep: {outdir}: {e.strerror or e}", file=sys.stderr)
         return 3
     wall = time.monotonic() - t0
     rel = os.path.relpath(outdir)
     if status == 130:
-        print(f"iwip-sweep: interrupted: {len(rows)} of {len(jobs)} runs kept in {rel}; "
-              f"iwip-sweep {a.sweep} --resume completes it", file=sys.stderr)
+        again = f"python3 -m iwip_tools.sweep {a.sweep} --resume" + (f" --out {a.out}" if a.out
+                                                                      else "")
+        print(f"iwip-sweep: interrupted: {len(rows)} of {len(jobs)} runs kept in {rel} (every "
+              f"finished batch); {again} completes it", file=sys.stderr)
     elif status == 0 and not a.quiet:
         steps = sum(r.get("steps") or 0 for r in rows)
         print(f"iwip-sweep: {len(rows)} runs ({len(todo)} run now, {wall:.1f} s: "
