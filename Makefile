@@ -13,7 +13,7 @@
 #   make sil GATEWAY="id=0x110,kind=drop,rate=0.05,seed=1;..."   SIL through the fault gateway
 #   make table [DURATION=60] [SEEDS=1000] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table (20 seeds),
 #                                 and the model-error block (plant mlg/I x0.5 .. x2 of the calibration)
-#   make compare                  every law (hosm, lqg) on the same plant and seeds: build/compare/
+#   make compare                  every law (hosm, lqg, sta) on the same plant and seeds: build/compare/
 #   make sweep SWEEP=sweeps/robustness.toml [SWEEP_ARGS="--resume"|"--scheduler tcp://H:P"]
 #                                 parameter sweep / Monte Carlo on dask (build/sweep/NAME/)
 #   make design-figures           why the observer form and the discretisation (PNGs)
@@ -54,7 +54,7 @@ CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
 CORE_SRC   := $(wildcard firmware/core/*.c)
 PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
               firmware/protocol/iwip_msg.c
-APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
+APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
 # the firmware, and its calibration on the host (config.mk: CONFIG_SRC)
 FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC) $(CONFIG_SRC)
 HOST_SRC   := host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \

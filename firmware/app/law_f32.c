@@ -88,6 +88,19 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
     }
 }
 
+void law_f32_out(law_out_t *out, float c2, float cmd, uint8_t mode)
+{
+    out->c2 = (isfinite(c2) != 0) ? law_f32_q32(c2, 1e8f) : INT32_MIN;
+    out->mode = mode;
+    if (mode == (uint8_t)ACT_MODE_CURRENT) {
+        out->cmd = law_f32_q32(cmd, 1e6f);
+    } else if (mode == (uint8_t)ACT_MODE_DUTY) {
+        out->cmd = law_f32_q32(cmd, 1e9f);
+    } else {
+        out->cmd = out->c2;
+    }
+}
+
 static uint8_t f32_telemetry(const void *self, msg_tlm_t *o)
 {
     const ctrl_f32_tlm_t *t = ctrl_f32_telemetry((const ctrl_f32_t *)self);

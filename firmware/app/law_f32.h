@@ -15,4 +15,10 @@ int law_f32_init(law_t *law, ctrl_f32_t *storage, const ctrl_f32_cfg_t *cfg);
 int32_t law_f32_q32(float v, float inv_scale);
 int16_t law_f32_q16(float v, float inv_scale);
 
+/* The law's answer from a float torque C2 [N m] and command (in the unit of
+ * `mode`, enum act_mode): c2 rounded to 1e-8 N m (a non-finite C2:
+ * INT32_MIN, a law fault for the app), the command to its bus unit. For the
+ * host-only float laws (law_lqg_f32, law_sta_f32). */
+void law_f32_out(law_out_t *out, float c2, float cmd, uint8_t mode);
+
 #endif /* LAW_F32_H */

@@ -20,17 +20,7 @@ static void lqg_step(void *self, const law_in_t *in, law_out_t *out)
     const float w = (in->wheel_fresh != 0u) ? ((float)in->wheel_speed * 0.002f) : NAN;
     const float y = (in->theta_fresh != 0u) ? ((float)in->theta * 1e-8f) : NAN;
     const float c2 = lqg_f32_step(c, y, w);
-    /* a diverged state (NaN) is a law fault for the app (INT32_MIN), never 0 */
-    out->c2 = isfinite(c2) ? law_f32_q32(c2, 1e8f) : INT32_MIN;
-    out->mode = c->cfg.act.mode;
-    const float cmd = c->tlm.cmd;
-    if (out->mode == (uint8_t)ACT_MODE_CURRENT) {
-        out->cmd = law_f32_q32(cmd, 1e6f);
-    } else if (out->mode == (uint8_t)ACT_MODE_DUTY) {
-        out->cmd = law_f32_q32(cmd, 1e9f);
-    } else {
-        out->cmd = out->c2;
-    }
+    law_f32_out(out, c2, c->tlm.cmd, c->cfg.act.mode);
 }
 
 static uint8_t lqg_telemetry(const void *self, msg_tlm_t *o)

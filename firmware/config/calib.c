@@ -12,7 +12,7 @@
 
 #define DEG (M_PI / 180.0)
 
-const char *const calib_law_names[] = {"hosm", "lqg", NULL};
+const char *const calib_law_names[] = {"hosm", "lqg", "sta", NULL};
 const char *const calib_arith_names[] = {"float", "fixed", NULL};
 const char *const calib_mode_names[] = {"plain", "observer", NULL};
 const char *const calib_drive_names[] = {"torque", "current", "duty", NULL};
@@ -113,6 +113,27 @@ void calib_lqg_f32_cfg(const calib_t *c, lqg_f32_cfg_t *o)
     o->ref = f.ref;
 }
 
+void calib_sta_f32_cfg(const calib_t *c, sta_f32_cfg_t *o)
+{
+    ctrl_f32_cfg_t f; /* the drive, the reference and the momentum loop as the HOSM's */
+    calib_ctrl_f32_cfg(c, &f);
+    memset(o, 0, sizeof *o);
+    o->dt = (float)c->te_s;
+    o->inertia = (float)c->inertia_kgm2;
+    o->model_a = (float)(c->mlg_nm / c->inertia_kgm2);
+    o->t0 = (float)c->t0_s;
+    o->c = (float)c->sta_c_per_s;
+    o->k1 = (float)c->sta_k1;
+    o->k2 = (float)c->sta_k2;
+    o->L = (float)c->sta_diff_L;
+    o->l0 = 1.1f; /* Levant's first-order differentiator gains */
+    o->l1 = 1.5f;
+    o->substeps = (uint16_t)c->sta_substeps;
+    o->act = f.act;
+    o->ref = f.ref;
+    o->mom = f.mom;
+}
+
 /* x / scale to the nearest integer; the table's ranges keep it in uint32 */
 static uint32_t raw_u32(double x, double scale)
 {
@@ -165,8 +186,19 @@ static int bad(char *err, const char *origin, int idx, const char *what)
 
 int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN])
 {
-    if (c->law != CALIB_LAW_HOSM && c->law != CALIB_LAW_LQG) {
+    if (c->law != CALIB_LAW_HOSM && c->law != CALIB_LAW_LQG && c->law != CALIB_LAW_STA) {
         return bad(err, origin, CALIB_IDX_law, "unknown law");
+    }
+    if (c->law == CALIB_LAW_STA) {
+        if (c->arithmetic != CALIB_ARITH_FLOAT) {
+            return bad(err, origin, CALIB_IDX_arithmetic, "law = sta has a float core only");
+        }
+        sta_f32_cfg_t st;
+        calib_sta_f32_cfg(c, &st);
+        sta_f32_t sprobe;
+        if (sta_f32_init(&sprobe, &st) != IWIP_OK) {
+            return bad(err, origin, CALIB_IDX_law, "the super-twisting core rejects this calibration");
+        }
     }
     if (c->law == CALIB_LAW_LQG) {
         if (c->arithmetic != CALIB_ARITH_FLOAT) {
@@ -223,6 +255,12 @@ int calib_law_bind(const calib_t *c, law_t *law, calib_law_storage_t *st)
 {
     ctrl_f32_cfg_t f;
     calib_ctrl_f32_cfg(c, &f);
+    if (c->law == CALIB_LAW_STA) {
+        sta_f32_cfg_t sc;
+        calib_sta_f32_cfg(c, &sc);
+        return (c->arithmetic == CALIB_ARITH_FLOAT) ? law_sta_f32_init(law, &st->sta, &sc)
+                                                    : IWIP_EINVAL;
+    }
     if (c->law == CALIB_LAW_LQG) {
         lqg_f32_cfg_t l;
         calib_lqg_f32_cfg(c, &l);

@@ -26,11 +26,12 @@
 #include "../app/app.h"
 #include "../app/law_f32.h"
 #include "../app/law_lqg_f32.h"
+#include "../app/law_sta_f32.h"
 #include "../app/law_q31.h"
 #include "../core/ctrl_f32.h"
 #include "ini_keys.h"
 
-enum calib_law { CALIB_LAW_HOSM = 0, CALIB_LAW_LQG = 1 };
+enum calib_law { CALIB_LAW_HOSM = 0, CALIB_LAW_LQG = 1, CALIB_LAW_STA = 2 };
 enum calib_arith { CALIB_ARITH_FLOAT = 0, CALIB_ARITH_FIXED = 1 };
 /* the drive's mode; + 1 is the bus's CmdMode (enum act_mode) */
 enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_DUTY = 2 };
@@ -40,7 +41,8 @@ enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_
 #define CALIB_FIELDS(X)                                                                            \
     X(law, law, ENUM, CALIB_LAW_HOSM, 0, 0, 0, calib_law_names, "",                               \
       "control law: hosm = Levant's quasi-continuous 3-sliding controller on his differentiator; "  \
-      "lqg = the LQR + Kalman yardstick ([lqg], float only)")                                      \
+      "lqg = the LQR + Kalman yardstick ([lqg]); sta = the super-twisting yardstick ([sta]); "    \
+      "lqg and sta: float, host only")                                                             \
     X(law, arithmetic, ENUM, CALIB_ARITH_FLOAT, 0, 0, 0, calib_arith_names, "",                   \
       "float: the float core (ctrl_f32); fixed: the fixed-point core (ctrl_q31)")                   \
     X(law, te_s, REAL, 0.005, 1e-4, 0.1, 0, NULL, "s",                                              \
@@ -80,6 +82,13 @@ enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_
     X(lqg, m_wheel_w, REAL, 0, -1e6, 1e6, 0, NULL, "", "Kalman gain: wheel from the wheel")         \
     X(lqg, m_dist_e, REAL, 0, -1e6, 1e6, 0, NULL, "1/s²", "Kalman gain: disturbance from the angle") \
     X(lqg, m_dist_w, REAL, 0, -1e6, 1e6, 0, NULL, "1/s", "Kalman gain: disturbance from the wheel") \
+    X(sta, sta_c_per_s, REAL, 10, 0.01, 1000, 0, NULL, "1/s",                                        \
+      "the sliding variable s = e' + c e (docs/design.md \"The super-twisting yardstick\")")       \
+    X(sta, sta_k1, REAL, 10, 1e-6, 1e6, 0, NULL, "rad^½/s^3/2", "v = -k1 |s|^½ sign(s) + q")          \
+    X(sta, sta_k2, REAL, 30, 1e-6, 1e6, 0, NULL, "rad/s³", "q' = -k2 sign(s)")                      \
+    X(sta, sta_diff_L, REAL, 15, 1e-6, 1e7, 0, NULL, "rad/s²",                                         \
+      "its first-order differentiator's bound on |e''| (Levant's gains 1.1, 1.5)")               \
+    X(sta, sta_substeps, UINT, 4, 1, 1000, 0, NULL, "", "its differentiator steps per period")     \
     X(actuator, drive, ENUM, CALIB_DRIVE_TORQUE, 0, 0, 0, calib_drive_names, "",                   \
       "the command the drive takes: torque (an ideal drive, N m), current (a torque-mode drive: "   \
       "C2 / Kt), duty (a PWM drive: (R C2 / Kt + Kt w) / vbus)")                                    \
@@ -145,7 +154,7 @@ enum {
 };
 
 /* the names of the ENUM keys' values (the index is the value), NULL-terminated */
-extern const char *const calib_law_names[3];
+extern const char *const calib_law_names[4];
 extern const char *const calib_arith_names[3];
 extern const char *const calib_mode_names[3];
 extern const char *const calib_drive_names[4];
@@ -180,7 +189,11 @@ typedef struct {
     ctrl_f32_t f32;
     ctrl_q31_t q31;
     lqg_f32_t lqg;
+    sta_f32_t sta;
 } calib_law_storage_t;
+
+/* The super-twisting yardstick's configuration (law = sta). */
+void calib_sta_f32_cfg(const calib_t *c, sta_f32_cfg_t *out);
 
 /* The LQG yardstick's configuration (law = lqg). */
 void calib_lqg_f32_cfg(const calib_t *c, lqg_f32_cfg_t *out);

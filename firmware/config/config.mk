@@ -14,6 +14,7 @@ CONFIG_SRC   := firmware/config/calib.c firmware/config/calib_ini.c firmware/con
                 firmware/config/json_out.c
 # what calib.c needs to check a calibration against the cores it configures
 CONFIG_NEEDS := $(wildcard firmware/core/*.c) firmware/app/law_f32.c firmware/app/law_lqg_f32.c \
+                firmware/app/law_sta_f32.c \
                 firmware/app/law_q31.c \
                 firmware/protocol/crc32.c
 GEN_CALIB    := $(BUILD)/gen_calib

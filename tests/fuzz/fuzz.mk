@@ -34,7 +34,7 @@ FUZZ_CORE    := $(wildcard firmware/core/*.c)
 FUZZ_PROTO   := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
                 firmware/protocol/iwip_msg.c
 # the calibration on the host (firmware/config/config.mk)
-FUZZ_CONFIG  := $(CONFIG_SRC) firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_q31.c
+FUZZ_CONFIG  := $(CONFIG_SRC) firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c
 FUZZ_HDRS    := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
                 host_sim/*.h tests/fuzz/*.h)
 FUZZ_COMMON  := tests/fuzz/fuzz_known.c

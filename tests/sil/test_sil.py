@@ -66,10 +66,11 @@ def test_lockstep_fixed_point_identical_to_mil(tmp_path):
     assert a[4:] != open(flt_csv).read().splitlines()[4:]  # and it is not the float core
 
 
-def test_lockstep_lqg_identical_to_mil(tmp_path):
-    """The LQG yardstick over the bus (iwip-fw --set calib.law=lqg) computes exactly
-    what it computes in MIL, so make compare's MIL figures hold for SIL too."""
-    lqg = ["--set", "calib.law=lqg"]
+@pytest.mark.parametrize("law", ["lqg", "sta"])
+def test_lockstep_yardstick_identical_to_mil(law, tmp_path):
+    """The yardsticks over the bus (iwip-fw --set calib.law=lqg or sta) compute exactly
+    what they compute in MIL, so make compare's MIL figures hold for SIL too."""
+    lqg = ["--set", f"calib.law={law}"]
     sil_csv, mil_csv = tmp_path / "sil.csv", tmp_path / "mil.csv"
     sim, fw, sim_err, fw_err = run_pair("paper_sine", sim_args=["--trace", str(sil_csv), *lqg],
                                         fw_args=lqg)

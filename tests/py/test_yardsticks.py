@@ -1,7 +1,8 @@
-"""The LQG yardstick (law = lqg, firmware/core/lqg_f32.h): its gains are the
-design of its calibration's model (tools/iwip_tools/lqg_design.py), it stays up
-and tracks on the realistic plant, under model error too, and it refuses what it
-cannot do (the fixed-point core, a PIL vector, a target image)."""
+"""The yardsticks. The LQG (law = lqg, firmware/core/lqg_f32.h): its gains are
+the design of its calibration's model (tools/iwip_tools/lqg_design.py), it stays
+up and tracks on the realistic plant, under model error too, and it refuses what
+it cannot do (the fixed-point core, a PIL vector, a target image). The
+super-twisting law (law = sta, sta_f32.h) likewise; and make compare's outputs."""
 import json
 import os
 import subprocess
@@ -19,8 +20,8 @@ def design(*args):
                           env=ENV, capture_output=True, text=True, timeout=120)
 
 
-def run(scenario, *args):
-    r = subprocess.run([MIL, scenario, "-q", "-j", "-", "--set", "calib.law=lqg", *args],
+def run(scenario, *args, law="lqg"):
+    r = subprocess.run([MIL, scenario, "-q", "-j", "-", "--set", f"calib.law={law}", *args],
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
@@ -89,6 +90,35 @@ def test_what_the_lqg_cannot_do_is_refused(tmp_path):
     assert r.returncode == 2 and "needs the [lqg] gains" in r.stderr
 
 
+# measured (5 seeds, realistic plant; README "The yardsticks"): bounds with margin
+STA_BOUNDS = {"paper_nominal": 1.0, "paper_noise": 7.0, "paper_constant": 7.0, "paper_sine": 7.5}
+
+
+@pytest.mark.parametrize("scenario", sorted(STA_BOUNDS))
+def test_sta_tracks_on_the_realistic_plant(scenario):
+    res = [run(scenario, "--seed", str(k), law="sta") for k in range(1, 6)]
+    assert all(s["calibration"]["law"] == "sta" for s in res)
+    assert [s["seed"] for s in res if s["fell"]] == []
+    worst = max(s["rms_err_pct"] for s in res)
+    assert worst <= STA_BOUNDS[scenario], (scenario, worst)
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.25, 1.5])
+def test_sta_stays_up_under_model_error(scale):
+    res = [run("paper_constant", "--seed", str(k), "--set", f"plant.mlg_scale={scale}", law="sta")
+           for k in range(1, 4)]
+    assert [s["seed"] for s in res if s["fell"]] == [], scale
+
+
+def test_sta_refuses_the_fixed_core():
+    r = subprocess.run([MIL, "paper_nominal", "-q", "--set", "calib.law=sta", "--set",
+                        "calib.arithmetic=fixed"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "float core only" in r.stderr
+    r = subprocess.run([MIL, "paper_nominal", "-q", "--set", "calib.law=sta", "--set",
+                        "calib.sta_k1=0"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "sta_k1" in r.stderr
+
+
 def test_compare_writes_every_row_of_a_small_sweep(tmp_path):
     """make compare's outputs from a 2-seed version of sweeps/compare.toml."""
     text = open(os.path.join(ROOT, "sweeps", "compare.toml")).read()
@@ -105,9 +135,10 @@ def test_compare_writes_every_row_of_a_small_sweep(tmp_path):
     assert all(keys <= set(row) for row in rows)
     # 4 scenarios + 5 model errors, per law
     assert sorted((row["law"], row["scenario"], row["model_scale"]) for row in rows) == sorted(
-        [(law, s, 1.0) for law in ("hosm", "lqg")
+        [(law, s, 1.0) for law in ("hosm", "lqg", "sta")
          for s in ("paper_nominal", "paper_noise", "paper_constant", "paper_sine")]
-        + [(law, "paper_constant", x) for law in ("hosm", "lqg") for x in (0.5, 0.8, 1.25, 1.5, 2.0)])
+        + [(law, "paper_constant", x) for law in ("hosm", "lqg", "sta")
+           for x in (0.5, 0.8, 1.25, 1.5, 2.0)])
     assert all(row["seeds"] == 2 for row in rows)
     # the rows are the sweep's runs: one by hand
     lqg_sine = next(row for row in rows if row["law"] == "lqg" and row["scenario"] == "paper_sine")
@@ -116,4 +147,4 @@ def test_compare_writes_every_row_of_a_small_sweep(tmp_path):
                                       text=True, check=True).stdout) for k in (1, 2)]
     assert lqg_sine["rms_pct_max"] == max(s["rms_err_pct"] for s in runs)
     assert os.path.getsize(out / "compare.png") > 10_000
-    assert (out / "compare.md").read_text().count("| paper_constant |") == 12
+    assert (out / "compare.md").read_text().count("| paper_constant |") == 18
