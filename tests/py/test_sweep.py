@@ -92,23 +92,29 @@ def _free_port():
         return s.getsockname()[1]
 
 
+def start_scheduler(port):
+    """`dask scheduler` on localhost, as a user starts one by hand; returns once it listens."""
+    sched = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            time.sleep(0.2)
+    return sched
+
+
 def test_an_existing_scheduler_with_separate_workers(serial, tmp_path):
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     # the dask CLIs, as a user starts a cluster by hand ("dask scheduler", "dask worker")
     dask = [sys.executable, "-m", "dask"]
-    sched = subprocess.Popen([*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                              "--no-dashboard"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sched = start_scheduler(port)
     workers = []
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                time.sleep(0.2)
         workers = [subprocess.Popen([*dask, "worker", addr, "--nthreads", "1", "--no-dashboard"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                    for _ in range(2)]
@@ -257,17 +263,8 @@ def test_something_else_listening_is_not_a_hang(tmp_path):
 
 def test_a_scheduler_without_workers_times_out(tmp_path):
     port = _free_port()
-    sched = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
-                              "--port", str(port), "--no-dashboard"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sched = start_scheduler(port)
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                time.sleep(0.2)
         r = sweep(SMOKE, "--scheduler", f"tcp://127.0.0.1:{port}", "--worker-timeout", "3",
                   "--out", str(tmp_path / "x"), timeout=120)
         assert r.returncode == 3 and "no workers after 3 s" in r.stderr, r.stderr
