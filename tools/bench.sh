@@ -29,6 +29,15 @@ if command -v valgrind >/dev/null; then
   ir=$(callgrind_annotate "$tmp/cg.out" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",","",$1); print $1; exit}')
   steps=$(sed -n 's/.*pil_host: \([0-9]*\) steps.*/\1/p' "$tmp/log")
   python3 -c "print(f'firmware law step (float) on the host (x86-64, -O2, callgrind Ir, paper_sine, $steps steps): {$ir/$steps:.0f} instructions/step')"
+  # each law's core step inside a MIL run (the yardsticks are host-only: no QEMU figure)
+  for law in hosm:ctrl_f32_step lqg:lqg_f32_step sta:sta_f32_step; do
+    name=${law%%:*} fn=${law##*:}
+    valgrind --tool=callgrind --toggle-collect="$fn" --callgrind-out-file="$tmp/cg.$name" \
+      "$BUILD/mil" paper_sine -q --set calib.law="$name" 2>/dev/null
+    # (awk reads to the end: an early exit would SIGPIPE callgrind_annotate under pipefail)
+    ir=$(callgrind_annotate "$tmp/cg.$name" 2>/dev/null | awk '/PROGRAM TOTALS/ && !n {gsub(",","",$1); print $1; n=1}')
+    python3 -c "print(f'control core step, law $name ($fn), host x86-64 -O2, callgrind Ir, paper_sine MIL, 1400 steps: {$ir/1400:.0f} instructions/step')"
+  done
   rm -rf "$tmp"
 else
   echo "callgrind: valgrind not installed (apt-get install valgrind)"
