@@ -26,7 +26,7 @@ if command -v valgrind >/dev/null; then
   "$BUILD/mil" paper_sine -q --pil-vec "$tmp/v.vec"
   valgrind --tool=callgrind --toggle-collect=f32_step --callgrind-out-file="$tmp/cg.out" \
     "$BUILD/cross/host/pil_f32" "$tmp/v.vec" "$tmp/r.out" 2>"$tmp/log" >/dev/null
-  ir=$(callgrind_annotate "$tmp/cg.out" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",","",$1); print $1; exit}')
+  ir=$(callgrind_annotate "$tmp/cg.out" 2>/dev/null | awk '/PROGRAM TOTALS/ && !n {gsub(",","",$1); print $1; n=1}')
   steps=$(sed -n 's/.*pil_host: \([0-9]*\) steps.*/\1/p' "$tmp/log")
   python3 -c "print(f'firmware law step (float) on the host (x86-64, -O2, callgrind Ir, paper_sine, $steps steps): {$ir/$steps:.0f} instructions/step')"
   # each law's core step inside a MIL run (the yardsticks are host-only: no QEMU figure)
