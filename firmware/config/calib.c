@@ -189,30 +189,25 @@ int calib_check(const calib_t *c, const char *origin, char err[INI_KEYS_ERR_LEN]
     if (c->law != CALIB_LAW_HOSM && c->law != CALIB_LAW_LQG && c->law != CALIB_LAW_STA) {
         return bad(err, origin, CALIB_IDX_law, "unknown law");
     }
-    if (c->law == CALIB_LAW_STA) {
+    if (c->law != CALIB_LAW_HOSM) {
+        /* the yardsticks: a float core each, bound as calib_law_bind binds them */
         if (c->arithmetic != CALIB_ARITH_FLOAT) {
-            return bad(err, origin, CALIB_IDX_arithmetic, "law = sta has a float core only");
+            char what[80];
+            (void)snprintf(what, sizeof what, "law = %s has a float core only",
+                           calib_law_names[c->law]);
+            return bad(err, origin, CALIB_IDX_arithmetic, what);
         }
-        sta_f32_cfg_t st;
-        calib_sta_f32_cfg(c, &st);
-        sta_f32_t sprobe;
-        if (sta_f32_init(&sprobe, &st) != IWIP_OK) {
-            return bad(err, origin, CALIB_IDX_law, "the super-twisting core rejects this calibration");
-        }
-    }
-    if (c->law == CALIB_LAW_LQG) {
-        if (c->arithmetic != CALIB_ARITH_FLOAT) {
-            return bad(err, origin, CALIB_IDX_arithmetic, "law = lqg has a float core only");
-        }
-        if (c->k_e == 0.0 && c->k_rate == 0.0 && c->m_e_e == 0.0) {
+        if (c->law == CALIB_LAW_LQG && c->k_e == 0.0 && c->k_rate == 0.0 && c->m_e_e == 0.0) {
             return bad(err, origin, CALIB_IDX_k_e,
                        "law = lqg needs the [lqg] gains (tools/iwip_tools/lqg_design.py)");
         }
-        lqg_f32_cfg_t l;
-        calib_lqg_f32_cfg(c, &l);
-        lqg_f32_t lprobe;
-        if (lqg_f32_init(&lprobe, &l) != IWIP_OK) {
-            return bad(err, origin, CALIB_IDX_law, "the LQG core rejects this calibration");
+        static calib_law_storage_t probe; /* host only: calib.c is linked by no target */
+        law_t law;
+        if (calib_law_bind(c, &law, &probe) != IWIP_OK) {
+            char what[80];
+            (void)snprintf(what, sizeof what, "the %s core rejects this calibration",
+                           calib_law_names[c->law]);
+            return bad(err, origin, CALIB_IDX_law, what);
         }
     }
     if (c->drive != CALIB_DRIVE_TORQUE) {
