@@ -17,7 +17,6 @@ import argparse
 import json
 import math
 import os
-import statistics
 import subprocess
 import sys
 
@@ -28,31 +27,14 @@ KEYS = ["law", "scenario", "model_scale", "seeds", "falls", "rms_pct_median", "r
         "max_abs_wheel_speed_rad_s", "saturated_s"]
 
 
-def rows_from(results: list[dict]) -> list[dict]:
-    groups: dict[tuple, list[dict]] = {}
-    for r in results:
-        scale = r.get("plant.mlg_scale")
-        key = (r["law"], r["scenario"], 1.0 if scale is None else float(scale))
-        groups.setdefault(key, []).append(r)
+def rows_from(points: list[dict]) -> list[dict]:
+    """The sweep's per-point summary (summary.json) as compare's rows: a point
+    without a plant.mlg_scale key is the model right (x1)."""
     out = []
-    for (law, scen, scale), rs in groups.items():
-        up = [r for r in rs if not r["fell"] and r["rms_err_pct"] is not None]
-        rms = [r["rms_err_pct"] for r in up]
-
-        def worst(name, runs=rs):
-            vals = [r[name] for r in runs if r.get(name) is not None]
-            return max(vals) if vals else None
-
-        out.append({"law": law, "scenario": scen, "model_scale": scale, "seeds": len(rs),
-                    "falls": sum(bool(r["fell"]) for r in rs),
-                    "rms_pct_median": statistics.median(rms) if rms else None,
-                    "rms_pct_p95": sw_mod._pct(rms, 0.95) if rms else None,
-                    "rms_pct_max": max(rms) if rms else None,
-                    "max_err_pct": worst("max_err_pct", up),
-                    "tv_u_per_s": statistics.fmean(r["u_tv_per_s"] for r in rs),
-                    "max_abs_torque_nm": worst("max_abs_torque_nm"),
-                    "max_abs_wheel_speed_rad_s": worst("max_abs_wheel_speed_rad_s"),
-                    "saturated_s": worst("saturated_s")})
+    for p in points:
+        scale = p.get("plant.mlg_scale")
+        out.append({**{k: p.get(k) for k in KEYS if k not in ("model_scale",)},
+                    "model_scale": 1.0 if scale is None else float(scale)})
     out.sort(key=lambda r: (r["model_scale"] != 1.0, r["scenario"], r["model_scale"], r["law"]))
     return out
 
@@ -123,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sweep", default=os.path.join(sw_mod.ROOT, "sweeps", "compare.toml"))
     p.add_argument("--out", default=None, help="default: BUILD/compare")
     p.add_argument("--from-results", action="store_true",
-                   help="only rewrite the outputs from an existing results.parquet")
+                   help="only rewrite the outputs from an existing sweep's summary.json")
     p.add_argument("sweep_args", nargs="*", help="passed to iwip-sweep (after --), e.g. "
                    "-- --scheduler tcp://HOST:PORT")
     a = p.parse_args(argv)
@@ -133,14 +115,13 @@ def main(argv: list[str] | None = None) -> int:
                             *a.sweep_args], cwd=sw_mod.ROOT, stdout=subprocess.DEVNULL)
         if r.returncode != 0:
             return r.returncode
-    import pyarrow.parquet as pq
-
     try:
-        results = pq.read_table(os.path.join(out, "results.parquet")).to_pylist()
-    except OSError as e:
-        print(f"iwip-compare: {out}: {e}", file=sys.stderr)
+        with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:
+            points = json.load(f)["points"]
+    except (OSError, ValueError, KeyError) as e:
+        print(f"iwip-compare: {out}/summary.json: {e}", file=sys.stderr)
         return 3
-    rows = rows_from(results)
+    rows = rows_from(points)
     try:
         with open(os.path.join(out, "compare.json"), "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=1)

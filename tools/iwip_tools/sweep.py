@@ -583,16 +583,29 @@ def summarise(sw: Sweep, rows: list[dict]) -> list[dict]:
         rs = by_point.get(pi, [])
         if not rs:
             continue
-        up = [r["rms_err_pct"] for r in rs if not r["fell"] and r["rms_err_pct"] is not None]
-        wheel = [r["max_abs_wheel_speed_rad_s"] for r in rs
-                 if r["max_abs_wheel_speed_rad_s"] is not None]
-        out.append({**{k: point.get(k) for k, _ in sw.grid}, "scenario": point.get("scenario", sw.scenario),
-                    "law": rs[0]["law"], "seeds": len(rs), "falls": sum(bool(r["fell"]) for r in rs),
-                    "rms_pct_median": statistics.median(up) if up else None,
-                    "rms_pct_p95": _pct(up, 0.95) if up else None,
-                    "rms_pct_max": max(up) if up else None,
-                    "max_abs_wheel_speed_rad_s": max(wheel) if wheel else None})
+        stayed = [r for r in rs if not r["fell"] and r["rms_err_pct"] is not None]
+        up = [r["rms_err_pct"] for r in stayed]
+        row = {**{k: point.get(k) for k, _ in sw.grid}, "scenario": point.get("scenario", sw.scenario),
+               "law": rs[0]["law"], "seeds": len(rs), "falls": sum(bool(r["fell"]) for r in rs),
+               "rms_pct_median": statistics.median(up) if up else None,
+               "rms_pct_p95": _pct(up, 0.95) if up else None,
+               "rms_pct_max": max(up) if up else None,
+               "max_abs_wheel_speed_rad_s": _worst(rs, "max_abs_wheel_speed_rad_s")}
+        # the other kept metrics that make compare reports, where the sweep keeps them
+        for name, key, value in (("max_err_pct", "max_err_pct", lambda: _worst(stayed, name)),
+                                 ("u_tv_per_s", "tv_u_per_s",
+                                  lambda: statistics.fmean(r[name] for r in rs)),
+                                 ("max_abs_torque_nm", "max_abs_torque_nm", lambda: _worst(rs, name)),
+                                 ("saturated_s", "saturated_s", lambda: _worst(rs, name))):
+            if name in sw.metrics:
+                row[key] = value()
+        out.append(row)
     return out
+
+
+def _worst(rows: list[dict], name: str):
+    vals = [r[name] for r in rows if r.get(name) is not None]
+    return max(vals) if vals else None
 
 
 def write_results(sw: Sweep, outdir: str, rows: list[dict], summary: list[dict], total: int) -> list[str]:
