@@ -15,6 +15,7 @@
 const char *const calib_law_names[] = {"hosm", "lqg", "sta", NULL};
 const char *const calib_arith_names[] = {"float", "fixed", NULL};
 const char *const calib_mode_names[] = {"plain", "observer", NULL};
+const char *const calib_disc_names[] = {"explicit", "implicit", NULL};
 const char *const calib_drive_names[] = {"torque", "current", "duty", NULL};
 
 const ini_key_t calib_keys[CALIB_NKEYS] = {
@@ -65,6 +66,9 @@ void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
     o->diff.taylor = c->taylor;
     o->diff.filter = (uint8_t)c->filter_order;
     o->diff.mode = (enum red_mode)c->diff_mode;
+    o->diff.disc = (uint8_t)c->diff_disc;
+    o->qc.implicit = (uint8_t)c->ctrl_disc;
+    o->qc.kappa = (float)c->kappa;
     o->qc.alpha = (float)c->alpha;
     o->qc.t0 = (float)c->t0_s;
     o->ref.offset = (float)(c->offset_deg * DEG);

@@ -65,6 +65,14 @@ enum calib_drive { CALIB_DRIVE_TORQUE = 0, CALIB_DRIVE_CURRENT = 1, CALIB_DRIVE_
     X(hosm, eps, REAL, 1e-4, 0, 1, 0, NULL, "", "sign smoothing t/(|t| + eps); 0 = exact sign")    \
     X(hosm, diff_substeps, UINT, 4, 1, 1000, 0, NULL, "", "differentiator sub-steps per period")    \
     X(hosm, taylor, BOOL, true, 0, 0, 0, NULL, "", "Livne-Levant tau²/2 term in z0")               \
+    X(hosm, diff_disc, ENUM, RED_DISC_EXPLICIT, 0, 0, 0, calib_disc_names, "",                     \
+      "the differentiator's discretisation: explicit (Euler, sub-steps, eps) or implicit "          \
+      "(backward Euler, exact set-valued sign: eps = 0, one step; docs/design.md)")                 \
+    X(hosm, ctrl_disc, ENUM, 0, 0, 0, 0, calib_disc_names, "",                                     \
+      "the QC law's step: explicit (u' = -alpha Psi at the estimate) or implicit (solved with "      \
+      "sigma'' moving with u; alpha > 0)")                                                          \
+    X(hosm, kappa, REAL, 1, 1e-3, 1e3, 0, NULL, "",                                                \
+      "time scale of the QC law's manifold: Psi(s, s'/kappa, s''/kappa²); 1 = the paper")         \
     X(hosm, filter_order, UINT, 0, 0, 1, 0, NULL, "", "1 = Levant-Livne filtering differentiator") \
     X(hosm, c2_max_nm, REAL, 0, 0, 20, 0, NULL, "N m",                                             \
       "the law's torque clamp, also bounds the integrated u; 0 = none")                             \
@@ -157,6 +165,7 @@ enum {
 extern const char *const calib_law_names[4];
 extern const char *const calib_arith_names[3];
 extern const char *const calib_mode_names[3];
+extern const char *const calib_disc_names[3];
 extern const char *const calib_drive_names[4];
 extern const ini_key_t calib_keys[CALIB_NKEYS];
 

@@ -34,7 +34,8 @@
     X(diff.tau, I) X(diff.half_tau2, I) X(diff.l13, I) X(diff.l12, I) X(diff.tl1, I)              \
     X(diff.eps_ang, I) X(diff.eps_rate, I) X(diff.eps_acc, I) X(diff.substeps, U)                 \
     X(diff.taylor, B) X(diff.mode, E) X(diff.model_a, I) X(diff.filter, U)                        \
-    X(qc.dta, I) X(qc.k0, U)                                                                      \
+    X(qc.dta, I) X(qc.k0, U) X(qc.implicit, U) X(qc.scaled, U) X(qc.ik, I) X(qc.ik2, I)      \
+    X(qc.hak, I)                                                                      \
     X(ref.offset, I) X(ref.amplitude, I) X(ref.amp_w, I) X(ref.amp_w2, I) X(ref.dphase, U)        \
     X(ref.phase0, U) X(ref.step_k, U) X(ref.step, I)                                              \
     X(mom.k_ff, I) X(mom.kp, I) X(mom.kidt, I) X(mom.a, I) X(mom.lean_max, I) X(mom.e_on, I)

@@ -15,6 +15,7 @@ void ctrl_f32_cfg_default(ctrl_f32_cfg_t *cfg, float dt)
     cfg->act.mode = (uint8_t)ACT_MODE_TORQUE;
     red_f32_cfg_default(&cfg->diff, dt);
     cfg->qc.dt = dt;
+    cfg->qc.kappa = 1.0f;
     cfg->mom.dt = dt;
     cfg->mom.a = 1.0f;
 }

@@ -52,7 +52,7 @@ typedef struct {
     X(diff.dt, F) X(diff.L, F) X(diff.lambda0, F) X(diff.lambda1, F) X(diff.lambda2, F)            \
     X(diff.eps, F) X(diff.substeps, U16) X(diff.taylor, B) X(diff.mode, E) X(diff.model_a, F)      \
     X(diff.filter, U8) X(diff.k[0], F) X(diff.k[1], F) X(diff.k[2], F) X(diff.k[3], F)             \
-    X(qc.dt, F) X(qc.alpha, F) X(qc.t0, F)                                                         \
+    X(diff.disc, U8) X(qc.dt, F) X(qc.alpha, F) X(qc.t0, F) X(qc.implicit, U8) X(qc.kappa, F)                     \
     X(ref.offset, F) X(ref.amplitude, F) X(ref.freq, F) X(ref.phase, F) X(ref.step_time, F)        \
     X(ref.step, F)                                                                                 \
     X(mom.dt, F) X(mom.k_ff, F) X(mom.kp, F) X(mom.ki, F) X(mom.a, F) X(mom.lean_max, F)       \

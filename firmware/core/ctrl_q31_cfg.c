@@ -68,6 +68,8 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         (d->eps < 0.0f) || (d->substeps == 0u) ||
         ((d->mode != RED_MODE_PLAIN) && (d->mode != RED_MODE_OBSERVER)) ||
         (d->filter != 0u) /* filtering differentiator: float build only */ ||
+        (d->disc != 0u) /* the implicit differentiator: float build only */ ||
+        (f->qc.implicit > 1u) || !isfinite(f->qc.kappa) || !(f->qc.kappa > 0.0f) ||
         !isfinite(f->qc.alpha) || !isfinite(f->qc.t0) || (f->qc.t0 < 0.0f) ||
         !isfinite(f->ref.offset) || !isfinite(f->ref.amplitude) || !isfinite(f->ref.freq) ||
         !isfinite(f->ref.phase) || !isfinite(f->ref.step_time) || !isfinite(f->ref.step) ||
@@ -126,6 +128,18 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     o.diff.filter = 0u;
 
     bad |= fit(dt * (double)f->qc.alpha, RED_Q31_ACC_FRAC, &o.qc.dta, 0);
+    {
+        const double ik = 1.0 / (double)f->qc.kappa;
+        o.qc.implicit = f->qc.implicit;
+        o.qc.scaled = (f->qc.kappa != 1.0f) ? 1u : 0u;
+        bad |= fit(ik, 27u, &o.qc.ik, 1);
+        bad |= fit(ik * ik, 24u, &o.qc.ik2, 1);
+        bad |= fit(dt * (double)f->qc.alpha * ik * ik, RED_Q31_ACC_FRAC, &o.qc.hak,
+                   f->qc.implicit);
+        if (f->qc.implicit != 0u && o.qc.hak >= (1 << 30)) {
+            bad = 1;
+        }
+    }
     {
         /* k0 = the last k with (float)k * dt <= t0, exactly as qc3_f32_step tests it */
         double kk = floor((double)f->qc.t0 / dt);

@@ -26,10 +26,44 @@ float qc3_f32_psi(float s0, float s1, float s2)
     return fm_clampf((s2 + w * psi1) / den, -1.0f, 1.0f);
 }
 
+float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
+{
+    if (!isfinite(s0 + s1 + s2) || !(ha > 0.0f)) {
+        return 0.0f;
+    }
+    const float p0 = fm_pow23(s0);
+    const float n1 = fabsf(s1) + p0;
+    if (!(n1 > 0.0f)) { /* Psi = Sgn(v): v = 0 when the step can reach it */
+        return (fabsf(s2) <= ha) ? s2 / ha : ((s2 < 0.0f) ? -1.0f : 1.0f);
+    }
+    const float psi1 = (s1 + ((s0 < 0.0f) ? -p0 : p0)) / n1;
+    const float w = 2.0f * sqrtf(n1);
+    const float g0 = ha * psi1 - s2; /* the equation at v = 0 */
+    if (g0 == 0.0f) {
+        return psi1;
+    }
+    /* the root v has the sign of -g0; mirrored to v > 0 (c = sg s2, q1 = sg Psi1),
+     * Psi (v + w) = v + w q1 with v = c - ha Psi is ha Psi^2 - M Psi + N = 0,
+     * M = c + w + ha > 0, N = c + w q1; v > 0 is its smaller root */
+    const float sg = (g0 < 0.0f) ? 1.0f : -1.0f;
+    const float c = sg * s2;
+    const float n = c + w * (sg * psi1);
+    const float m = c + w + ha;
+    float disc = m * m - 4.0f * ha * n;
+    disc = (disc > 0.0f) ? disc : 0.0f;
+    const float psi = (2.0f * n) / (m + sqrtf(disc));
+    if (!isfinite(psi)) {
+        return qc3_f32_psi(s0, s1, s2);
+    }
+    return sg * fm_clampf(psi, -1.0f, 1.0f);
+}
+
 int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
 {
     if (!isfinite(cfg->dt) || !(cfg->dt > 0.0f) || !isfinite(cfg->alpha) ||
-        !isfinite(cfg->t0) || cfg->t0 < 0.0f) {
+        !isfinite(cfg->t0) || cfg->t0 < 0.0f || cfg->implicit > 1u || !isfinite(cfg->kappa) ||
+        !(cfg->kappa > 0.0f) ||
+        (cfg->implicit == 1u && !(cfg->alpha > 0.0f))) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
@@ -44,6 +78,7 @@ int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
         k++;
     }
     c->k_hold = k;
+    c->ha = cfg->dt * cfg->alpha;
     qc3_f32_reset(c);
     return IWIP_OK;
 }
@@ -60,7 +95,12 @@ float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float
     if (c->k < UINT32_MAX) {
         c->k++;
     }
-    c->psi = qc3_f32_psi(s0, s1, s2);
+    {
+        const float k = c->cfg.kappa;
+        const float k2 = k * k;
+        c->psi = (c->cfg.implicit == 1u) ? qc3_f32_psi_implicit(s0, s1 / k, s2 / k2, c->ha / k2)
+                                         : qc3_f32_psi(s0, s1 / k, s2 / k2);
+    }
     if (c->k <= c->k_hold) { /* (float)k * dt <= t0 */
         c->u = 0.0f;
         return 0.0f;

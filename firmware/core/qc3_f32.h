@@ -16,7 +16,22 @@
  * Psi1 = (s1 + |s0|^(2/3) sign s0) / N1 in [-1, 1], which is defined as 0 at
  * N1 = 0 (s0 = s1 = 0); Psi is defined as 0 where its denominator vanishes
  * (s0 = s1 = s2 = 0).  Rounding is monotone, so |Psi| <= 1 holds exactly in
- * float arithmetic, not only in exact arithmetic. */
+ * float arithmetic, not only in exact arithmetic.
+ *
+ * Implicit option (implicit = 1): sigma'' responds to u one for one (theta1'' =
+ * a sin theta1 + u + zeta, and the observer's Z2 carries u), so the step
+ * u+ = u - h alpha Psi(s0, s1, s2 + u+ - u) is solved for u+ instead of
+ * evaluated at the old s2: with v = s2 + u+ - u, the scalar equation
+ *
+ *   v - s2 + h alpha Psi(s0, s1, v) = 0
+ *
+ * is strictly increasing in v (Psi is non-decreasing in its third argument,
+ * its slope (w - phi sign v) / (|v| + w)^2 >= 0 because |phi| <= w), so it has
+ * one root; on either side of v = 0 it is a quadratic, solved in closed form
+ * (the sign of the root from the equation at v = 0; at s0 = s1 = 0, Psi is the
+ * set-valued sign and v = 0 when |s2| <= h alpha).  The law's step then lands
+ * on the manifold s2 = -w Psi1 where the explicit one overshoots it by up to
+ * h alpha: the chattering of u.  Needs alpha > 0. */
 #ifndef QC3_F32_H
 #define QC3_F32_H
 
@@ -26,6 +41,8 @@ typedef struct {
     float dt;     /* control period [s], > 0 */
     float alpha;  /* gain on u' [rad/s^3]; > 0 stabilises in this sign convention */
     float t0;     /* u is held at 0 while t <= t0 [s], >= 0 */
+    uint8_t implicit; /* 0 explicit (the paper), 1 implicit in u (above); alpha > 0 */
+    float kappa;  /* time scale of the manifold: Psi(s0, s1/kappa, s2/kappa^2); 1 = the paper */
 } qc3_f32_cfg_t;
 
 typedef struct {
@@ -34,14 +51,21 @@ typedef struct {
     uint32_t k_hold; /* u is held at 0 while k <= k_hold, i.e. k*dt <= t0 */
     float u;      /* integrated control */
     float psi;    /* last Psi, for telemetry */
+    float ha;     /* dt * alpha */
 } qc3_f32_t;
 
 /* Psi(s0, s1, s2); |Psi| <= 1, finite for all finite input, 0 at the origin.
  * Non-finite input yields 0. */
 float qc3_f32_psi(float s0, float s1, float s2);
 
+/* The implicit step's Psi: the root v of v - s2 + ha Psi(s0, s1, v) = 0
+ * (ha = h alpha > 0) returned as (s2 - v) / ha = Psi(s0, s1, v), in [-1, 1].
+ * Non-finite input yields 0. */
+float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha);
+
 /* @retval IWIP_OK
- * @retval IWIP_EINVAL dt <= 0, t0 < 0 or a non-finite value. */
+ * @retval IWIP_EINVAL dt <= 0, t0 < 0, a non-finite value, implicit > 1, or
+ *         implicit with alpha <= 0. */
 int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg);
 
 void qc3_f32_reset(qc3_f32_t *c);

@@ -23,6 +23,7 @@ void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt)
     cfg->k[1] = 3.06f;
     cfg->k[2] = 4.16f;
     cfg->k[3] = 3.0f;
+    cfg->disc = RED_DISC_EXPLICIT;
 }
 
 static int finite_pos(float x)
@@ -35,8 +36,13 @@ int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
     if (!finite_pos(cfg->dt) || !finite_pos(cfg->L) || !finite_pos(cfg->lambda0) ||
         !finite_pos(cfg->lambda1) || !finite_pos(cfg->lambda2) || !isfinite(cfg->eps) ||
         cfg->eps < 0.0f || cfg->substeps == 0u || !isfinite(cfg->model_a) ||
-        (cfg->mode != RED_MODE_PLAIN && cfg->mode != RED_MODE_OBSERVER) || cfg->filter > 1u) {
+        (cfg->mode != RED_MODE_PLAIN && cfg->mode != RED_MODE_OBSERVER) || cfg->filter > 1u ||
+        cfg->disc > RED_DISC_IMPLICIT) {
         return IWIP_EINVAL;
+    }
+    if (cfg->disc == RED_DISC_IMPLICIT &&
+        (cfg->filter != 0u || cfg->substeps != 1u || cfg->eps != 0.0f)) {
+        return IWIP_EINVAL; /* the set-valued sign is exact: no smoothing, no sub-steps */
     }
     for (int i = 0; i < 4; i++) {
         if (cfg->filter == 1u && !finite_pos(cfg->k[i])) {
@@ -55,6 +61,17 @@ int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
         d->g[2] = cfg->k[2] * q * q;
         d->g[3] = cfg->k[3] * q;
     }
+    {
+        const float h = d->tau;
+        const float h3L = h * h * h * cfg->L;
+        d->ik[0] = cfg->lambda2;
+        d->ik[1] = cfg->lambda1 * sqrtf(cfg->lambda2);
+        d->ik[2] = cfg->lambda0;
+        d->ih3L = 1.0f / h3L;
+        d->ic[0] = h3L;
+        d->ic[1] = h * h * cfg->L * d->ik[1];
+        d->ic[2] = h * cfg->L * d->ik[2];
+    }
     red_f32_reset(d, 0.0f, 0.0f, 0.0f);
     return IWIP_OK;
 }
@@ -66,6 +83,30 @@ void red_f32_reset(red_f32_t *d, float y0, float y1, float y2)
     d->z[2] = y2;
     d->w = 0.0f;
     d->sin_z0 = fm_sinf(y0);
+    d->zp[0] = y0;
+    d->zp[1] = y1;
+    d->zp[2] = y2;
+    d->ix = 0.0f;
+    d->is = 0.0f;
+}
+
+/* The positive root of x^3 + k1 x^2 + k2 x = q (q > 0, k1, k2 > 0): Newton
+ * from the smallest of three upper bounds (each term alone <= q), so the
+ * iterates decrease monotonically (the cubic is convex for x >= 0); four
+ * steps reach float precision from there (the bound is within 3x of the root). */
+float red_f32_cubic_root(float k1, float k2, float q)
+{
+    float x = fm_cbrtf(q);
+    const float b2 = sqrtf(q / k1);
+    const float b1 = q / k2;
+    x = (b2 < x) ? b2 : x;
+    x = (b1 < x) ? b1 : x;
+    for (int i = 0; i < 4; i++) {
+        const float f = ((x + k1) * x + k2) * x - q;
+        const float df = (3.0f * x + 2.0f * k1) * x + k2;
+        x -= f / df;
+    }
+    return (x > 0.0f) ? x : 0.0f;
 }
 
 /* Known part b of y'' (observer mode): the model term of eq. (2). */
@@ -123,17 +164,71 @@ static inline void substep(const red_f32_t *d, float z[3], float y,
     z[2] += tau * dz2;
 }
 
+/* z = the one-period prediction of the posterior zp (Z2 = zp2 + b held) */
+static void predict(red_f32_t *d, float b)
+{
+    const float h = d->tau;
+    const float acc = d->zp[2] + b;
+    d->z[0] = d->zp[0] + h * d->zp[1] + (d->cfg.taylor ? (0.5f * h * h) * acc : 0.0f);
+    d->z[1] = d->zp[1] + h * acc;
+    d->z[2] = d->zp[2];
+}
+
+/* Backward Euler with the set-valued sign (red_f32.h): the posterior zp at
+ * the sample y from the previous one, then z = its one-period prediction.
+ * A missing sample (fresh = 0): the posterior is the prediction itself. */
+static void step_implicit(red_f32_t *d, float y, float b, int fresh)
+{
+    float *zp = d->zp;
+    if (fresh == 0) {
+        zp[0] = d->z[0];
+        zp[1] = d->z[1];
+        zp[2] = d->z[2];
+        d->ix = 0.0f;
+        d->is = 0.0f;
+        predict(d, b);
+        return;
+    }
+    const float h = d->tau;
+    const float p = zp[0] + h * zp[1] + h * h * (zp[2] + b) - y;
+    const float pn = p * d->ih3L; /* signed P */
+    float x = 0.0f;
+    float s;
+    if (fabsf(pn) <= d->ik[2]) {
+        s = pn / d->ik[2]; /* inside Sgn(0) = [-1, 1]: e+ = 0 */
+    } else {
+        s = (p < 0.0f) ? -1.0f : 1.0f;
+        x = red_f32_cubic_root(d->ik[0], d->ik[1], fabsf(pn) - d->ik[2]);
+    }
+    const float z2 = zp[2] - d->ic[2] * s;
+    const float z1 = zp[1] + h * (z2 + b) - d->ic[1] * x * s;
+    /* z0+ = y + e+ with e+ = s h^3 L x^3: the equation's own solution (the same as
+     * z0 + h (z1+ - k1 L^(1/3) |e+|^(2/3) s), without its cancellation) */
+    zp[0] = y + d->ic[0] * x * x * x * s;
+    zp[1] = z1;
+    zp[2] = z2;
+    d->ix = x;
+    d->is = s;
+    predict(d, b);
+}
+
 void red_f32_step(red_f32_t *d, float y, float u)
 {
     const float eps = d->cfg.eps;
     const float tau = d->tau;
     float z0 = d->z[0], z1 = d->z[1], z2 = d->z[2];
 
-    if (!isfinite(y)) {
+    const int fresh = isfinite(y);
+    if (fresh == 0) {
         y = z0; /* missing sample: zero innovation, pure prediction */
     }
     if (!isfinite(u)) {
         u = 0.0f;
+    }
+    if (d->cfg.disc == RED_DISC_IMPLICIT) {
+        step_implicit(d, y, known_accel(d, y, u), fresh);
+        d->sin_z0 = fm_sinf(d->z[0]);
+        return;
     }
     if (d->cfg.filter == 1u) {
         for (uint16_t i = 0; i < d->cfg.substeps; i++) {

@@ -39,6 +39,29 @@
  * `taylor` is set, the Livne-Levant (2014) second-order Taylor term
  * z0 += tau^2/2 * Z2.
  *
+ * Implicit discretisation (disc = RED_DISC_IMPLICIT, filter = 0, substeps = 1;
+ * Acary-Brogliato's implicit sliding modes as Mojallizadeh, Brogliato and
+ * Acary (2021) apply them to this differentiator): backward Euler of the
+ * non-recursive form with the exact, set-valued sign,
+ *
+ *   z0+ = z0 + h (z1+ - k1 L^(1/3) |e+|^(2/3) s)          e+ = z0+ - y,
+ *   z1+ = z1 + h (z2+ + b - k2 L^(2/3) |e+|^(1/3) s)      s in Sgn(e+)
+ *   z2+ = z2 - h k3 L s                                   (Sgn(0) = [-1, 1])
+ *
+ * with k1 = lambda2, k2 = lambda1 lambda2^(1/2), k3 = lambda0 (the recursive
+ * gains rewritten; Levant's 2, 2.12, 1.1), b held.  With r = |e+|^(1/3) =
+ * h L^(1/3) x this is one scalar equation in x >= 0,
+ *
+ *   x^3 + k1 x^2 + k2 x + k3 = P,   P = |z0 + h z1 + h^2 (z2 + b) - y| / (h^3 L),
+ *
+ * solved exactly: P <= k3 gives x = 0, e+ = 0 and s = p / (h^3 L k3) inside
+ * [-1, 1]; otherwise s = sign(p) and the cubic's one positive root by four
+ * Newton steps from an upper bound (monotone, converged to float precision).
+ * No eps: the set-valued sign needs no smoothing.  zp is that posterior at the
+ * sample's time; z is its one-period prediction (z0 + h z1 + h^2/2 Z2 with
+ * taylor, z1 + h Z2, z2), so z means the same in both discretisations: the
+ * estimate for the next sample.
+ *
  * Caller-allocated state; init validates the config, reset restarts from a
  * measurement, step runs in constant time and never fails. */
 #ifndef RED_F32_H
@@ -48,6 +71,9 @@
 #include <stdint.h>
 
 enum red_mode { RED_MODE_PLAIN = 0, RED_MODE_OBSERVER = 1 };
+
+/* How the differential inclusion is discretised (README "Discretisation"). */
+enum red_disc { RED_DISC_EXPLICIT = 0, RED_DISC_IMPLICIT = 1 };
 
 typedef struct {
     float dt;          /* sampling period [s], > 0 */
@@ -62,6 +88,7 @@ typedef struct {
     float model_a;     /* mlg/I [1/s^2], observer mode only */
     uint8_t filter;    /* filtering order nf: 0 (Levant 2003) or 1 (Levant-Livne 2019) */
     float k[4];        /* filter = 1: gains k0..k3, default (1.1, 3.06, 4.16, 3) */
+    uint8_t disc;      /* enum red_disc; implicit needs filter = 0 and substeps = 1 */
 } red_f32_cfg_t;
 
 typedef struct {
@@ -72,6 +99,10 @@ typedef struct {
     float z[3];         /* z0 ~ y, z1 ~ y', z2 ~ y'' (plain) or zeta (observer) */
     float w;            /* filter = 1: integral of the output error */
     float sin_z0;       /* sin(z[0]), refreshed whenever z[0] changes */
+    float zp[3];        /* implicit: the posterior at the last sample's time */
+    float ik[3];        /* implicit: k1, k2, k3 of the non-recursive form */
+    float ih3L, ic[3];  /* implicit: 1/(h^3 L); h^3 L, h^2 L k2, h L k3 */
+    float ix, is;       /* implicit: the last x and s (telemetry, tests) */
 } red_f32_t;
 
 /* Fill the paper's values: lambda = (1.1, 1.5, 2), L = 100, eps = 1e-4,
@@ -80,7 +111,8 @@ void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt);
 
 /* @retval IWIP_OK
  * @retval IWIP_EINVAL a value is non-finite or out of range (dt, L, lambdas,
- *         eps < 0, substeps == 0, unknown mode). The state is left untouched. */
+ *         eps < 0, substeps == 0, unknown mode or disc, implicit with filter != 0
+ *         or substeps != 1). The state is left untouched. */
 int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg);
 
 /* Restart the estimate at z = (y0, y1, y2). */
@@ -90,6 +122,10 @@ void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);
  * in plain mode).  A non-finite y is treated as a missing sample: the estimate
  * is propagated with zero innovation. */
 void red_f32_step(red_f32_t *d, float y, float u);
+
+/* The positive root of x^3 + k1 x^2 + k2 x = q for q > 0 (the implicit step's
+ * equation; exposed for its test). */
+float red_f32_cubic_root(float k1, float k2, float q);
 
 /* Estimate of y'' : z2 in plain mode, z2 + a*sin(z0) + u in observer mode. */
 static inline float red_f32_accel(const red_f32_t *d, float u)

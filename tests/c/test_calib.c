@@ -260,11 +260,14 @@ START_TEST(test_cfg_field_list_is_complete)
     a.mom.a = 0.1f;
     a.mom.lean_max = 0.08f;
     a.mom.e_on = 150.0f;
+    a.diff.disc = RED_DISC_IMPLICIT;
+    a.qc.implicit = 1u;
+    a.qc.kappa = 2.5f;
     uint32_t w[PIL_CFG_WORDS];
     pil_cfg_put(w, &a);
     pil_cfg_get(&b, w);
     ck_assert(memcmp(&a, &b, sizeof a) == 0);
-    ck_assert_uint_eq(PIL_CFG_WORDS, 43u);
+    ck_assert_uint_eq(PIL_CFG_WORDS, 46u);
 }
 END_TEST
 

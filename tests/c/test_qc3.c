@@ -64,7 +64,7 @@ END_TEST
 /* A positive sigma (at rest) drives u' negative, a negative one positive. */
 START_TEST(test_sign)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f};
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f, .kappa = 1.0f};
     const float big = 1e30f;
     qc3_f32_t q;
     ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
@@ -84,7 +84,7 @@ END_TEST
 
 START_TEST(test_warmup_and_clamp)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f};
+    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f, .kappa = 1.0f};
     qc3_f32_t q;
     ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
     int k;
