@@ -141,6 +141,30 @@ START_TEST(test_psi_bound)
 }
 END_TEST
 
+/* The fixed-point implicit Psi against the float one (same closed form),
+ * over many decades of each input and of ha. */
+START_TEST(test_psi_implicit_q31_vs_f32)
+{
+    lcg_state = 777u;
+    double maxd = 0.0;
+    for (int i = 0; i < 200000; i++) {
+        const int32_t s0 = (int32_t)lcg() >> (lcg() % 31u);
+        const int32_t s1 = (int32_t)lcg() >> (lcg() % 31u);
+        const int32_t s2 = (int32_t)lcg() >> (lcg() % 31u);
+        const int32_t ha = (int32_t)((lcg() >> 2) >> (lcg() % 28u)) + 1; /* (0, 2^30) */
+        const int32_t p = qc3_q31_psi_implicit(s0, s1, s2, ha);
+        ck_assert_int_le(p, 1 << 30);
+        ck_assert_int_ge(p, -(1 << 30));
+        const float pf = qc3_f32_psi_implicit((float)ldexp(s0, -28), (float)ldexp(s1, -24),
+                                              (float)ldexp(s2, -23), (float)ldexp(ha, -23));
+        const double d = fabs(ldexp(p, -30) - pf);
+        maxd = d > maxd ? d : maxd;
+    }
+    fprintf(stderr, "qc3_q31_psi_implicit vs f32: max |diff| %.3g\n", maxd);
+    ck_assert_msg(maxd < 1e-2, "implicit psi diff %g", maxd);
+}
+END_TEST
+
 /* red_q31 and red_f32 on the same samples of a smooth signal, both modes:
  * max errors against the true z (t >= 1 s) of each; e[0..2] float, e[3..5] q31. */
 static void red_compare(enum red_mode mode, double *e)
@@ -329,6 +353,7 @@ Suite *ctrl_q31_suite(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, test_cfg_rejects);
     tcase_add_test(tc, test_psi_bound);
+    tcase_add_test(tc, test_psi_implicit_q31_vs_f32);
     tcase_add_test(tc, test_red_tracks_like_f32);
     tcase_add_test(tc, test_step_fresh_and_tlm);
     tcase_add_test(tc, test_closed_loop_vs_f32);

@@ -1,6 +1,7 @@
 /* test_red.c - Levant differentiator: accuracy orders in the sampling step and
  * in the noise amplitude (Levant 2003), by ratios, not magic numbers. */
 #include <math.h>
+#include <stdio.h>
 
 #include "../../firmware/core/iwip_err.h"
 #include "../../firmware/core/red_f32.h"
@@ -17,14 +18,17 @@ static double sig(double t, int i)
     }
 }
 
-/* Max |z_i - f^(i)| over t in [20, 40] s. */
-static void max_errors(double tau, double noise, bool taylor, double err[3])
+/* Max |z_i - f^(i)| over t in [20, 40] s, sub-steps and discretisation given. */
+static void max_errors_cfg(double tau, double noise, bool taylor, uint16_t substeps,
+                           uint8_t disc, double err[3])
 {
     red_f32_cfg_t c;
     red_f32_cfg_default(&c, (float)tau);
     c.L = 5.0f;
     c.eps = 0.0f; /* exact sign: the theory's differentiator */
     c.taylor = taylor;
+    c.substeps = substeps;
+    c.disc = disc;
     red_f32_t d;
     ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
     red_f32_reset(&d, (float)sig(0, 0), (float)sig(0, 1), (float)sig(0, 2));
@@ -41,6 +45,12 @@ static void max_errors(double tau, double noise, bool taylor, double err[3])
             }
         }
     }
+}
+
+/* one explicit step per period: the shipped discretisation (cubli.ini) */
+static void max_errors(double tau, double noise, bool taylor, double err[3])
+{
+    max_errors_cfg(tau, noise, taylor, 1u, RED_DISC_EXPLICIT, err);
 }
 
 static void assert_ratio(double r, double lo, double hi, const char *what)
@@ -71,15 +81,122 @@ START_TEST(test_plain_euler_z1_first_order)
 }
 END_TEST
 
-/* Noise eps x8 multiplies the errors by ~8, 4, 2: eps, eps^(2/3), eps^(1/3). */
+/* Noise eps x8 multiplies the errors by ~8, 4, 2: eps, eps^(2/3), eps^(1/3)
+ * (the shipped discretisation: Taylor term, one step, exact sign). */
 START_TEST(test_noise_orders)
 {
     double a[3], b[3];
-    max_errors(1e-3, 1e-4, false, a);
-    max_errors(1e-3, 8e-4, false, b);
+    max_errors(1e-3, 1e-4, true, a);
+    max_errors(1e-3, 8e-4, true, b);
     assert_ratio(b[0] / a[0], 5.5, 11.0, "z0 ~ eps");
     assert_ratio(b[1] / a[1], 2.8, 5.5, "z1 ~ eps^(2/3)");
     assert_ratio(b[2] / a[2], 1.4, 2.8, "z2 ~ eps^(1/3)");
+}
+END_TEST
+
+/* The sub-step question (docs/design.md): 4 Euler sub-steps with the sample
+ * held are worse than one step at the same period, and lose the orders
+ * (measured at 5 ms: z2 error 0.15 against 0.04; halving the period no
+ * longer halves it).  This is why one step ships. */
+START_TEST(test_held_substeps_lose_orders)
+{
+    double one[3], four[3], four_half[3];
+    max_errors_cfg(0.005, 0.0, true, 1u, RED_DISC_EXPLICIT, one);
+    max_errors_cfg(0.005, 0.0, true, 4u, RED_DISC_EXPLICIT, four);
+    max_errors_cfg(0.0025, 0.0, true, 4u, RED_DISC_EXPLICIT, four_half);
+    fprintf(stderr, "red at 5 ms, 1 step: %.2e %.2e %.2e; 4 held sub-steps: %.2e %.2e %.2e; "
+                    "at 2.5 ms: %.2e %.2e %.2e\n", one[0], one[1], one[2], four[0], four[1],
+            four[2], four_half[0], four_half[1], four_half[2]);
+    for (int i = 0; i < 3; i++) {
+        ck_assert_msg(four[i] > 2.0 * one[i], "z%d: 4 sub-steps %g vs 1 step %g", i, four[i], one[i]);
+    }
+    ck_assert_msg(four[2] / four_half[2] < 1.4, "z2 with held sub-steps: ratio %g",
+                  four[2] / four_half[2]);
+}
+END_TEST
+
+/* The implicit form: its orders in the step, measured (backward Euler on the
+ * non-recursive form: z0 exact on the sample inside the dead zone, z1 and z2
+ * first order), and its error under noise against the explicit one. */
+START_TEST(test_implicit_orders)
+{
+    double a[3], b[3], ne[3], ni[3];
+    max_errors_cfg(0.02, 0.0, true, 1u, RED_DISC_IMPLICIT, a);
+    max_errors_cfg(0.01, 0.0, true, 1u, RED_DISC_IMPLICIT, b);
+    fprintf(stderr, "red implicit: tau 20 ms %.2e %.2e %.2e, 10 ms %.2e %.2e %.2e\n", a[0], a[1],
+            a[2], b[0], b[1], b[2]);
+    assert_ratio(a[1] / b[1], 1.4, 5.5, "implicit z1 at least ~tau");
+    assert_ratio(a[2] / b[2], 1.4, 2.8, "implicit z2 ~ tau");
+    max_errors_cfg(1e-3, 8e-4, true, 1u, RED_DISC_EXPLICIT, ne);
+    max_errors_cfg(1e-3, 8e-4, true, 1u, RED_DISC_IMPLICIT, ni);
+    fprintf(stderr, "red noise 8e-4: explicit %.2e %.2e %.2e implicit %.2e %.2e %.2e\n", ne[0],
+            ne[1], ne[2], ni[0], ni[1], ni[2]);
+    for (int i = 1; i < 3; i++) {
+        ck_assert_msg(ni[i] < 2.0 * ne[i], "z%d under noise: implicit %g explicit %g", i, ni[i],
+                      ne[i]);
+    }
+}
+END_TEST
+
+/* Every implicit step's posterior satisfies its defining inclusion (red_f32.h):
+ * the three equations with s in [-1, 1], and s = sign(e+) where e+ != 0. */
+START_TEST(test_implicit_inclusion)
+{
+    red_f32_cfg_t c;
+    red_f32_cfg_default(&c, 0.005f);
+    c.disc = RED_DISC_IMPLICIT;
+    c.eps = 0.0f;
+    c.L = 50.0f;
+    c.mode = RED_MODE_OBSERVER;
+    c.model_a = 99.4f;
+    red_f32_t d;
+    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    const double h = 0.005, L = 50.0, k1 = 2.0, k2 = 1.5 * sqrt(2.0), k3 = 1.1;
+    unsigned st = 99u;
+    int inside = 0;
+    for (int i = 0; i < 20000; i++) {
+        st = st * 1103515245u + 12345u;
+        const double r1 = (double)((st >> 8) & 0xFFFFu) / 65535.0 - 0.5;
+        st = st * 1103515245u + 12345u;
+        const double r2 = (double)((st >> 8) & 0xFFFFu) / 65535.0 - 0.5;
+        /* a bounded state (an angle in +-0.5 rad, where the sine is exact to float),
+         * and a sample near its prediction at scales from the dead zone to far out */
+        red_f32_reset(&d, (float)(r1 * 0.9), (float)(r2 * 4.0), (float)((r1 - r2) * 20.0));
+        const double y = (double)d.z[0] + h * d.z[1] + r1 * pow(10.0, -8.0 + 7.0 * (r2 + 0.5));
+        const double u = 3.0 * r2;
+        const double z0 = d.zp[0], z1 = d.zp[1], z2 = d.zp[2];
+        red_f32_step(&d, (float)y, (float)u);
+        const double b = 99.4 * sin((double)(float)y) + (double)(float)u;
+        const double e = (double)d.zp[0] - (double)(float)y, s = d.is;
+        ck_assert(s >= -1.0 && s <= 1.0);
+        const double tol0 = 2e-7 * (1.0 + fabs(z0));
+        if (fabs(e) > tol0) {
+            ck_assert_msg(s == (e < 0 ? -1.0 : 1.0), "s %g for e+ %g", s, e);
+        } else {
+            inside++;
+        }
+        /* |e+|^(1/3) = h L^(1/3) x: from the step's own x, since a float z0+ - y
+         * cannot resolve an e+ below the sample's ulp; e+ itself checked apart */
+        const double r3 = h * cbrt(L) * (double)d.ix;
+        ck_assert_msg(fabs(e - s * r3 * r3 * r3) <= 2.0 * (double)nextafterf(fabsf((float)y) + 1e-30f,
+                                                                         INFINITY) -
+                                                      2.0 * fabs((double)(float)y) + 1e-12,
+                      "e+ %g vs s x^3 h^3 L %g", e, s * r3 * r3 * r3);
+        const double c1 = k2 * pow(L, 2.0 / 3.0) * r3 * s;
+        const double c0 = k1 * cbrt(L) * r3 * r3 * s;
+        const double r_z2 = d.zp[2] - (z2 - h * k3 * L * s);
+        const double r_z1 = d.zp[1] - (z1 + h * (d.zp[2] + b - c1));
+        const double r_z0 = d.zp[0] - (z0 + h * (d.zp[1] - c0));
+        const double t2 = fabs(z2) + h * k3 * L;
+        const double t1 = fabs(z1) + h * (fabs(d.zp[2]) + fabs(b) + fabs(c1));
+        /* + |p|: the cubic is solved to float precision relative to P = |p| / (h^3 L) */
+        const double pp = z0 + h * z1 + h * h * (z2 + b) - (double)(float)y;
+        const double t0 = fabs(z0) + h * (fabs(d.zp[1]) + fabs(c0)) + fabs(pp);
+        ck_assert_msg(fabs(r_z2) < 1e-6 * t2, "z2 residual %g (terms %g)", r_z2, t2);
+        ck_assert_msg(fabs(r_z1) < 1e-5 * t1, "z1 residual %g (terms %g)", r_z1, t1);
+        ck_assert_msg(fabs(r_z0) < 1e-6 * t0, "z0 residual %g (terms %g)", r_z0, t0);
+    }
+    ck_assert_msg(inside > 100 && inside < 19900, "dead zone cases %d", inside); /* both branches */
 }
 END_TEST
 
@@ -101,6 +218,16 @@ START_TEST(test_init_rejects)
     ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
     red_f32_cfg_default(&c, 0.005f);
     c.mode = (enum red_mode)7;
+    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
+    red_f32_cfg_default(&c, 0.005f); /* implicit: no smoothing, no sub-steps, no filter */
+    c.disc = RED_DISC_IMPLICIT;
+    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL); /* eps 1e-4 */
+    c.eps = 0.0f;
+    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    c.substeps = 2;
+    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
+    c.substeps = 1;
+    c.disc = 2;
     ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
 }
 END_TEST
@@ -163,6 +290,9 @@ Suite *red_suite(void)
     tcase_add_test(tc, test_sampling_orders);
     tcase_add_test(tc, test_plain_euler_z1_first_order);
     tcase_add_test(tc, test_noise_orders);
+    tcase_add_test(tc, test_held_substeps_lose_orders);
+    tcase_add_test(tc, test_implicit_orders);
+    tcase_add_test(tc, test_implicit_inclusion);
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_nan_sample_is_prediction);
     tcase_add_test(tc, test_observer_estimates_zeta);
