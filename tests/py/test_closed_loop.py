@@ -111,17 +111,23 @@ def test_model_error_block_stays_up(scale):
     assert all(abs(s["plant"]["mlg_over_inertia_vs_calibration"] - scale) < 1e-12 for s in res)
 
 
-def test_stronger_gravity_falls_only_at_the_torque_limit():
-    """At x1.25 the realistic plant falls in some seeds (16 of 100: README), the law
-    itself does not: every fall happens with the drive at its current limit, and the
-    same model error on the ideal torque source never falls."""
-    res = run_many([("paper_constant", "--set", "plant.mlg_scale=1.25", "--seed", str(k))
+@pytest.mark.parametrize("scale,rms_max", [(1.25, 5.0), (1.5, 6.0), (2.0, 8.0)])
+def test_stronger_gravity_stays_up(scale, rms_max):
+    """Gravity stronger than modelled (the true mlg/I at x1.25 .. x2 of the
+    calibration's), on the realistic plant with its torque limit: the implicit QC
+    step of cubli.ini stays up on 20 seeds with a worst RMS within the bound
+    (make compare, 100 seeds: 4.16, 4.81, 7.02 %; the explicit law fell in 16 %,
+    100 % and 100 % of the runs).  The ideal block (set A, paper.ini: the paper's
+    explicit law, not retuned) stays up at x1.25 only."""
+    res = run_many([("paper_constant", "--set", f"plant.mlg_scale={scale}", "--seed", str(k))
                     for k in range(1, 21)])
-    falls = [s for s in res if s["fell"]]
-    assert falls and all(s["saturated_s"] > 0.0 for s in falls), [s["seed"] for s in falls]
-    ideal = run_many([("ideal_constant", "--set", "plant.mlg_scale=1.25", "--seed", str(k))
-                      for k in range(1, 21)])
-    assert [s["seed"] for s in ideal if s["fell"]] == []
+    assert [s["seed"] for s in res if s["fell"]] == []
+    worst = max(s["rms_err_pct"] for s in res)
+    assert worst < rms_max, worst
+    if scale == 1.25:
+        ideal = run_many([("ideal_constant", "--set", f"plant.mlg_scale={scale}", "--seed",
+                           str(k)) for k in range(1, 21)])
+        assert [s["seed"] for s in ideal if s["fell"]] == []
 
 
 def test_ideal_nominal_tracks_within_half_percent():
