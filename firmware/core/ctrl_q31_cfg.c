@@ -136,7 +136,7 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         bad |= fit(ik * ik, 24u, &o.qc.ik2, 1);
         bad |= fit(dt * (double)f->qc.alpha * ik * ik, RED_Q31_ACC_FRAC, &o.qc.hak,
                    f->qc.implicit);
-        if (f->qc.implicit != 0u && o.qc.hak >= (1 << 30)) {
+        if ((f->qc.implicit != 0u) && (o.qc.hak >= 0x40000000)) {
             bad = 1;
         }
     }

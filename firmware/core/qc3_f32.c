@@ -17,13 +17,13 @@ float qc3_f32_psi(float s0, float s1, float s2)
     const float p0 = fm_pow23(s0);
     const float n1 = fabsf(s1) + p0;
     const float phi1 = s1 + ((s0 < 0.0f) ? -p0 : p0);
-    const float psi1 = (n1 > 0.0f) ? phi1 / n1 : 0.0f;
+    const float psi1 = (n1 > 0.0f) ? (phi1 / n1) : 0.0f;
     const float w = 2.0f * sqrtf(n1);
     const float den = fabsf(s2) + w;
     if (!(den > 0.0f) || !isfinite(den)) {
         return 0.0f;
     }
-    return fm_clampf((s2 + w * psi1) / den, -1.0f, 1.0f);
+    return fm_clampf((s2 + (w * psi1)) / den, -1.0f, 1.0f);
 }
 
 float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
@@ -34,11 +34,11 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
     const float p0 = fm_pow23(s0);
     const float n1 = fabsf(s1) + p0;
     if (!(n1 > 0.0f)) { /* Psi = Sgn(v): v = 0 when the step can reach it */
-        return (fabsf(s2) <= ha) ? s2 / ha : ((s2 < 0.0f) ? -1.0f : 1.0f);
+        return (fabsf(s2) <= ha) ? (s2 / ha) : ((s2 < 0.0f) ? -1.0f : 1.0f);
     }
     const float psi1 = (s1 + ((s0 < 0.0f) ? -p0 : p0)) / n1;
     const float w = 2.0f * sqrtf(n1);
-    const float g0 = ha * psi1 - s2; /* the equation at v = 0 */
+    const float g0 = (ha * psi1) - s2; /* the equation at v = 0 */
     if (g0 == 0.0f) {
         return psi1;
     }
@@ -47,9 +47,9 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
      * M = c + w + ha > 0, N = c + w q1; v > 0 is its smaller root */
     const float sg = (g0 < 0.0f) ? 1.0f : -1.0f;
     const float c = sg * s2;
-    const float n = c + w * (sg * psi1);
+    const float n = c + (w * (sg * psi1));
     const float m = c + w + ha;
-    float disc = m * m - 4.0f * ha * n;
+    float disc = (m * m) - (4.0f * ha * n);
     disc = (disc > 0.0f) ? disc : 0.0f;
     const float psi = (2.0f * n) / (m + sqrtf(disc));
     if (!isfinite(psi)) {
@@ -61,9 +61,9 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
 int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
 {
     if (!isfinite(cfg->dt) || !(cfg->dt > 0.0f) || !isfinite(cfg->alpha) ||
-        !isfinite(cfg->t0) || cfg->t0 < 0.0f || cfg->implicit > 1u || !isfinite(cfg->kappa) ||
-        !(cfg->kappa > 0.0f) ||
-        (cfg->implicit == 1u && !(cfg->alpha > 0.0f))) {
+        !isfinite(cfg->t0) || (cfg->t0 < 0.0f) || (cfg->implicit > 1u) ||
+        !isfinite(cfg->kappa) || !(cfg->kappa > 0.0f) ||
+        ((cfg->implicit == 1u) && !(cfg->alpha > 0.0f))) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
@@ -71,10 +71,10 @@ int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
      * so the step compares integers (same decisions, no conversion per step) */
     const float kf = cfg->t0 / cfg->dt;
     uint32_t k = (kf >= 4.0e9f) ? 4000000000u : (uint32_t)kf;
-    while (k > 0u && (float)k * cfg->dt > cfg->t0) {
+    while ((k > 0u) && (((float)k * cfg->dt) > cfg->t0)) {
         k--;
     }
-    while (k < 4000000000u && (float)(k + 1u) * cfg->dt <= cfg->t0) {
+    while ((k < 4000000000u) && (((float)(k + 1u) * cfg->dt) <= cfg->t0)) {
         k++;
     }
     c->k_hold = k;
@@ -105,7 +105,7 @@ float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float
         c->u = 0.0f;
         return 0.0f;
     }
-    const float u = fm_clampf(c->u - c->cfg.dt * c->cfg.alpha * c->psi, u_lo, u_hi);
+    const float u = fm_clampf(c->u - (c->cfg.dt * c->cfg.alpha * c->psi), u_lo, u_hi);
     c->u = u;
     return u;
 }

@@ -4,6 +4,8 @@
 #include "iwip_err.h"
 #include "qmath_q31.h"
 
+#define Q30_ONE 0x40000000u /* 1 in Q1.30 */
+
 /* a + sb (sb: the sign of b, b >= 0) as sign and magnitude (< 2^32, no wrap) */
 static inline uint32_t add_sm(uint32_t a, int na, uint32_t b, int nb, int *neg)
 {
@@ -12,7 +14,7 @@ static inline uint32_t add_sm(uint32_t a, int na, uint32_t b, int nb, int *neg)
         return a + b; /* the callers' sums are < 2^32 */
     }
     *neg = (a >= b) ? na : nb;
-    return (a >= b) ? a - b : b - a;
+    return (a >= b) ? (a - b) : (b - a);
 }
 
 /* |Psi1| (Q30, its sign in *nphi), N1 (Q24) and W = 2 N1^(1/2) (Q23) */
@@ -25,7 +27,7 @@ static uint32_t psi1_w(int32_t s0, int32_t s1, int *nphi, uint32_t *n1o, uint32_
     *n1o = n1;
     /* W = 2 sqrt(N1): sqrt(N1) in Q24 is 2 sqrt(N1) in Q23 (<= 2^28) */
     *wo = (uint32_t)q_sqrt(n1, 24u, 24u);                       /* Q23 */
-    return n1 > 0u ? q_ratio_u(phi1, n1) : 0u;                  /* |Psi1|, Q30 */
+    return (n1 > 0u) ? q_ratio_u(phi1, n1) : 0u;                /* |Psi1|, Q30 */
 }
 
 int32_t qc3_q31_psi(int32_t s0, int32_t s1, int32_t s2)
@@ -55,7 +57,7 @@ static inline int32_t signed_q30(uint32_t mag, int neg)
 /* x 2^sh for sh in [-3, 28] (right shifts truncate) */
 static inline uint32_t shift_u(uint32_t x, int sh)
 {
-    return (sh >= 0) ? (x << sh) : (x >> (unsigned)(-sh));
+    return (sh >= 0) ? (x << (unsigned)sh) : (x >> (unsigned)(-sh));
 }
 
 int32_t qc3_q31_psi_implicit(int32_t s0, int32_t s1, int32_t s2, int32_t ha)
@@ -67,7 +69,7 @@ int32_t qc3_q31_psi_implicit(int32_t s0, int32_t s1, int32_t s2, int32_t ha)
     const uint32_t as2 = q_absu(s2);
     const uint32_t uh = (ha > 0) ? (uint32_t)ha : 1u;          /* Q23, < 2^30 (init) */
     if (n1 == 0u) { /* Psi = Sgn(v): v = 0 when the step can reach it */
-        return signed_q30((as2 <= uh) ? q_ratio_u(as2, uh) : (1u << 30), s2 < 0);
+        return signed_q30((as2 <= uh) ? q_ratio_u(as2, uh) : Q30_ONE, s2 < 0);
     }
     /* the equation at v = 0: g0 = ha Psi1 - s2 (Q23) */
     const uint32_t hp = q_umulhi(uh << 1, psi1 << 1);
@@ -78,14 +80,17 @@ int32_t qc3_q31_psi_implicit(int32_t s0, int32_t s1, int32_t s2, int32_t ha)
     }
     /* mirrored to v > 0 (flip when g0 > 0): c = sg s2, q1 = sg Psi1,
      * ha Psi^2 - M Psi + N = 0 with M = c + w + ha > 0, N = c + w q1 */
-    const int flip = !ng;
+    int flip = 0;
+    if (ng == 0) {
+        flip = 1;
+    }
     const int nc = (s2 < 0) ^ flip;
     const uint32_t wq = q_umulhi(w << 1, psi1 << 1);            /* w |q1|, Q23 */
     int nn;
     const uint32_t n = add_sm(as2, nc, wq, nphi ^ flip, &nn);   /* < 2^31 + 2^28 */
     int nm;
     const uint32_t m = add_sm(as2, nc, w + uh, 0, &nm);          /* < 2^32 */
-    if (nm || m == 0u) {
+    if ((nm != 0) || (m == 0u)) {
         return qc3_q31_psi(s0, s1, s2); /* M > 0 in exact arithmetic */
     }
     /* one scale for all three, the largest in [2^28, 2^29), read as Q30 */
@@ -97,11 +102,13 @@ int32_t qc3_q31_psi_implicit(int32_t s0, int32_t s1, int32_t s2, int32_t ha)
     const uint32_t hq = shift_u(uh, sh);
     const uint32_t m2 = q_umulhi(mm << 1, mm << 1);             /* M^2, Q30, < 2^28 */
     const uint32_t t4 = q_umulhi(hq << 1, nq << 1) << 2;        /* 4 ha |N|, Q30, < 2^30 */
-    uint32_t disc;
-    if (nn) {
+    uint32_t disc = 0u;
+    if (nn != 0) {
         disc = m2 + t4;
+    } else if (m2 > t4) {
+        disc = m2 - t4;
     } else {
-        disc = (m2 > t4) ? (m2 - t4) : 0u;
+        /* rounding: the discriminant is >= 0 in exact arithmetic */
     }
     const uint32_t den = mm + (uint32_t)q_sqrt(disc, 30u, 30u); /* < 2^31 */
     uint32_t num = nq << 1;                                     /* 2 |N|, < 2^30 */
@@ -111,8 +118,8 @@ int32_t qc3_q31_psi_implicit(int32_t s0, int32_t s1, int32_t s2, int32_t ha)
 
 int qc3_q31_init(qc3_q31_t *c, const qc3_q31_cfg_t *cfg)
 {
-    if (cfg->implicit > 1u || cfg->scaled > 1u ||
-        (cfg->implicit == 1u && (cfg->hak <= 0 || cfg->hak >= (1 << 30)))) {
+    if ((cfg->implicit > 1u) || (cfg->scaled > 1u) ||
+        ((cfg->implicit == 1u) && ((cfg->hak <= 0) || (cfg->hak >= 0x40000000)))) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
@@ -136,12 +143,10 @@ int32_t qc3_q31_step(qc3_q31_t *c, int32_t s0, int32_t s1, int32_t s2, int32_t u
     if (c->k < UINT32_MAX) {
         c->k++;
     }
-    if (c->cfg.scaled != 0u) {
-        s1 = q_gain(s1, &c->g_ik);
-        s2 = q_gain(s2, &c->g_ik2);
-    }
-    c->psi = (c->cfg.implicit != 0u) ? qc3_q31_psi_implicit(s0, s1, s2, c->cfg.hak)
-                                     : qc3_q31_psi(s0, s1, s2);
+    const int32_t t1 = (c->cfg.scaled != 0u) ? q_gain(s1, &c->g_ik) : s1;
+    const int32_t t2 = (c->cfg.scaled != 0u) ? q_gain(s2, &c->g_ik2) : s2;
+    c->psi = (c->cfg.implicit != 0u) ? qc3_q31_psi_implicit(s0, t1, t2, c->cfg.hak)
+                                     : qc3_q31_psi(s0, t1, t2);
     if (c->k <= c->cfg.k0) {
         c->u = 0;
         return 0;

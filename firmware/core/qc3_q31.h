@@ -33,7 +33,8 @@ typedef struct {
 typedef struct {
     qc3_q31_cfg_t cfg;
     q_gain_t g_dta;  /* dta prepared for Psi Q30 -> Q23 (init) */
-    q_gain_t g_ik, g_ik2; /* 1/kappa, 1/kappa^2 prepared (init) */
+    q_gain_t g_ik;   /* 1/kappa prepared (init) */
+    q_gain_t g_ik2;  /* 1/kappa^2 prepared (init) */
     uint32_t k;     /* steps taken since reset */
     int32_t u;      /* integrated control, Q8.23 */
     int32_t psi;    /* last Psi, Q1.30 */

@@ -28,24 +28,24 @@ void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt)
 
 static int finite_pos(float x)
 {
-    return isfinite(x) && x > 0.0f;
+    return isfinite(x) && (x > 0.0f);
 }
 
 int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
 {
     if (!finite_pos(cfg->dt) || !finite_pos(cfg->L) || !finite_pos(cfg->lambda0) ||
         !finite_pos(cfg->lambda1) || !finite_pos(cfg->lambda2) || !isfinite(cfg->eps) ||
-        cfg->eps < 0.0f || cfg->substeps == 0u || !isfinite(cfg->model_a) ||
-        (cfg->mode != RED_MODE_PLAIN && cfg->mode != RED_MODE_OBSERVER) || cfg->filter > 1u ||
-        cfg->disc > RED_DISC_IMPLICIT) {
+        (cfg->eps < 0.0f) || (cfg->substeps == 0u) || !isfinite(cfg->model_a) ||
+        ((cfg->mode != RED_MODE_PLAIN) && (cfg->mode != RED_MODE_OBSERVER)) ||
+        (cfg->filter > 1u) || (cfg->disc > (uint8_t)RED_DISC_IMPLICIT)) {
         return IWIP_EINVAL;
     }
-    if (cfg->disc == RED_DISC_IMPLICIT &&
-        (cfg->filter != 0u || cfg->substeps != 1u || cfg->eps != 0.0f)) {
+    if ((cfg->disc == (uint8_t)RED_DISC_IMPLICIT) &&
+        ((cfg->filter != 0u) || (cfg->substeps != 1u) || (cfg->eps != 0.0f))) {
         return IWIP_EINVAL; /* the set-valued sign is exact: no smoothing, no sub-steps */
     }
     for (int i = 0; i < 4; i++) {
-        if (cfg->filter == 1u && !finite_pos(cfg->k[i])) {
+        if ((cfg->filter == 1u) && !finite_pos(cfg->k[i])) {
             return IWIP_EINVAL;
         }
     }
@@ -94,7 +94,7 @@ void red_f32_reset(red_f32_t *d, float y0, float y1, float y2)
  * from the smallest of three upper bounds (each term alone <= q), so the
  * iterates decrease monotonically (the cubic is convex for x >= 0); four
  * steps reach float precision from there (the bound is within 3x of the root). */
-float red_f32_cubic_root(float k1, float k2, float q)
+static float cubic_root(float k1, float k2, float q)
 {
     float x = fm_cbrtf(q);
     const float b2 = sqrtf(q / k1);
@@ -102,8 +102,8 @@ float red_f32_cubic_root(float k1, float k2, float q)
     x = (b2 < x) ? b2 : x;
     x = (b1 < x) ? b1 : x;
     for (int i = 0; i < 4; i++) {
-        const float f = ((x + k1) * x + k2) * x - q;
-        const float df = (3.0f * x + 2.0f * k1) * x + k2;
+        const float f = ((((x + k1) * x) + k2) * x) - q;
+        const float df = ((((3.0f * x) + (2.0f * k1)) * x) + k2);
         x -= f / df;
     }
     return (x > 0.0f) ? x : 0.0f;
@@ -112,7 +112,7 @@ float red_f32_cubic_root(float k1, float k2, float q)
 /* Known part b of y'' (observer mode): the model term of eq. (2). */
 static float known_accel(const red_f32_t *d, float z0, float u)
 {
-    return (d->cfg.mode == RED_MODE_OBSERVER) ? d->cfg.model_a * fm_sinf(z0) + u : 0.0f;
+    return (d->cfg.mode == RED_MODE_OBSERVER) ? ((d->cfg.model_a * fm_sinf(z0)) + u) : 0.0f;
 }
 
 /* One Euler sub-step of the filtering form (filter = 1). */
@@ -124,11 +124,11 @@ static void step_filter(red_f32_t *d, float y, float u, float tau)
     const float r2 = sqrtf(fabsf(w)); /* |w|^(1/2) */
     const float r4 = sqrtf(r2);       /* |w|^(1/4) */
     const float acc = d->z[2] + known_accel(d, y, u);
-    const float dw = -d->g[3] * r2 * r4 * s + d->z[0] - y;
-    const float v0 = -d->g[2] * r2 * s + d->z[1];
-    const float v1 = -d->g[1] * r4 * s + acc;
+    const float dw = (((-d->g[3] * r2 * r4 * s) + d->z[0]) - y);
+    const float v0 = (-d->g[2] * r2 * s) + d->z[1];
+    const float v1 = (-d->g[1] * r4 * s) + acc;
     const float dz2 = -d->g[0] * s;
-    d->w = w + tau * dw;
+    d->w = w + (tau * dw);
     d->z[0] += tau * v0;
     if (d->cfg.taylor) {
         d->z[0] += 0.5f * tau * tau * acc;
@@ -169,8 +169,8 @@ static void predict(red_f32_t *d, float b)
 {
     const float h = d->tau;
     const float acc = d->zp[2] + b;
-    d->z[0] = d->zp[0] + h * d->zp[1] + (d->cfg.taylor ? (0.5f * h * h) * acc : 0.0f);
-    d->z[1] = d->zp[1] + h * acc;
+    d->z[0] = (d->zp[0] + (h * d->zp[1])) + (d->cfg.taylor ? ((0.5f * h * h) * acc) : 0.0f);
+    d->z[1] = d->zp[1] + (h * acc);
     d->z[2] = d->zp[2];
 }
 
@@ -190,7 +190,7 @@ static void step_implicit(red_f32_t *d, float y, float b, int fresh)
         return;
     }
     const float h = d->tau;
-    const float p = zp[0] + h * zp[1] + h * h * (zp[2] + b) - y;
+    const float p = ((zp[0] + (h * zp[1])) + (h * h * (zp[2] + b))) - y;
     const float pn = p * d->ih3L; /* signed P */
     float x = 0.0f;
     float s;
@@ -198,13 +198,13 @@ static void step_implicit(red_f32_t *d, float y, float b, int fresh)
         s = pn / d->ik[2]; /* inside Sgn(0) = [-1, 1]: e+ = 0 */
     } else {
         s = (p < 0.0f) ? -1.0f : 1.0f;
-        x = red_f32_cubic_root(d->ik[0], d->ik[1], fabsf(pn) - d->ik[2]);
+        x = cubic_root(d->ik[0], d->ik[1], fabsf(pn) - d->ik[2]);
     }
-    const float z2 = zp[2] - d->ic[2] * s;
-    const float z1 = zp[1] + h * (z2 + b) - d->ic[1] * x * s;
+    const float z2 = zp[2] - (d->ic[2] * s);
+    const float z1 = (zp[1] + (h * (z2 + b))) - (d->ic[1] * x * s);
     /* z0+ = y + e+ with e+ = s h^3 L x^3: the equation's own solution (the same as
      * z0 + h (z1+ - k1 L^(1/3) |e+|^(2/3) s), without its cancellation) */
-    zp[0] = y + d->ic[0] * x * x * x * s;
+    zp[0] = y + (d->ic[0] * x * x * x * s);
     zp[1] = z1;
     zp[2] = z2;
     d->ix = x;
@@ -225,7 +225,7 @@ void red_f32_step(red_f32_t *d, float y, float u)
     if (!isfinite(u)) {
         u = 0.0f;
     }
-    if (d->cfg.disc == RED_DISC_IMPLICIT) {
+    if (d->cfg.disc == (uint8_t)RED_DISC_IMPLICIT) {
         step_implicit(d, y, known_accel(d, y, u), fresh);
         d->sin_z0 = fm_sinf(d->z[0]);
         return;

@@ -101,8 +101,10 @@ typedef struct {
     float sin_z0;       /* sin(z[0]), refreshed whenever z[0] changes */
     float zp[3];        /* implicit: the posterior at the last sample's time */
     float ik[3];        /* implicit: k1, k2, k3 of the non-recursive form */
-    float ih3L, ic[3];  /* implicit: 1/(h^3 L); h^3 L, h^2 L k2, h L k3 */
-    float ix, is;       /* implicit: the last x and s (telemetry, tests) */
+    float ih3L;         /* implicit: 1/(h^3 L) */
+    float ic[3];        /* implicit: h^3 L, h^2 L k2, h L k3 */
+    float ix;           /* implicit: the last x (tests) */
+    float is;           /* implicit: the last s in [-1, 1] (tests) */
 } red_f32_t;
 
 /* Fill the paper's values: lambda = (1.1, 1.5, 2), L = 100, eps = 1e-4,
@@ -122,10 +124,6 @@ void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);
  * in plain mode).  A non-finite y is treated as a missing sample: the estimate
  * is propagated with zero innovation. */
 void red_f32_step(red_f32_t *d, float y, float u);
-
-/* The positive root of x^3 + k1 x^2 + k2 x = q for q > 0 (the implicit step's
- * equation; exposed for its test). */
-float red_f32_cubic_root(float k1, float k2, float q);
 
 /* Estimate of y'' : z2 in plain mode, z2 + a*sin(z0) + u in observer mode. */
 static inline float red_f32_accel(const red_f32_t *d, float u)
