@@ -193,3 +193,29 @@ def test_an_older_trace_without_the_drive_columns_still_draws(tmp_path):
     assert r.returncode == 0, r.stderr
     for name in PNGS:
         assert (tmp_path / "fig" / name).exists()
+
+
+def test_a_torn_last_row_is_dropped_with_a_warning(tmp_path, capsys):
+    """kill -9 of a running iwip-sim leaves TRACE.part with a half-written last
+    row: the loader returns the complete rows and says so; a bad row inside the
+    file is still an error."""
+    from iwip_tools import trace
+    src = tmp_path / "full.csv"
+    run_mil("ideal_sine", "--trace", str(src), "--duration", "1")
+    text = src.read_text()
+    full = trace.load(str(src))
+    capsys.readouterr()
+    torn = tmp_path / "torn.csv.part"
+    torn.write_text(text[:-1][: text[:-1].rfind("\n") + 12])  # 11 chars of the last row
+    d = trace.load(str(torn))
+    assert len(d) == len(full) - 1
+    assert np.array_equal(d["theta1"], full["theta1"][:-1])
+    assert "dropped a torn last row" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    lines = text.splitlines(keepends=True)
+    lines[-5] = lines[-5][:11] + "\n"
+    bad.write_text("".join(lines))
+    with pytest.raises(trace.TraceError, match="malformed"):
+        trace.load(str(bad))
+    r = _figures(str(torn), "--out", str(tmp_path / "fig"))
+    assert r.returncode == 0 and "torn last row" in r.stderr, r.stderr

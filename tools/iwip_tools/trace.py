@@ -10,6 +10,9 @@ wheel_err the firmware's momentum loop of step k. Older traces lack those
 columns (REQUIRED lists the ones every trace has)."""
 from __future__ import annotations
 
+import io
+import sys
+
 import numpy as np
 
 REQUIRED = ("t", "theta1", "theta1_dot", "theta2_dot", "theta1_ref", "y", "z0", "z1", "z2",
@@ -68,13 +71,25 @@ def record(path: str) -> dict:
 
 
 def load(path: str) -> np.ndarray:
-    """Return the trace as a numpy structured array; raise TraceError with a clear message."""
+    """Return the trace as a numpy structured array; raise TraceError with a clear
+    message.  A last row without its newline is a row the writer did not finish
+    (a killed run's PATH.part): it is dropped with a warning on stderr, and the
+    complete rows are returned; a malformed row anywhere else is an error."""
     skip = len(_record_lines(path))
     try:
-        data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, invalid_raise=True,
-                             skip_header=skip, comments=None)
+        with open(path, encoding="utf-8", errors="replace") as f:
+            text = f.read()
     except OSError as e:
         raise TraceError(f"{path}: cannot read: {e.strerror or e}") from None
+    if text and not text.endswith("\n"):
+        cut = text.rfind("\n") + 1
+        if text[cut:].strip():
+            print(f"warning: {path}: dropped a torn last row (the run stopped mid-row)",
+                  file=sys.stderr)
+        text = text[:cut]
+    try:
+        data = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float,
+                             invalid_raise=True, skip_header=skip, comments=None)
     except (ValueError, IndexError) as e:
         raise TraceError(f"{path}: malformed or empty trace: {e}") from None
     if data.dtype.names is None or data.size == 0:

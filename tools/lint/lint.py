@@ -10,8 +10,9 @@ the gate survives line churn. Then:
      here to both tools so that the deviated findings are still counted;
   2. tools/lint/baseline.txt ("tool file rule count" lines) lists the
      accepted remaining findings. More findings of a (tool, file, rule) than
-     the baseline allows is NEW and fails the run; fewer is reported as an
-     improvement (ratchet it with --update-baseline, i.e. make lint-baseline).
+     the baseline allows is NEW and fails the run; fewer lowers that entry of
+     the baseline file at once (no slack is kept for a later finding); an
+     increase is only ever written by --update-baseline (make lint-baseline).
 
 Exit 0: nothing new; 1: new findings; 2: a tool is missing or failed.
 """
@@ -246,9 +247,15 @@ def main():
         print("lint: wrote %s (%d findings in %d entries), %.1f s" % (
             rel(args.baseline), sum(counts.values()), len(counts), time.time() - t0))
         return 0
-    for k in sorted(gone):
-        print("lint: improved: %s %s %s: %d fewer than the baseline (make lint-baseline)"
-              % (k + (gone[k],)))
+    if gone:
+        # a fixed finding must not leave slack for a new one: the baseline follows
+        # every improvement at once (only the lowered entries change)
+        tight = collections.Counter(base)
+        for k in sorted(gone):
+            print("lint: improved: %s %s %s: %d fewer; the baseline is lowered to %d"
+                  % (k + (gone[k], counts.get(k, 0))))
+            tight[k] = counts.get(k, 0)
+        write_baseline(args.baseline, +tight)
     if new:
         print("lint: NEW findings (not in %s):" % rel(args.baseline))
         for f in sorted(kept):
