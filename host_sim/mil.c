@@ -56,6 +56,8 @@ static void usage(FILE *f)
             "      --dump-calib       print the calibration as loaded and exit\n"
             "      --keys             print the scenario keys as a Markdown table and exit\n"
             "  -q, --quiet            no summary on stdout\n"
+            "      --allow-long       run beyond the size guard (3e8 evaluations, a 1e6-row\n"
+            "                         trace): a mistyped te_s or duration otherwise refused\n"
             "  -h, --help             this help\n"
             "\n"
             "exit status: 0 ran (whether or not the pendulum fell; see the summary),\n"
@@ -64,11 +66,11 @@ static void usage(FILE *f)
 
 typedef struct {
     const char *trace, *json, *vec, *scenario;
-    int quiet, dump, dump_calib;
+    int quiet, dump, dump_calib, allow_long;
     run_args_t ra;
 } mil_args_t;
 
-enum { OPT_DUMP = 1000, OPT_DUMP_CALIB, OPT_KEYS };
+enum { OPT_DUMP = 1000, OPT_DUMP_CALIB, OPT_KEYS, OPT_ALLOW_LONG };
 
 /* @retval -1 go on  @retval >= 0 exit with it */
 static int parse_args(mil_args_t *a, int argc, char **argv)
@@ -81,6 +83,7 @@ static int parse_args(mil_args_t *a, int argc, char **argv)
         {"pil-vec", required_argument, NULL, 'P'}, {"dump", no_argument, NULL, OPT_DUMP},
         {"dump-calib", no_argument, NULL, OPT_DUMP_CALIB}, {"keys", no_argument, NULL, OPT_KEYS},
         {"quiet", no_argument, NULL, 'q'},         {"help", no_argument, NULL, 'h'},
+        {"allow-long", no_argument, NULL, OPT_ALLOW_LONG},
         {NULL, 0, NULL, 0}};
     int c, rc = 0;
     memset(a, 0, sizeof *a);
@@ -99,6 +102,7 @@ static int parse_args(mil_args_t *a, int argc, char **argv)
         case OPT_DUMP: a->dump = 1; break;
         case OPT_DUMP_CALIB: a->dump_calib = 1; break;
         case OPT_KEYS: scenario_doc(stdout); return 0;
+        case OPT_ALLOW_LONG: a->allow_long = 1; break;
         case 'q': a->quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
@@ -230,6 +234,10 @@ int main(int argc, char **argv)
     }
     if (a.dump || a.dump_calib) {
         return dump(&a, &sc);
+    }
+    if (scenario_check_size(&sc, a.trace != NULL, a.allow_long, "--allow-long", err) != 0) {
+        fprintf(stderr, "mil: %s\n", err);
+        return 2;
     }
 
     app_cfg_t acfg;

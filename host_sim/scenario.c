@@ -309,6 +309,36 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
     return 0;
 }
 
+int scenario_check_size(const scenario_t *s, int trace, int allow_long, const char *flag,
+                        char err[SCENARIO_ERR_LEN])
+{
+    const calib_t *c = &s->calib.c;
+    const double periods = ceil(s->duration / s->te);
+    const unsigned diff = (c->law == CALIB_LAW_HOSM) ? c->diff_substeps
+                          : (c->law == CALIB_LAW_STA) ? c->sta_substeps
+                                                      : 1u;
+    const double work = periods * (double)(s->substeps + diff);
+    if (allow_long) {
+        return 0;
+    }
+    if (work > SCENARIO_WORK_MAX) {
+        (void)ini_keys_errorf(err,
+                       "%s: run too large: %.0f periods x (%u plant + %u differentiator "
+                       "sub-steps) = %.3g evaluations, above %.3g (about a minute); %s runs it "
+                       "anyway", s->path, periods, s->substeps, diff, work, SCENARIO_WORK_MAX,
+                       flag);
+        return -1;
+    }
+    if (trace && periods > SCENARIO_TRACE_ROWS_MAX) {
+        (void)ini_keys_errorf(err,
+                       "%s: trace too large: %.0f rows (about %.0f MB), above %.3g; %s writes "
+                       "it anyway", s->path, periods, periods * 350e-6, SCENARIO_TRACE_ROWS_MAX,
+                       flag);
+        return -1;
+    }
+    return 0;
+}
+
 int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *calib,
                   const char *calib_dir, const char *const *sets, int nsets,
                   char err[SCENARIO_ERR_LEN])

@@ -81,6 +81,8 @@ static void usage(FILE *f)
             "                          go on (exit 0) when the firmware announces another\n"
             "                          calibration (FW_CalibInfo CVN) than the scenario names;\n"
             "                          by default that is exit 5, as the record would lie\n"
+            "      --allow-long        run beyond the size guard (3e8 evaluations, a 1e6-row\n"
+            "                          trace), which refuses a mistyped te_s or duration\n"
             "  -q, --quiet             no summary on stdout\n"
             "  -h, --help\n"
             "\n"
@@ -120,14 +122,15 @@ int main(int argc, char **argv)
         {"sync-inject", no_argument, NULL, 'I'}, {"step-timeout", required_argument, NULL, 'T'},
         {"calib", required_argument, NULL, 'c'}, {"calib-dir", required_argument, NULL, 'C'},
         {"allow-calibration-mismatch", no_argument, NULL, 'M'},
+        {"allow-long", no_argument, NULL, 'L'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
     const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL;
     static run_args_t ra;
     run_args_init(&ra);
-    int realtime = 0, quiet = 0, sync_inject = 0, allow_mismatch = 0, c;
+    int realtime = 0, quiet = 0, sync_inject = 0, allow_mismatch = 0, allow_long = 0, c;
     long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:Mqh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:MLqh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -169,6 +172,7 @@ int main(int argc, char **argv)
         case 'D': ra.dir = optarg; break;
         case 'I': sync_inject = 1; break;
         case 'M': allow_mismatch = 1; break;
+        case 'L': allow_long = 1; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
@@ -184,6 +188,10 @@ int main(int argc, char **argv)
                                   ra.nsets, err);
     run_args_free(&ra);
     if (orc != 0) {
+        fprintf(stderr, "iwip-sim: %s\n", err);
+        return 2;
+    }
+    if (scenario_check_size(&sc, trace_path != NULL, allow_long, "--allow-long", err) != 0) {
         fprintf(stderr, "iwip-sim: %s\n", err);
         return 2;
     }

@@ -229,3 +229,32 @@ def test_odd_paths_keep_json_valid_and_the_trace_readable(tmp_path):
     assert json.loads(r.stdout)["scenario"] == str(scn)
     assert len(trace.load(str(out))) == 100
     assert trace.record(str(out))["plant"]["mlg_nm"] == 0.3549
+
+
+def test_run_size_guard(tmp_path):
+    """A mistyped period or duration is refused before it runs for hours or
+    writes gigabytes (issue 14: te_s 1e-4 s x 3600 s x 1000 sub-steps ran ~75
+    minutes and wrote ~8 GB): one line, exit 2, nothing written, fast; and
+    iwip-sim refuses it before it opens the bus."""
+    import time
+    huge = ["--set", "calib.te_s=1e-4", "-d", "3600", "--set", "run.plant_substeps=1000",
+            "--set", "calib.diff_substeps=1000"]
+    t = time.time()
+    r, _ = run_mil("paper_nominal", *huge, check=False)
+    assert r.returncode == 2 and time.time() - t < 5
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert "run too large" in r.stderr and "7.2e+10 evaluations" in r.stderr
+    assert "--allow-long" in r.stderr
+    out = tmp_path / "big.csv"
+    r, _ = run_mil("paper_nominal", "-d", "3600", "--set", "calib.te_s=1e-3", "-o", str(out),
+                   check=False)
+    assert r.returncode == 2 and "trace too large: 3600000 rows" in r.stderr, r.stderr
+    assert not out.exists() and not (tmp_path / "big.csv.part").exists()
+    # the same duration without a trace is within the work bound; the flag is accepted
+    r, s = run_mil("paper_nominal", "-d", "20", "--allow-long")
+    assert s["steps"] == 4000
+    sim = os.path.join(os.path.dirname(mil_path()), "iwip-sim")
+    if os.path.exists(sim):
+        r = subprocess.run([sim, "paper_nominal", *huge, "-i", "nosuchcan0"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and "run too large" in r.stderr, r.stderr
