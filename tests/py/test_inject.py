@@ -556,7 +556,8 @@ def test_cli_sigterm_sends_off_and_exits_0():
     p = subprocess.Popen([sys.executable, "-m", "iwip_tools.inject", "-i", "virtual", "-c", "x",
                           "sine", "--amplitude", "0.001", "--freq", "1"], cwd=ROOT, env=ENV,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+    ready = p.stderr.readline()  # on the bus: the one line before any frame
+    assert ready.startswith("iwip-inject: ready on ") and "channel x" in ready, ready
     p.terminate()
     out, err = p.communicate(timeout=10)
     assert p.returncode == 0, err

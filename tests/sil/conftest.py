@@ -136,3 +136,24 @@ def _parse_candump(text):
         cid, data = frame.split("#")
         out.append((float(ts.strip("()")), int(cid, 16), bytes.fromhex(data)))
     return out
+
+
+def wait_ready(proc, timeout=90.0):
+    """Wait for a Python tool's '<prog>: ready on <channel>' line on its stderr
+    (a pipe); return the stderr lines read up to it.  Under the guest's emulation
+    python-can and cantools take 5-13 s to import: a fixed sleep was a flake."""
+    import select
+
+    t_end = time.monotonic() + timeout
+    lines = []
+    while time.monotonic() < t_end:
+        r, _, _ = select.select([proc.stderr], [], [], max(0.0, t_end - time.monotonic()))
+        if not r:
+            break
+        line = proc.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        if ": ready on " in line:
+            return lines
+    raise AssertionError(f"no ready line within {timeout:g} s: {''.join(lines)!r}")

@@ -128,20 +128,22 @@ def _run_injected(tmp, name, profile, log=False):
     """Lockstep ideal_nominal (the paper's plant: the injection's effect has a closed
     form there) with 'iwip-sim --sync-inject' and iwip-inject in synchronised mode
     (and optionally iwip-log). Returns (trace, log path)."""
-    import time
-
-    from conftest import start_fw, start_sim
+    from conftest import start_fw, start_sim, wait_ready
 
     trace, logf = tmp / f"{name}.csv", tmp / f"{name}.log"
     procs = []
     if log:
         procs.append(subprocess.Popen([sys.executable, "-m", "iwip_tools.log", "-i", "socketcan",
                                        "-c", IFACE, "--quiet", str(logf)], cwd=ROOT,
-                                      env=TOOLS_ENV, stdout=subprocess.PIPE, text=True))
+                                      env=TOOLS_ENV, stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True))
     inj = subprocess.Popen([sys.executable, "-m", "iwip_tools.inject", "-i", "socketcan",
                             "-c", IFACE, "--idle", "3", *profile], cwd=ROOT, env=TOOLS_ENV,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)  # python, can and cantools import slowly under emulation
+    # both on the bus before the run starts (their 'ready' line, not a fixed sleep:
+    # python, can and cantools import in 5-13 s under emulation)
+    for p in procs + [inj]:
+        wait_ready(p)
     sim = start_sim("ideal_nominal", "--sync-inject", "--trace", str(trace), "--timeout", "5000")
     fw = start_fw("ideal_nominal")
     _, err = sim.communicate(timeout=300)

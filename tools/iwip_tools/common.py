@@ -76,6 +76,14 @@ def open_bus(ns: argparse.Namespace, **kwargs) -> can.BusABC:
         raise ToolError(f"cannot open {iface} channel {chan!s}: {text}") from None
 
 
+def announce_ready(prog: str, bus: can.BusABC) -> None:
+    """The one line a tool prints on stderr once it is on the bus (also with
+    --quiet): '<prog>: ready on <channel>'.  Whoever starts it waits for this line
+    instead of sleeping (python-can and cantools import in seconds under the
+    guest's emulation)."""
+    print(f"{prog}: ready on {bus.channel_info}", file=sys.stderr, flush=True)
+
+
 def load_dbc():
     import cantools
 

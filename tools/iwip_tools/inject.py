@@ -27,7 +27,8 @@ from typing import Callable, List, Optional, Sequence
 
 import can
 
-from .common import TE, ToolError, add_bus_arguments, load_dbc, open_bus, run_main
+from .common import (TE, ToolError, add_bus_arguments, announce_ready, load_dbc, open_bus,
+                     run_main)
 
 PROG = "iwip-inject"
 LOG = logging.getLogger("iwip_tools.inject")
@@ -1002,6 +1003,7 @@ def _main(argv) -> int:
     try:
         filters = [{"can_id": SYNC_ID, "can_mask": 0x7FF, "extended": False}]
         bus = open_bus(a, can_filters=filters)
+        announce_ready(PROG, bus)
         if a.free:
             st = run_free(bus, profile, faults, stop, rate=a.rate_ms / 1000.0,
                           stop_after=a.stop_after, db=db)

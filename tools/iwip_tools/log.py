@@ -41,7 +41,8 @@ import sys
 import threading
 import time
 
-from .common import Parser, ToolError, add_bus_arguments, load_dbc, open_bus, run_main
+from .common import (Parser, ToolError, add_bus_arguments, announce_ready, load_dbc, open_bus,
+                     run_main)
 from .logio import READ_FORMATS
 
 PROG = "iwip-log"
@@ -402,6 +403,7 @@ def _record(argv, stop: threading.Event, abort: threading.Event, ready, out) -> 
                 print(f"{PROG}: warning: the socket receive buffer is only {rcvbuf >> 10} "
                       f"KiB (not root, and net.core.rmem_max is low): a burst can drop "
                       f"frames", file=sys.stderr)
+            announce_ready(PROG, bus)
             if not a.quiet:
                 rec.on_drain_note = lambda: print(
                     f"{PROG}: writing the frames still queued in the socket (Ctrl-C again "
