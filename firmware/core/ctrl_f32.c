@@ -39,7 +39,7 @@ int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg)
         rc = qc3_f32_init(&c->qc, &k.qc);
     }
     if (rc == (int)IWIP_OK) {
-        rc = refgen_f32_init(&c->ref, &k.ref);
+        rc = refgen_f32_init(&c->ref, &k.ref, k.dt);
     }
     if (rc == (int)IWIP_OK) {
         rc = mom_f32_init(&c->mom, &k.mom);
@@ -61,7 +61,7 @@ void ctrl_f32_reset(ctrl_f32_t *c, float y0)
     c->w = 0.0f;
     c->k = 0u;
     memset(&c->tlm, 0, sizeof(c->tlm));
-    refgen_f32_eval(&c->ref, 0.0f, c->ref_next);
+    refgen_f32_eval(&c->ref, 0u, c->ref_next);
 }
 
 float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
@@ -91,7 +91,7 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     const float lean = mom_f32_step(&c->mom, w, tl->ref[1]);
 
     float *r1 = c->ref_next;
-    refgen_f32_eval(&c->ref, (float)(c->k + 1u) * dt, r1);
+    refgen_f32_eval(&c->ref, c->k + 1u, r1);
     tl->sigma[0] = c->diff.z[0] - (r1[0] + lean);
     tl->sigma[1] = c->diff.z[1] - r1[1];
     tl->sigma[2] = red_f32_accel(&c->diff, u_prev) - r1[2];

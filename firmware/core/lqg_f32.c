@@ -91,7 +91,7 @@ int lqg_f32_init(lqg_f32_t *c, const lqg_f32_cfg_t *cfg)
         return IWIP_EINVAL;
     }
     (void)memset(c, 0, sizeof(*c));
-    if (refgen_f32_init(&c->ref, &cfg->ref) != (int)IWIP_OK) {
+    if (refgen_f32_init(&c->ref, &cfg->ref, cfg->dt) != (int)IWIP_OK) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
@@ -105,7 +105,7 @@ int lqg_f32_init(lqg_f32_t *c, const lqg_f32_cfg_t *cfg)
 void lqg_f32_reset(lqg_f32_t *c, float y0)
 {
     float r[3];
-    refgen_f32_eval(&c->ref, 0.0f, r);
+    refgen_f32_eval(&c->ref, 0u, r);
     (void)memset(c->x, 0, sizeof(c->x));
     c->x[0] = isfinite(y0) ? (y0 - r[0]) : 0.0f;
     c->w = 0.0f;
@@ -120,7 +120,7 @@ float lqg_f32_step(lqg_f32_t *c, float y, float w)
     lqg_f32_tlm_t *tl = &c->tlm;
     const float t = (float)c->k * g->dt;
     float r[3];
-    refgen_f32_eval(&c->ref, t, r);
+    refgen_f32_eval(&c->ref, c->k, r);
     const float c2_ff = (g->model_a * g->inertia * fm_sinf(r[0])) - (g->inertia * r[2]);
 
     /* the measurement update, per available measurement */

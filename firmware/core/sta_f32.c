@@ -28,7 +28,7 @@ int sta_f32_init(sta_f32_t *c, const sta_f32_cfg_t *cfg)
     (void)memset(c, 0, sizeof(*c));
     sta_f32_cfg_t k = *cfg;
     k.mom.dt = k.dt;
-    if ((refgen_f32_init(&c->ref, &k.ref) != (int)IWIP_OK) ||
+    if ((refgen_f32_init(&c->ref, &k.ref, k.dt) != (int)IWIP_OK) ||
         (mom_f32_init(&c->mom, &k.mom) != (int)IWIP_OK)) {
         return IWIP_EINVAL;
     }
@@ -41,7 +41,7 @@ int sta_f32_init(sta_f32_t *c, const sta_f32_cfg_t *cfg)
 void sta_f32_reset(sta_f32_t *c, float y0)
 {
     float r[3];
-    refgen_f32_eval(&c->ref, 0.0f, r);
+    refgen_f32_eval(&c->ref, 0u, r);
     c->y = (isfinite(y0) != 0) ? y0 : 0.0f;
     c->z[0] = c->y - r[0];
     c->z[1] = 0.0f;
@@ -58,7 +58,7 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     sta_f32_tlm_t *tl = &c->tlm;
     const float t = (float)c->k * g->dt;
     float r[3];
-    refgen_f32_eval(&c->ref, t, r);
+    refgen_f32_eval(&c->ref, c->k, r);
     if (isfinite(w) != 0) {
         c->w = w;
     }

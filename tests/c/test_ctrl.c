@@ -68,15 +68,49 @@ START_TEST(test_reference)
                           .step_time = 1.0f, .step = 0.2f};
     refgen_f32_t r;
     float o[3];
-    ck_assert_int_eq(refgen_f32_init(&r, &c), IWIP_OK);
-    refgen_f32_eval(&r, 0.5f, o); /* sin(pi/2) = 1 */
+    ck_assert_int_eq(refgen_f32_init(&r, &c, 0.005f), IWIP_OK);
+    refgen_f32_eval(&r, 100u, o); /* t = 0.5 s: sin(pi/2) = 1 */
     ck_assert_float_eq_tol(o[0], 0.6f, 1e-6f);
-    ck_assert_float_eq_tol(o[1], 0.0f, 1e-6f);
+    ck_assert_float_eq_tol(o[1], 0.0f, 1e-5f);
     ck_assert_float_eq_tol(o[2], -0.5f * (float)(M_PI * M_PI), 1e-5f);
-    refgen_f32_eval(&r, 1.5f, o); /* sin(1.5 pi) = -1, step active */
+    refgen_f32_eval(&r, 300u, o); /* t = 1.5 s: sin(1.5 pi) = -1, step active */
     ck_assert_float_eq_tol(o[0], 0.1f - 0.5f + 0.2f, 1e-6f);
+    refgen_f32_eval(&r, 199u, o);
+    ck_assert_float_eq_tol(o[0], 0.1f + 0.5f * (float)sin(M_PI * 0.995), 1e-6f); /* no step */
+    refgen_f32_eval(&r, 200u, o);
+    ck_assert_float_eq_tol(o[0], 0.1f + 0.2f, 1e-5f); /* the step at k dt = 1 s */
     c.freq = -1.0f;
-    ck_assert_int_eq(refgen_f32_init(&r, &c), IWIP_EINVAL);
+    ck_assert_int_eq(refgen_f32_init(&r, &c, 0.005f), IWIP_EINVAL);
+    c.freq = 100.0f; /* 0.5 turns per sample: not a sine any more */
+    ck_assert_int_eq(refgen_f32_init(&r, &c, 0.005f), IWIP_EINVAL);
+    c.freq = 0.5f;
+    ck_assert_int_eq(refgen_f32_init(&r, &c, 0.0f), IWIP_EINVAL);
+}
+END_TEST
+
+/* Issue 14: with w t in float the reference froze once |w t| > 8192 rad (a 0.5 s
+ * period at 652 s).  The phase in turns keeps it exact at any k: the sine of a
+ * 0.5 s period at 652.7 s, 10^5 s and 2^32 - 1 samples (248 days) against double. */
+START_TEST(test_reference_long_runs)
+{
+    const refgen_f32_cfg_t c = {.offset = 0.0f, .amplitude = 0.0872665f, .freq = 2.0f,
+                                .phase = 0.3f, .step_time = 0.0f, .step = 0.0f};
+    refgen_f32_t r;
+    ck_assert_int_eq(refgen_f32_init(&r, &c, 0.005f), IWIP_OK);
+    const uint32_t ks[] = {130540u, 130541u, 20000000u, 20000001u, 4294967295u};
+    for (unsigned i = 0; i < sizeof ks / sizeof ks[0]; i++) {
+        float o[3];
+        refgen_f32_eval(&r, ks[i], o);
+        /* the exact phase of the quantised frequency the core runs (dphase / 2^32
+         * turns per sample), in double */
+        const double turns = fmod((double)r.phase0 / 4294967296.0 +
+                                  (double)ks[i] * ((double)r.dphase / 4294967296.0), 1.0);
+        const double want = 0.0872665 * sin(2.0 * M_PI * turns);
+        ck_assert_msg(fabs((double)o[0] - want) < 1e-6, "k %u: %g vs %g", ks[i], (double)o[0],
+                      want);
+        /* and the quantised frequency is the configured one within 1e-7 */
+        ck_assert(fabs((double)r.dphase / 4294967296.0 / 0.005 - 2.0) < 2e-7);
+    }
 }
 END_TEST
 
@@ -87,6 +121,7 @@ Suite *ctrl_suite(void)
     tcase_add_test(tc, test_init_rejects_bad_config);
     tcase_add_test(tc, test_warmup_then_runs_and_saturates);
     tcase_add_test(tc, test_reference);
+    tcase_add_test(tc, test_reference_long_runs);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -171,3 +171,17 @@ def test_perturbation_is_applied_and_rejected():
                       "--set", "perturbation.value_nm=0")[1]
     assert not with_c1["fell"] and with_c1["rms_err_pct"] <= 1.0
     assert with_c1["max_abs_wheel_speed_rad_s"] > without["max_abs_wheel_speed_rad_s"] * 1.2
+
+
+@pytest.mark.parametrize("arith", ["float", "fixed"])
+def test_reference_does_not_freeze_in_long_runs(arith):
+    """Issue 14: the float reference froze once |w t| > 8192 rad (fm_sincosf's
+    range): with a 0.5 s period, at 652 s, and the error grew to 124 % of the
+    amplitude by 700 s.  Both cores keep the phase in turns now: the last 100 s
+    track as the first."""
+    args = ["--set", "calib.period_s=0.5", "--set", f"calib.arithmetic={arith}"]
+    _, short = run_mil("paper_nominal", *args, "-d", "100")
+    _, long = run_mil("paper_nominal", *args, "-d", "700")
+    assert not long["fell"]
+    assert long["max_err_pct"] < 1.5 * short["max_err_pct"] + 0.5, (short, long)
+    assert long["rms_err_pct"] < 1.2 * short["rms_err_pct"] + 0.1
