@@ -88,8 +88,9 @@ static void usage(FILE *f)
             "\n"
             "exit status: 0 ran (see the summary for falls), 2 bad arguments or scenario,\n"
             "3 CAN or I/O error, 5 the firmware runs another calibration, 4 firmware silent (no heartbeat, or a step's command missing\n"
-            "past the timeout; --json is still written, with \"complete\": false), 130 SIGINT,\n"
-            "143 SIGTERM.\n");
+            "past the timeout), 6 stopped by TOOL_SimControl before the duration (4 and 6:\n"
+            "--json is still written, with \"complete\": false; the trace stays FILE.part),\n"
+            "130 SIGINT, 143 SIGTERM.\n");
 }
 
 static int send_all(const can_port_t *p, int fd, const can_frame_t *f, unsigned n)
@@ -384,6 +385,13 @@ int main(int argc, char **argv)
     f.data[0] = 4u;
     (void)send_all(&port, sock.fd, &f, 1u);
 
+    if (rc == 0 && !g_stop && sim.stop_requested && sim.k < n) {
+        /* a TOOL_SimControl Stop ends the run early: not a complete run */
+        fprintf(stderr, "iwip-sim: stopped by TOOL_SimControl at step %u of %u (t = %.3f s of "
+                "%.3f s): the run is incomplete; status 6\n", sim.k, n, (double)sim.k * sc.te,
+                sc.duration);
+        rc = 6;
+    }
     const int ok = (rc == 0 && !g_stop);
     if (trace_close(&tr, ok) != 0 && ok) {
         fprintf(stderr, "iwip-sim: %s: write failed\n", trace_path);
@@ -421,7 +429,7 @@ int main(int argc, char **argv)
     if (!quiet && rc == 0) {
         metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
     }
-    if (json_path != NULL && (rc == 0 || rc == 4 || rc == 5) && sim.k > 0) {
+    if (json_path != NULL && (rc == 0 || rc == 4 || rc == 5 || rc == 6) && sim.k > 0) {
         outfile_t o;
         if (outfile_open(&o, json_path) != 0) {
             fprintf(stderr, "iwip-sim: %s: %s\n", json_path, strerror(errno));

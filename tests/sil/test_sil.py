@@ -238,6 +238,30 @@ def test_simulator_signal_keeps_the_rows_written(sig, tmp_path):
     assert rows == ref[:len(rows)]
 
 
+def test_simcontrol_stop_is_an_incomplete_run(tmp_path):
+    """Issue 14: a TOOL_SimControl Stop mid-run renamed the trace as final with a
+    few hundred of 12 000 rows and wrote "complete": true, exit 0.  A run that did
+    not reach its duration is incomplete: exit 6, the rows in TRACE.part (equal to
+    MIL's), the JSON with "complete": false."""
+    trace, js = tmp_path / "t.csv", tmp_path / "t.json"
+    fw = start_fw("paper_sine")
+    sim = start_sim("paper_sine", "--trace", str(trace), "--json", str(js), "--duration", "600")
+    time.sleep(2.0)
+    cansend("201#0200000000000000")  # SimCommand = Stop
+    _, err = sim.communicate(timeout=30)
+    fw.communicate(timeout=30)
+    assert sim.returncode == 6, err
+    assert "stopped by TOOL_SimControl" in err and "incomplete" in err
+    assert not os.path.exists(trace)
+    rows = open(str(trace) + ".part").read().splitlines()
+    summary = load_json(js)
+    assert summary["complete"] is False
+    assert 50 < summary["steps"] < 120000, summary["steps"]
+    mil_csv = tmp_path / "mil.csv"
+    mil("paper_sine", "--trace", str(mil_csv), "--duration", "600")
+    assert rows == open(mil_csv).read().splitlines()[:len(rows)]
+
+
 def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     fwj = tmp_path / "fw.json"
     dump = Candump(tmp_path / "dump.log")
