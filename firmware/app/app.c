@@ -107,8 +107,11 @@ static int encoder_plausible(app_t *a, int32_t th, uint8_t status)
         return 0;
     }
     if ((a->cfg.enc_jump_max > 0u) && a->have_ref) {
-        /* d >= 1: two samples in one period are compared with one period's bound */
-        const uint32_t d = (a->n.steps > a->ref_step) ? (a->n.steps - a->ref_step) : 1u;
+        /* periods from the step that used the reference to the step that will use
+         * this sample (the next one, n.steps + 1); every frame before that step
+         * is held to the same bound */
+        const uint32_t next = a->n.steps + 1u;
+        const uint32_t d = (next > a->ref_step) ? (next - a->ref_step) : 1u;
         const uint64_t bound = (uint64_t)a->cfg.enc_jump_max * d;
         const int64_t diff = (int64_t)th - (int64_t)a->ref_theta;
         const uint64_t adiff = (uint64_t)((diff < 0) ? -diff : diff);
@@ -151,12 +154,13 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
             a->enc_bad_content = 1u;
             return APP_RX_ENCODER;
         }
+        /* latched for the next step; the jump reference moves only when a step
+         * uses a sample (app_step), so several frames in one period are each
+         * held to one period's bound and a sample refused for its EncSync does
+         * not move it */
         a->enc_theta = th;
         a->enc_sync = s;
         a->enc_fresh = 1u;
-        a->ref_theta = th;
-        a->ref_step = a->n.steps;
-        a->have_ref = 1u;
         return APP_RX_ENCODER;
     }
     case IWIP_SIM_MOTOR_STATUS_FRAME_ID: {
@@ -311,6 +315,11 @@ void app_step(app_t *a)
         /* on time, or no sample: nothing to count */
     }
     const uint8_t usable = (a->enc_fresh && sync_ok) ? 1u : 0u;
+    if (usable != 0u) {
+        a->ref_theta = a->enc_theta;
+        a->ref_step = a->n.steps;
+        a->have_ref = 1u;
+    }
     const uint8_t mot_fresh = a->mot_fresh;
     const uint8_t bad_content = a->enc_bad_content;
     a->enc_fresh = 0u;

@@ -13,8 +13,10 @@
  *   DLC (bad_dlc) -> E2E CRC + alive counter (bad_crc, repeated, wrong_seq;
  *   lost counts accepted gaps; after wrong_seq the counter re-synchronises on
  *   the next frame) -> EncStatus bit0 (enc_invalid) -> |Theta1| <=
- *   enc_theta_max (enc_range) -> |Theta1 - last accepted| <= enc_jump_max * d,
- *   d = periods since the last accepted sample (enc_jump). In app_step the
+ *   enc_theta_max (enc_range) -> |Theta1 - last used| <= enc_jump_max * d,
+ *   d = periods since the last sample a step used (at least 1: every frame of
+ *   one period is held to one period's bound; a sample refused for its
+ *   EncSync is not a reference) (enc_jump). In app_step the
  *   latched sample is usable only if its EncSync is within one period of the
  *   step's SYNC counter (off by one: used, enc_sync_skew; further:
  *   enc_sync_mismatch; not checked before the first SYNC).
@@ -160,8 +162,8 @@ typedef struct {
     uint8_t enc_fresh;         /* such a sample arrived since the last step */
     uint8_t enc_bad_content;   /* an E2E-valid sample was rejected for content since the last step */
     uint8_t have_ref;          /* a reference sample for the jump check exists */
-    int32_t ref_theta;         /* last accepted sample [1e-8 rad] */
-    uint32_t ref_step;         /* n.steps when it was accepted */
+    int32_t ref_theta;         /* the last sample a step used [1e-8 rad] */
+    uint32_t ref_step;         /* n.steps of that step */
     uint16_t enc_age;          /* steps since the last usable sample */
     int32_t wheel_speed;       /* latest motor status [0.002 rad/s] */
     int16_t current;           /* [1e-3 A] */

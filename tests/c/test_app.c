@@ -569,6 +569,45 @@ static void expect_delta(const uint32_t before[12], const uint32_t want[12], con
     }
 }
 
+/* Issue 14: the jump bound is per period, not per frame.  Ten frames in one
+ * period, each 0.045 rad beyond the last (bound 0.05 rad per period): only the
+ * first is within one period of the last used sample, so the angle the step
+ * uses moves by 0.045 rad, not 0.45; and a sample refused for its EncSync is
+ * not a reference for the next one. */
+START_TEST(test_jump_bound_is_per_period)
+{
+    rig_init();
+    run_to_run(0.03f);
+    const int32_t th = raw(0.03f);
+    const uint32_t j0 = g.app.n.enc_jump;
+    for (int i = 1; i <= 10; i++) {
+        const can_frame_t f = encoder_frame_raw(th + i * 4500000, g.k, 1u);
+        send(&f);
+        (void)app_poll(&g.app);
+    }
+    (void)step_now();
+    ck_assert_uint_eq(g.app.n.enc_jump - j0, 9u);
+    ck_assert_int_eq(g.app.ref_theta, th + 4500000); /* the step used the first one */
+    ck_assert(!law_predicted());
+
+    /* a sample two periods off in EncSync (refused) at +0.049 rad, then one at
+     * +0.049 rad beyond that in the next period: 0.098 rad from the last used
+     * sample over two periods (bound 0.1) is accepted, but the refused sample
+     * did not become the reference */
+    const int32_t used = g.app.ref_theta;
+    can_frame_t f = encoder_frame_raw(used + 4900000, (uint16_t)(g.k - 2u), 1u);
+    send(&f);
+    (void)step_now();
+    ck_assert_int_eq(g.app.ref_theta, used);
+    ck_assert(law_predicted());
+    f = encoder_frame_raw(used + 4900000 + 5100001, g.k, 1u); /* 0.10000001 over 2 periods */
+    send(&f);
+    (void)step_now();
+    ck_assert_int_eq(g.app.ref_theta, used); /* refused: beyond 2 x 0.05 */
+    ck_assert(law_predicted());
+}
+END_TEST
+
 START_TEST(test_each_rx_event_counted_once)
 {
     rig_init();
@@ -1370,6 +1409,7 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_calib_info_after_each_heartbeat);
     tcase_add_test(tc, test_recovery_only_by_reset_with_fresh_sample);
     tcase_add_test(tc, test_each_rx_event_counted_once);
+    tcase_add_test(tc, test_jump_bound_is_per_period);
     tcase_add_test(tc, test_bad_frames_counted_and_ignored);
     tcase_add_loop_test(tc, test_wheel_speed_limit, 0, 2);
     tcase_add_test(tc, test_wheel_speed_off_by_default_and_motor_stale);
