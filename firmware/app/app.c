@@ -125,6 +125,9 @@ static int encoder_plausible(app_t *a, int32_t th, uint8_t status)
 
 enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
 {
+    if (a->rx_period < UINT32_MAX) {
+        a->rx_period++;
+    }
     switch (f->id) {
     case IWIP_SYNC_FRAME_ID: {
         uint16_t c;
@@ -249,7 +252,7 @@ static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *caus
     } k[] = {{APP_FAULT_ENC_STALE, 0x8100u, 0x11u}, {APP_FAULT_ENC_INVALID, 0x7300u, 0x21u},
              {APP_FAULT_WHEEL_SPEED, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 0x8250u, 0x11u},
              {APP_FAULT_LAW, 0x6100u, 0x01u}, {APP_FAULT_TILT, 0x8611u, 0x21u},
-             {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}};
+             {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}, {APP_FAULT_BUS_FLOOD, 0x8110u, 0x11u}};
     *code = 0x1000u; /* generic error: unreachable with a known flag */
     *reg = 0x01u;
     *cause = why;
@@ -297,6 +300,15 @@ void app_step(app_t *a)
         a->sync = (uint16_t)a->n.steps; /* free-running: own step count */
     }
     a->n.steps++;
+    /* a flood is two flooded periods in a row: one late step of a stalled loop
+     * catches up a backlog of several periods' frames once */
+    const uint8_t flooded = (a->rx_period > APP_RX_MAX_PER_PERIOD) ? 1u : 0u;
+    a->rx_period = 0u;
+    const uint8_t flood = ((flooded != 0u) && (a->flood_prev != 0u)) ? 1u : 0u;
+    a->flood_prev = flooded;
+    if (flooded != 0u) {
+        a->n.rx_flood++;
+    }
 
     /* 1. this period's inputs */
     /* EncSync within one period of the step's SYNC counter: in real time a
@@ -380,6 +392,7 @@ void app_step(app_t *a)
         why |= overspeed ? APP_FAULT_WHEEL_SPEED : 0u;
         why |= mot_stale ? APP_FAULT_MOTOR_STALE : 0u;
         why |= wrong_mode ? APP_FAULT_DRIVE_MODE : 0u;
+        why |= (flood != 0u) ? APP_FAULT_BUS_FLOOD : 0u;
         if (usable && (cfg->abort_raw > 0u) && (uabs32(a->enc_theta) > cfg->abort_raw)) {
             why |= APP_FAULT_TILT;
         }

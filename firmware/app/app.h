@@ -76,6 +76,7 @@ enum app_rx_kind {
  *   LAW          0x6100 internal software               reg 0x01
  *   TILT         0x8611 following error (CiA 402)       reg 0x21
  *   DRIVE_MODE   0x6320 parameter error                 reg 0x21
+ *   BUS_FLOOD    0x8110 CAN overrun (CiA 301)           reg 0x11
  * If several are detected in the same step, the EMCY carries the code of the
  * first in this list and all flags. */
 enum {
@@ -85,8 +86,16 @@ enum {
     APP_FAULT_MOTOR_STALE = 1u << 3, /* no valid SIM_MotorStatus for > mot_timeout periods */
     APP_FAULT_LAW = 1u << 4,         /* law command non-finite or absurd */
     APP_FAULT_TILT = 1u << 5,        /* |Theta1| beyond the abort angle */
-    APP_FAULT_DRIVE_MODE = 1u << 6   /* the drive reports another mode than the calibration's */
+    APP_FAULT_DRIVE_MODE = 1u << 6,  /* the drive reports another mode than the calibration's */
+    APP_FAULT_BUS_FLOOD = 1u << 7    /* more than APP_RX_MAX_PER_PERIOD frames for the firmware
+                                      * in each of two periods in a row (a babbling node) */
 };
+
+/* The frames for the firmware in one period, at most (the plant node sends 3,
+ * the tools a few): beyond it the period is a BUS_FLOOD, and a port's receive
+ * loop stops draining after this many so that the step and the safety monitor
+ * run every period whatever the bus does. */
+#define APP_RX_MAX_PER_PERIOD 64u
 
 /* What the firmware says of its calibration on the bus (FW_CalibInfo, one
  * entry per heartbeat period, in turn): its CVN and its model, in the DBC's
@@ -147,6 +156,8 @@ typedef struct {
     uint32_t mode_mismatch;     /* motor status frames in another mode than cmd_mode */
     uint32_t fault_entries;     /* transitions into FAULT */
     uint32_t resets, reset_rejected; /* FwCommand=1 in FAULT: accepted / refused */
+    uint32_t rx_flood;          /* periods with more than APP_RX_MAX_PER_PERIOD frames
+                                 * (two in a row are a BUS_FLOOD fault) */
 } app_counters_t;
 
 typedef struct {
@@ -156,6 +167,8 @@ typedef struct {
     enum app_state state;
     uint16_t faults;
     uint16_t sync;             /* last SYNC counter (or own step count without SYNC) */
+    uint32_t rx_period;        /* frames through app_rx since the last step */
+    uint8_t flood_prev;        /* the last step's period had more than APP_RX_MAX_PER_PERIOD */
     uint8_t have_sync;
     int32_t enc_theta;         /* latest encoder sample that passed the rx checks [1e-8 rad] */
     uint16_t enc_sync;         /* its EncSync */

@@ -25,7 +25,8 @@ int refgen_f32_init(refgen_f32_t *r, const refgen_f32_cfg_t *cfg, float dt)
      * ((a*w)*cos, ((-a*w)*w)*sin): precomputing them keeps the same bits */
     r->aw = cfg->amplitude * r->w;
     r->maww = -cfg->amplitude * r->w * r->w;
-    r->dphase = (uint32_t)((cfg->freq * dt * TURN_F) + 0.5f); /* < 2^31 */
+    const float dp = (cfg->freq * dt * TURN_F) + 0.5f; /* < 2^31 */
+    r->dphase = (uint32_t)dp;
     {
         float ph = cfg->phase / TWO_PI_F;
         ph -= floorf(ph); /* [0, 1] */
@@ -48,8 +49,9 @@ void refgen_f32_eval(const refgen_f32_t *r, uint32_t k, float out[3])
 {
     const float a = r->cfg.amplitude;
     /* the phase modulo one turn, exactly; its top 24 bits convert to float exactly */
-    const uint32_t ph = r->cfg.freq > 0.0f ? (r->phase0 + (k * r->dphase)) : r->phase0;
-    const float th = (float)(ph >> 8u) * (TWO_PI_F / 16777216.0f);
+    const uint32_t ph = (r->cfg.freq > 0.0f) ? (r->phase0 + (k * r->dphase)) : r->phase0;
+    const uint32_t top = ph >> 8u;
+    const float th = (float)top * (TWO_PI_F / 16777216.0f);
     float s;
     float co;
     fm_sincosf(th, &s, &co);

@@ -12,6 +12,8 @@
 #ifndef REFGEN_F32_H
 #define REFGEN_F32_H
 
+#include <stdint.h>
+
 typedef struct {
     float offset;     /* [rad] */
     float amplitude;  /* [rad], >= 0 */
@@ -20,8 +22,6 @@ typedef struct {
     float step_time;  /* [s], >= 0 */
     float step;       /* [rad]; 0 disables */
 } refgen_f32_cfg_t;
-
-#include <stdint.h>
 
 typedef struct {
     refgen_f32_cfg_t cfg;

@@ -608,6 +608,42 @@ START_TEST(test_jump_bound_is_per_period)
 }
 END_TEST
 
+/* Issue 14: a flood is a fault of its own.  64 frames for the firmware in a
+ * period are within the bound; 65 in one period are counted (a stalled loop's
+ * backlog looks like that once); 65 in two periods in a row are a BUS_FLOOD:
+ * the safe state with EMCY 0x8110 (CAN overrun) in that step. */
+static obs_t flood_period(unsigned extra)
+{
+    const can_frame_t junk = {0x7FFu, 0u, {0}};
+    for (unsigned i = 0; i < extra; i++) {
+        send(&junk);
+        (void)app_poll(&g.app); /* through app_rx as they come (the ring is short) */
+    }
+    const can_frame_t f = encoder_frame(0.03f);
+    send(&f);
+    return step_now(); /* + the encoder frame + the SYNC */
+}
+
+START_TEST(test_bus_flood_is_a_fault)
+{
+    rig_init();
+    run_to_run(0.03f);
+    obs_t o = flood_period(APP_RX_MAX_PER_PERIOD - 2u); /* 64 */
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(g.app.n.rx_flood, 0u);
+    o = flood_period(APP_RX_MAX_PER_PERIOD - 1u); /* 65, once */
+    ck_assert_uint_eq(o.state, APP_RUN);
+    ck_assert_uint_eq(g.app.n.rx_flood, 1u);
+    o = flood_period(0u);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    o = flood_period(APP_RX_MAX_PER_PERIOD - 1u);
+    ck_assert_uint_eq(o.state, APP_RUN);
+    o = flood_period(APP_RX_MAX_PER_PERIOD - 1u); /* the second in a row */
+    assert_safe(&o, APP_FAULT_BUS_FLOOD, 0x8110u);
+    ck_assert_uint_eq(g.app.n.rx_flood, 3u);
+}
+END_TEST
+
 START_TEST(test_each_rx_event_counted_once)
 {
     rig_init();
@@ -1410,6 +1446,7 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_recovery_only_by_reset_with_fresh_sample);
     tcase_add_test(tc, test_each_rx_event_counted_once);
     tcase_add_test(tc, test_jump_bound_is_per_period);
+    tcase_add_test(tc, test_bus_flood_is_a_fault);
     tcase_add_test(tc, test_bad_frames_counted_and_ignored);
     tcase_add_loop_test(tc, test_wheel_speed_limit, 0, 2);
     tcase_add_test(tc, test_wheel_speed_off_by_default_and_motor_stale);

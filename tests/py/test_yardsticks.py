@@ -91,7 +91,9 @@ def test_what_the_lqg_cannot_do_is_refused(tmp_path):
 
 
 # measured (5 seeds, realistic plant; README "The yardsticks"): bounds with margin
-STA_BOUNDS = {"paper_nominal": 1.0, "paper_noise": 7.0, "paper_constant": 7.0, "paper_sine": 7.5}
+# paper_nominal has no noise: its figure is the chattering's, and a change of the
+# reference's last bits (issue 14's phase in turns) moved it from 0.76 to 1.01 %
+STA_BOUNDS = {"paper_nominal": 1.2, "paper_noise": 7.0, "paper_constant": 7.0, "paper_sine": 7.5}
 
 
 @pytest.mark.parametrize("scenario", sorted(STA_BOUNDS))

@@ -262,6 +262,50 @@ def test_simcontrol_stop_is_an_incomplete_run(tmp_path):
     assert rows == open(mil_csv).read().splitlines()[:len(rows)]
 
 
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_an_encoder_flood_is_a_fault_not_a_livelock(mode, tmp_path):
+    """Issue 14: a flood of 0x110 frames livelocked the firmware's receive loop
+    (8 heartbeats in 5 s) and it exited 0.  Now the loop stops draining after
+    APP_RX_MAX_PER_PERIOD + 1 frames, the step runs, and the flood is a fault of
+    its own: BUS_FLOOD (flag 0x80, EMCY 0x8110), the safe state."""
+    fwj = tmp_path / "fw.json"
+    fw = start_fw("paper_sine", "--json", str(fwj), "--idle-timeout", "3000", mode=mode)
+    # lockstep runs faster than real time: 60 s of it last ~10 s here
+    sim = start_sim("paper_sine", "--duration", "60" if mode == "lockstep" else "8",
+                    "--timeout", "3000", mode=mode)
+    time.sleep(1.0)
+    flood = subprocess.run(["cangen", IFACE, "-I", "110", "-L", "8", "-D", "r", "-g", "0",
+                            "-n", "30000"], capture_output=True, text=True, timeout=120)
+    assert flood.returncode == 0, flood.stderr
+    _, err = sim.communicate(timeout=300)
+    _, ferr = fw.communicate(timeout=60)
+    j = load_json(fwj)
+    assert j["rx_flood"] >= 1, ferr
+    assert j["fault_cause"] == 0x80, (j["fault_cause"], ferr)
+    assert j["safe_state_step"] >= 0
+
+
+def test_a_sync_storm_does_not_starve_the_realtime_step(tmp_path):
+    """Issue 14: in real time every SYNC re-armed the firmware's timer half a
+    period ahead, so SYNCs faster than Te / 2 kept it from ever firing.  A SYNC
+    within half a period of the last step is now ignored for the clock: under a
+    1 kHz SYNC storm for 3 s the step still runs every period."""
+    fwj = tmp_path / "fw.json"
+    fw = start_fw("paper_sine", "--json", str(fwj), "--idle-timeout", "3000", mode="realtime")
+    sim = start_sim("paper_sine", "--duration", "8", "--timeout", "3000", mode="realtime")
+    time.sleep(1.0)
+    storm = subprocess.run(["cangen", IFACE, "-I", "080", "-L", "2", "-D", "0000", "-g", "1",
+                            "-n", "3000"], capture_output=True, text=True, timeout=60)
+    assert storm.returncode == 0, storm.stderr
+    sim.communicate(timeout=120)
+    _, ferr = fw.communicate(timeout=60)
+    j = load_json(fwj)
+    # starved (before the fix): 759 steps in the run, a 514 ms gap; now every
+    # period has its step (the emulated guest's own jitter is some ms)
+    assert j["steps"] >= 0.8 * 8 / 0.005, (j["steps"], ferr)
+    assert j["jitter_max_us"] < 100e3, (j["jitter_max_us"], ferr)
+
+
 def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     fwj = tmp_path / "fw.json"
     dump = Candump(tmp_path / "dump.log")

@@ -161,12 +161,12 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             "\"enc_implausible\": %u, \"enc_range\": %u, \"enc_jump\": %u, "
             "\"enc_sync_mismatch\": %u, \"enc_sync_skew\": %u, \"mot_stale_max\": %u, \"torque_clamped\": %u, "
             "\"fault_entries\": %u, \"resets\": %u, \"reset_rejected\": %u, "
-            "\"engage_wait\": %u, \"mode_mismatch\": %u, "
+            "\"engage_wait\": %u, \"mode_mismatch\": %u, \"rx_flood\": %u, "
             "\"safe_state_step\": %lld, \"fault_cause\": %u",
             a->n.enc_missing, a->n.enc_stale_max, a->n.enc_invalid,
             a->n.enc_range + a->n.enc_jump, a->n.enc_range, a->n.enc_jump,
             a->n.enc_sync_mismatch, a->n.enc_sync_skew, a->n.mot_stale_max, a->n.torque_clamped, a->n.fault_entries,
-            a->n.resets, a->n.reset_rejected, a->n.engage_wait, a->n.mode_mismatch,
+            a->n.resets, a->n.reset_rejected, a->n.engage_wait, a->n.mode_mismatch, a->n.rx_flood,
             (long long)a->safe_state_step,
             (unsigned)a->fault_cause);
     if (rt != NULL) {
@@ -397,8 +397,8 @@ int main(int argc, char **argv)
         timerfd_settime(tfd, 0, &its, NULL);
         rt_stats_init(&rt, te);
     }
-    uint64_t last_heard = rt_now_ns(), last_hb = 0;
-    int started = 0, done = 0;
+    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
+    int started = 0, done = 0, rearmed = 0;
     while (!g_stop && !done) {
         struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
         const int np = poll(p, o.realtime ? 2 : 1, 100);
@@ -408,7 +408,12 @@ int main(int argc, char **argv)
             break;
         }
         can_frame_t f;
-        while (can_port_recv(&port, &f) == 0) {
+        /* at most APP_RX_MAX_PER_PERIOD + 1 frames per pass (one more than a
+         * period may bring, so that a flood is seen as one): then the timer and
+         * the step run whatever the bus does (a flood livelocked this loop) */
+        unsigned budget = APP_RX_MAX_PER_PERIOD + 1u;
+        while ((budget > 0u) && (can_port_recv(&port, &f) == 0)) {
+            budget--;
             if (sim_stopped(&f)) {
                 done = 1;
                 break;
@@ -416,13 +421,19 @@ int main(int argc, char **argv)
             const enum app_rx_kind k = app_rx(&app, &f);
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
-                if (o.realtime && k == APP_RX_SYNC) {
+                if (o.realtime && (k == APP_RX_SYNC) && !rearmed &&
+                    ((rt_now_ns() - last_step) >= (uint64_t)(te * 0.5e9))) {
                     /* the te_s clock is disciplined by the bus SYNC, as a CANopen
-                     * synchronous device's is: every SYNC re-arms it to fire half a
-                     * period later; without SYNCs it free-runs at Te */
+                     * synchronous device's is: a SYNC re-arms it to fire half a
+                     * period later; without SYNCs it free-runs at Te.  A SYNC less
+                     * than half a period after the last step is early and ignored,
+                     * and only the first SYNC of a period re-arms it, so that
+                     * SYNCs faster than Te cannot keep re-arming the timer and
+                     * starve the step */
                     const long ns = (long)(te * 1e9);
                     struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
                     timerfd_settime(tfd, 0, &its, NULL);
+                    rearmed = 1;
                 }
                 started = 1;
             }
@@ -439,6 +450,8 @@ int main(int argc, char **argv)
             if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp) {
                 rt_stats_wake(&rt, exp);
                 app_step(&app);
+                last_step = rt_now_ns();
+                rearmed = 0;
                 if (o.steps > 0 && (long)app.n.steps >= o.steps) {
                     done = 1;
                 }

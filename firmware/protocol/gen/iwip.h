@@ -294,7 +294,7 @@ struct iwip_sync_t {
 /**
  * Signals in message FW_Emcy.
  *
- * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd, 0x8611 tilt beyond the abort angle (following error), 0x6320 the drive is not in the mode the calibration commands (parameter error).
+ * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd, 0x8611 tilt beyond the abort angle (following error), 0x6320 the drive is not in the mode the calibration commands (parameter error), 0x8110 more frames for the firmware in one period than it accepts (CAN overrun).
  *
  * All signal values are as on the CAN bus.
  */
