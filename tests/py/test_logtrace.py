@@ -265,3 +265,41 @@ def test_report_json_has_the_simulator_keys(limited, tmp_path):
                        capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
     assert "drive (bus)        current; limits 0.072 N m" in r.stdout, r.stdout
     assert "at a limit" in r.stdout and "max |current|      2 A" in r.stdout, r.stdout
+
+
+def test_a_log_that_lost_frames_is_reported_and_drawn_with_gaps(limited, tmp_path):
+    """Issue 14: iwip-report and iwip-plot took a log that lost 45 % of its frames
+    (candump with its default buffer) without a word.  The protocol's counters
+    say which steps are missing: one warning line on stderr, the coverage in the
+    report's JSON, and NaN rows at the gaps for the figures; a complete log gets
+    no warning."""
+    import random
+    d, rec, summary, _, full_rec = limited
+    assert full_rec["coverage"]["steps_missing"] == 0
+    assert logtrace.coverage_warning("x", full_rec["coverage"]) is None
+    rnd = random.Random(3)
+    frames = [f for f in lockstep_log(d[:600], rec, summary) if rnd.random() > 0.45]
+    log = tmp_path / "lossy.log"
+    with can.Logger(str(log)) as w:
+        for f in frames:
+            w.on_message_received(f)
+    record: dict = {}
+    lt = logtrace.from_messages(frames, record=record)
+    cov = record["coverage"]
+    assert cov["steps_span"] >= 590 and cov["steps_missing"] > 0.3 * cov["steps_span"], cov
+    assert cov["steps_complete"] == len(lt)
+    g = logtrace.with_gaps(lt)
+    assert len(g) > len(lt) and np.isnan(g["theta1"]).sum() >= len(g) - len(lt)
+    k = np.rint(g["t"] / TE)
+    assert np.all(np.diff(k) >= 1)  # still in time order, one NaN row per gap
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "tools"))
+    r = subprocess.run([sys.executable, "-m", "iwip_tools.report", str(log), "--json", "-"],
+                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("warning: ") and "lost frames" in lines[0]
+    assert json.loads(r.stdout)["coverage"]["steps_missing"] == cov["steps_missing"]
+    r = subprocess.run([sys.executable, "-m", "iwip_tools.plot", str(log), "--out",
+                        str(tmp_path / "fig")], capture_output=True, text=True, env=env,
+                       cwd=ROOT, timeout=300)
+    assert r.returncode == 0 and "lost frames" in r.stderr, r.stderr

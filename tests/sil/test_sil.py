@@ -345,9 +345,14 @@ def test_simulator_without_firmware_and_firmware_without_simulator():
 
 
 def test_no_such_interface_is_a_clear_error():
-    r = subprocess.run([exe("iwip-fw"), "paper_sine", "--iface", "vcan9"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=20)
-    assert r.returncode == 3 and "no such CAN interface" in r.stderr
+    """One line naming the missing interface, with the command that creates it
+    (issue 14: it suggested 'ip link add dev vcan0' for vcan9)."""
+    for prog in ("iwip-fw", "iwip-sim"):
+        r = subprocess.run([exe(prog), "paper_sine", "--iface", "vcan9"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=20)
+        assert r.returncode == 3 and "no such CAN interface vcan9" in r.stderr, r.stderr
+        assert "ip link add dev vcan9 type vcan" in r.stderr and "vcan0" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
 def test_malformed_frames_are_counted_and_ignored(tmp_path):

@@ -174,6 +174,8 @@ def from_messages(messages, te: float = TE, record: dict | None = None) -> np.nd
     if n_frames == 0:
         raise ToolError("the log holds no frame of the IWIP protocol (wrong bus or wrong file?)")
     steps = sorted(k for k in sim_rows if k in fw_rows)
+    if record is not None:
+        record["coverage"] = coverage(sim_rows, fw_rows)
     if not steps:
         raise ToolError("the log has no complete control step (SYNC with the firmware's "
                         "telemetry): was the firmware running?")
@@ -190,6 +192,56 @@ def from_messages(messages, te: float = TE, record: dict | None = None) -> np.nd
         for col, (msg, s) in SIM_NEXT_SIGNALS.items():
             out[col][i] = nxt[msg][s] if msg in nxt else np.nan
     return out
+
+
+def coverage(sim_rows: dict, fw_rows: dict) -> dict:
+    """How complete the log is, from the protocol's step counters: the steps
+    from the first to the last one seen (SYNC or the firmware's TlmSync), how
+    many have a SYNC, how many have the firmware's telemetry, how many both (the
+    rows of the trace), and the missing ones."""
+    seen = set(sim_rows) | set(fw_rows)
+    if not seen:
+        return {"steps_span": 0, "steps_sync": 0, "steps_fw": 0, "steps_complete": 0,
+                "steps_missing": 0}
+    span = max(seen) - min(seen) + 1
+    complete = len(set(sim_rows) & set(fw_rows))
+    return {"steps_span": span, "steps_sync": len(sim_rows), "steps_fw": len(fw_rows),
+            "steps_complete": complete, "steps_missing": span - complete}
+
+
+def coverage_warning(path: str, cov: dict) -> str | None:
+    """One warning line when steps are missing from the log, else None."""
+    missing = cov.get("steps_missing", 0)
+    if not missing:
+        return None
+    span = cov["steps_span"]
+    return (f"warning: {path}: {missing} of {span} control steps ({100.0 * missing / span:.1f} %) "
+            f"lack frames (SYNC in {cov['steps_sync']}, the firmware's telemetry in "
+            f"{cov['steps_fw']}): the log lost frames (candump's default receive buffer drops "
+            f"them at this rate; iwip-log does not); the figures leave the gaps open and the "
+            f"metrics use the complete steps only")
+
+
+def with_gaps(d: np.ndarray, te: float = TE) -> np.ndarray:
+    """The rows with a NaN row inserted wherever steps are missing, so that a
+    line plot breaks there instead of drawing across the gap."""
+    if len(d) < 2:
+        return d
+    k = np.rint(d["t"] / te).astype(np.int64)
+    breaks = np.nonzero(np.diff(k) > 1)[0]
+    if breaks.size == 0:
+        return d
+    gap = np.full(1, np.nan, dtype=d.dtype)
+    parts = []
+    start = 0
+    for b in breaks:
+        parts.append(d[start:b + 1])
+        g = gap.copy()
+        g["t"] = (k[b] + 1) * te
+        parts.append(g)
+        start = b + 1
+    parts.append(d[start:])
+    return np.concatenate(parts)
 
 
 def _nanmax_abs(x: np.ndarray):

@@ -35,6 +35,10 @@ def _main(argv) -> int:
     a = p.parse_args(argv)
     record: dict = {}
     d = logtrace.from_messages(read_messages(a.log), record=record)
+    warning = logtrace.coverage_warning(a.log, record.get("coverage", {}))
+    if warning:
+        print(warning, file=sys.stderr)
+    d = logtrace.with_gaps(d)
     inertia = a.inertia or (record.get("plant") or {}).get("inertia_kgm2") or 4.572e-3
     drive = {k: record[k] for k in ("actuator", "torque_limit_nm", "wheel_speed_limit_rad_s",
                                     "required_torque_nm", "required_wheel_speed_rad_s")

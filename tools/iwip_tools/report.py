@@ -67,6 +67,10 @@ def summarise(path: str, amplitude: float, te: float = TE) -> dict:
     for k in DRIVE_KEYS:
         m[k] = record.get(k)
     m["drive_on_bus"] = [k for k in DRIVE_KEYS if k in record]
+    m["coverage"] = record.get("coverage")
+    warning = logtrace.coverage_warning(path, record.get("coverage", {}))
+    if warning:
+        print(warning, file=sys.stderr)
     return m
 
 

@@ -6,6 +6,7 @@
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <stdio.h>
 #include <string.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
@@ -27,6 +28,7 @@ int can_socketcan_open(can_socketcan_t *s, const char *ifname)
     }
     struct ifreq ifr;
     memset(&ifr, 0, sizeof ifr);
+    (void)snprintf(s->ifname, sizeof s->ifname, "%s", ifname);
     if (strlen(ifname) >= sizeof ifr.ifr_name) {
         s->last_errno = ENAMETOOLONG;
         close(s->fd);
@@ -68,14 +70,18 @@ void can_socketcan_close(can_socketcan_t *s)
     s->fd = -1;
 }
 
-const char *can_socketcan_strerror(const can_socketcan_t *s)
+const char *can_socketcan_strerror(can_socketcan_t *s)
 {
     switch (s->last_errno) {
     case EAFNOSUPPORT:
     case EPROTONOSUPPORT:
         return "this kernel has no SocketCAN (CONFIG_CAN); run inside 'tools/vcan run -- ...'";
     case ENODEV:
-        return "no such CAN interface (create it: 'tools/vcan up', or 'ip link add dev vcan0 type vcan')";
+        (void)snprintf(s->msg, sizeof s->msg,
+                       "no such CAN interface %.15s (create it: 'ip link add dev %.15s type vcan "
+                       "&& ip link set %.15s up', or 'tools/vcan up')",
+                       s->ifname, s->ifname, s->ifname);
+        return s->msg;
     default:
         return strerror(s->last_errno);
     }

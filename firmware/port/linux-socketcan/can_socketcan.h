@@ -14,6 +14,8 @@ typedef struct {
     can_port_stats_t st;
     uint32_t ovfl_last; /* kernel's cumulative drop count at the last read */
     int last_errno;
+    char ifname[16];    /* the interface asked for (IFNAMSIZ), for the messages */
+    char msg[192];      /* can_socketcan_strerror's text */
 } can_socketcan_t;
 
 /* Open and bind a raw socket on ifname.
@@ -22,7 +24,8 @@ typedef struct {
  *         kernel; ENODEV: no such interface). can_socketcan_strerror() says which. */
 int can_socketcan_open(can_socketcan_t *s, const char *ifname);
 void can_socketcan_close(can_socketcan_t *s);
-const char *can_socketcan_strerror(const can_socketcan_t *s);
+/* The last error in one line, naming the interface where it helps. */
+const char *can_socketcan_strerror(can_socketcan_t *s);
 can_port_t can_socketcan_port(can_socketcan_t *s);
 
 #endif /* CAN_SOCKETCAN_H */
