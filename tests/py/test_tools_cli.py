@@ -68,3 +68,20 @@ def test_report_and_plot_refuse_bad_logs(tmp_path):
             r = _run(mod, str(f), *extra)
             assert r.returncode == 2, (mod, f, r.stderr)
             assert len(r.stderr.strip().splitlines()) == 1, (mod, f, r.stderr)
+
+
+def test_a_failure_is_one_line_not_python_cans_and_ours():
+    """Issue 14: a failed send printed python-can's own log record and then our
+    error: two lines.  run_main keeps python-can's records off stderr; the
+    failure is ours, once."""
+    code = ("import logging, sys\n"
+            "from iwip_tools.common import ToolError, run_main\n"
+            "def fn(argv):\n"
+            "    logging.getLogger('can.interfaces.socketcan').error('Failed to transmit: x')\n"
+            "    raise ToolError('cannot send 0x120 on the bus: x')\n"
+            "sys.exit(run_main('iwip-x', fn, []))\n")
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "tools"))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       cwd=ROOT, timeout=60)
+    assert r.returncode != 0
+    assert r.stderr.strip().splitlines() == ["iwip-x: cannot send 0x120 on the bus: x"], r.stderr

@@ -10,6 +10,7 @@ silent too the default is socketcan on vcan0.
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 
@@ -94,7 +95,14 @@ def load_dbc():
 
 
 def run_main(prog: str, fn, argv=None) -> int:
-    """Run fn(argv) and turn ToolError / KeyboardInterrupt into exit codes."""
+    """Run fn(argv) and turn ToolError / KeyboardInterrupt into exit codes.
+    python-can's own log records (a send that failed, a bus that would not open)
+    are not printed: the same failure reaches us as an exception, and we print it
+    once, in one line (issue 14: two lines per failure)."""
+    can_log = logging.getLogger("can")
+    if not can_log.handlers:
+        can_log.addHandler(logging.NullHandler())
+        can_log.propagate = False
     try:
         return fn(argv)
     except ToolError as e:
