@@ -564,3 +564,22 @@ def test_cli_sigterm_sends_off_and_exits_0():
     assert err == ""
     assert out.count("\n") == 1 and "final Off sent" in out and "SIGTERM" in out
     assert out.startswith("iwip-inject: sync: ")  # --sync is the default
+
+
+def test_a_profile_out_of_range_is_refused_before_any_frame():
+    """Issue 14: 'sine --amplitude 30' failed at t = 0.130 s after frames were
+    sent.  The whole range is checked first: one line, exit 2, nothing sent
+    (the virtual bus is never opened, so no 'ready' line either)."""
+    for args, needle in ((("sine", "--amplitude", "30", "--freq", "1", "--duration", "1"),
+                          "at t = 0.130 s"),
+                         (("sine", "--amplitude", "30", "--freq", "1"), "has no end"),
+                         (("ramp", "--slope", "1"), "has no end"),
+                         (("constant", "--offset", "20", "--duration", "1", "+", "step", "--amplitude", "2",
+                           "--at", "0.5", "--duration", "1"), "at t = 0.500 s")):
+        r = cli("-i", "virtual", "-c", "x", *args)
+        line = one_error(r)
+        assert needle in line and "nothing was sent" in line, line
+        assert "ready on" not in r.stderr
+    # within the range: accepted (a ramp that ends, a sine that stays inside)
+    assert Sum([Ramp(slope=1.0, duration=20.0)]).check_range() is None
+    assert Sum([Sine(amplitude=21.0, freq=1.0)]).check_range() is None

@@ -86,6 +86,10 @@ class Term:
     def shape(self, tau: float) -> float:
         raise NotImplementedError
 
+    def peak(self) -> float:
+        """An upper bound of |C1| over the window (math.inf: unbounded)."""
+        raise NotImplementedError
+
     def __call__(self, t: float) -> float:
         return self.shape(t - self.start) if self.active(t) else 0.0
 
@@ -106,6 +110,9 @@ class Constant(Term):
     def shape(self, tau: float) -> float:
         return self.offset
 
+    def peak(self) -> float:
+        return abs(self.offset)
+
 
 class Step(Term):
     """C1 = offset, then offset + amplitude from tau = at on."""
@@ -123,6 +130,9 @@ class Step(Term):
 
     def shape(self, tau: float) -> float:
         return self.offset + (self.amplitude if tau >= self.at - EPS else 0.0)
+
+    def peak(self) -> float:
+        return max(abs(self.offset), abs(self.offset + self.amplitude))
 
 
 class Ramp(Term):
@@ -144,6 +154,12 @@ class Ramp(Term):
             tau = min(tau, self.rise)
         return self.offset + self.slope * tau
 
+    def peak(self) -> float:
+        span = self.rise if self.rise is not None else self.duration
+        if span is None:
+            return abs(self.offset) if self.slope == 0 else math.inf
+        return max(abs(self.offset), abs(self.offset + self.slope * span))
+
 
 class Sine(Term):
     """C1 = offset + amplitude * sin(2 pi freq tau + phase)  (phase in degrees)."""
@@ -163,6 +179,9 @@ class Sine(Term):
     def shape(self, tau: float) -> float:
         return self.offset + self.amplitude * math.sin(
             2.0 * math.pi * self.freq * tau + math.radians(self.phase))
+
+    def peak(self) -> float:
+        return abs(self.offset) + abs(self.amplitude)
 
 
 class Chirp(Term):
@@ -193,6 +212,9 @@ class Chirp(Term):
         return self.offset + self.amplitude * math.sin(
             2.0 * math.pi * (self.freq * tau + 0.5 * k * tau * tau) + math.radians(self.phase))
 
+    def peak(self) -> float:
+        return abs(self.offset) + abs(self.amplitude)
+
 
 class Pulse(Term):
     """Pulse train: offset + amplitude for the first width seconds of every period, else offset."""
@@ -219,6 +241,9 @@ class Pulse(Term):
         n = math.floor(tau / self.period + EPS)
         phase = tau - n * self.period
         return self.offset + (self.amplitude if phase < self.width - EPS else 0.0)
+
+    def peak(self) -> float:
+        return max(abs(self.offset), abs(self.offset + self.amplitude))
 
 
 def load_csv(path: str):
@@ -311,6 +336,9 @@ class Table(Term):
         v = self.series(tau)
         return 0.0 if v is None else self.offset + self.scale * v
 
+    def peak(self) -> float:
+        return max(abs(self.offset + self.scale * v) for v in self.values)
+
 
 class Sum:
     """C1(t) = the sum of its terms."""
@@ -324,6 +352,28 @@ class Sum:
     @property
     def end(self) -> float:
         return max((term.end for term in self.terms), default=0.0)
+
+    def check_range(self, rate: float = TE, max_samples: int = 2_000_000) -> None:
+        """Refuse, before any frame is sent, a profile that leaves DistC1's range
+        +-C1_MAX anywhere: sampled at every tick it will be sent at when it ends
+        (up to max_samples ticks), else by the sum of its terms' bounds.  A
+        profile failing at t = 0.13 s after frames went out is worse than one
+        refused at once (issue 14)."""
+        end = self.end
+        if math.isfinite(end) and end / rate <= max_samples:
+            n = int(math.ceil(end / rate - EPS))
+            for k in range(n + 1):
+                t = k * rate
+                c1 = self(t)
+                if not math.isfinite(c1) or abs(c1) > C1_MAX:
+                    raise ProfileError(f"C1 = {c1:g} N.m at t = {t:.3f} s is outside DistC1's "
+                                       f"range +-{C1_MAX} N.m (nothing was sent)")
+            return
+        bound = math.fsum(term.peak() for term in self.terms)
+        if not bound <= C1_MAX:
+            raise ProfileError(f"the profile has no end and can reach |C1| = {bound:g} N.m, "
+                               f"outside DistC1's range +-{C1_MAX} N.m (nothing was sent; give "
+                               f"--duration to check it sample by sample)")
 
     def constant_window(self):
         """(value, start, duration) when every term is a Constant on the same window
@@ -982,6 +1032,11 @@ def _main(argv) -> int:
     if a.stop_after is not None and a.stop_after <= 0:
         raise ToolError(f"--stop-after must be > 0, got {a.stop_after:g}")
     profile, faults = parse_profile(a.profile)
+    if profile is not None:
+        try:
+            profile.check_range(a.rate_ms / 1000.0 if a.free else TE)
+        except ProfileError as e:
+            raise ToolError(str(e)) from None
     if a.dry_run:
         return _dry_run(profile, faults, a.stop_after)
     db = load_dbc()
