@@ -209,3 +209,26 @@ def test_inject_sine_magnitude_and_determinism(tmp_path):
     amp = np.hypot(coef[4], coef[5])
     want_amp = (4.572e-3 / 2.495e-5) * (0.004 / 4.572e-3) / (2 * np.pi)  # (I/i2) zeta / w
     assert abs(amp - want_amp) < 0.3 * want_amp, (amp, want_amp)
+
+
+def test_a_backgrounded_sil_answers_sigint(tmp_path):
+    """Issue 14: started as a shell's background job (SIGINT ignored), iwip-sil
+    answered only SIGTERM.  It handles SIGINT itself: 130, both children
+    stopped, the rows written kept in TRACE.part."""
+    import signal
+    import time
+
+    trace = tmp_path / "t.csv"
+    p = subprocess.Popen([sys.executable, "-m", "iwip_tools.sil", "paper_sine", "--channel",
+                          IFACE, "--duration", "600", "--trace", str(trace)], cwd=ROOT,
+                         env=TOOLS_ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    time.sleep(8.0)  # python imports under emulation, then the run
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted" in err
+    assert not trace.exists() and os.path.exists(str(trace) + ".part")
+    left = subprocess.run(["pgrep", "-f", "iwip-(fw|sim) paper_sine"], capture_output=True)
+    assert left.returncode == 1, left.stdout  # no child left running

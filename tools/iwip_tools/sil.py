@@ -208,7 +208,11 @@ def main(argv=None) -> int:
         interrupted.append(signum)
         raise KeyboardInterrupt
 
+    # SIGINT too, explicitly: a shell starts a background job with SIGINT
+    # ignored, and Python then leaves it ignored (issue 14: a backgrounded
+    # iwip-sil only answered SIGTERM)
     signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     try:
         if use_gw:
             try:
