@@ -47,15 +47,9 @@ int16_t law_f32_q16(float v, float inv_scale)
     return (int16_t)round_away(x);
 }
 
-/* Theta1 raw (1e-8 rad) to rad, as the float firmware always did */
-static float theta_rad(int32_t theta)
-{
-    return (float)theta * 1e-8f;
-}
-
 static void f32_reset(void *self, int32_t theta)
 {
-    ctrl_f32_reset((ctrl_f32_t *)self, theta_rad(theta));
+    ctrl_f32_reset((ctrl_f32_t *)self, law_f32_theta_rad(theta));
 }
 
 static void f32_step(void *self, const law_in_t *in, law_out_t *out)
@@ -63,8 +57,10 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
     ctrl_f32_t *c = (ctrl_f32_t *)self;
     /* a missing sample is a NaN for the float core: pure prediction (the
      * angle), the last value (the wheel speed) */
-    const float w = in->wheel_fresh ? ((float)in->wheel_speed * 0.002f) : NAN;
-    const float x = ctrl_f32_step(c, in->theta_fresh ? theta_rad(in->theta) : NAN, w) * 1e8f;
+    float y;
+    float w;
+    law_f32_inputs(in, &y, &w);
+    const float x = ctrl_f32_step(c, y, w) * 1e8f;
     /* the common case in one compare: |C2| < 0.084 N m, rounded as law_f32_q32 */
     if (fabsf(x) < 8388608.0f) {
         /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */

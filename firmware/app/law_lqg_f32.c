@@ -11,14 +11,15 @@
 
 static void lqg_reset(void *self, int32_t theta)
 {
-    lqg_f32_reset((lqg_f32_t *)self, (float)theta * 1e-8f);
+    lqg_f32_reset((lqg_f32_t *)self, law_f32_theta_rad(theta));
 }
 
 static void lqg_step(void *self, const law_in_t *in, law_out_t *out)
 {
     lqg_f32_t *c = (lqg_f32_t *)self;
-    const float w = (in->wheel_fresh != 0u) ? ((float)in->wheel_speed * 0.002f) : NAN;
-    const float y = (in->theta_fresh != 0u) ? ((float)in->theta * 1e-8f) : NAN;
+    float y;
+    float w;
+    law_f32_inputs(in, &y, &w);
     const float c2 = lqg_f32_step(c, y, w);
     law_f32_out(out, c2, c->tlm.cmd, c->cfg.act.mode);
 }

@@ -61,4 +61,12 @@ void act_f32_bounds(const act_f32_cfg_t *cfg, float w, float *lo, float *hi);
  * [-1, 1] (for the motor torque c2 + f(w)). */
 float act_f32_command(const act_f32_cfg_t *cfg, float c2, float w);
 
+/* The telemetry's saturation bits of a step (every law's): bit0 C2 at the upper
+ * bound, bit1 at the lower one, both only while the law runs (after t0). */
+static inline uint8_t act_f32_sat_bits(uint8_t running, float c2, float lo, float hi)
+{
+    return (uint8_t)((((running != 0u) && (c2 >= hi)) ? 1u : 0u) |
+                     (((running != 0u) && (c2 <= lo)) ? 2u : 0u));
+}
+
 #endif /* ACT_F32_H */

@@ -115,9 +115,7 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     tl->wheel_err = c->mom.e;
     tl->lean = lean;
     tl->running = (c->qc.k > c->qc.k_hold) ? 1u : 0u; /* qc.k * dt > t0 */
-    tl->sat = (uint8_t)((((tl->running != 0u) && (c2 >= c2_hi)) ? 1u : 0u) |
-                        (((tl->running != 0u) && (c2 <= c2_lo)) ? 2u : 0u) |
-                        (c->mom.sat ? 4u : 0u));
+    tl->sat = (uint8_t)(act_f32_sat_bits(tl->running, c2, c2_lo, c2_hi) | (c->mom.sat ? 4u : 0u));
     if (c->k < UINT32_MAX) {
         c->k++;
     }

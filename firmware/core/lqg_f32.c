@@ -146,8 +146,7 @@ float lqg_f32_step(lqg_f32_t *c, float y, float w)
     const uint8_t running = (c->k > c->k_hold) ? 1u : 0u;
     float c2 = 0.0f;
     if (running != 0u) {
-        c2 = c2_ff + v;
-        c2 = (c2 > hi) ? hi : ((c2 < lo) ? lo : c2);
+        c2 = fm_clampf(c2_ff + v, lo, hi);
     }
 
     /* the prediction with the torque applied */
@@ -174,8 +173,7 @@ float lqg_f32_step(lqg_f32_t *c, float y, float w)
     tl->w = c->w;
     tl->w_ref = c->w_ref;
     tl->running = running;
-    tl->sat = (uint8_t)((((running != 0u) && (c2 >= hi)) ? 1u : 0u) |
-                        (((running != 0u) && (c2 <= lo)) ? 2u : 0u));
+    tl->sat = act_f32_sat_bits(running, c2, lo, hi);
     if (c->k < UINT32_MAX) {
         c->k++;
     }

@@ -6,6 +6,17 @@
 #include "fmath_f32.h"
 #include "iwip_err.h"
 
+/* N1 = |s1| + |s0|^(2/3) (into *n1), W = 2 N1^(1/2) (into *w) and Psi1 (0 at
+ * N1 = 0): the part of Psi both steps share */
+static float f32_psi1_w(float s0, float s1, float *n1, float *w)
+{
+    const float p0 = fm_pow23(s0);
+    *n1 = fabsf(s1) + p0;
+    *w = 2.0f * sqrtf(*n1);
+    const float phi1 = s1 + ((s0 < 0.0f) ? -p0 : p0);
+    return (*n1 > 0.0f) ? (phi1 / *n1) : 0.0f;
+}
+
 float qc3_f32_psi(float s0, float s1, float s2)
 {
     /* one test for all three: a NaN or an infinity in any of them makes the
@@ -14,11 +25,9 @@ float qc3_f32_psi(float s0, float s1, float s2)
     if (!isfinite(s0 + s1 + s2)) {
         return 0.0f;
     }
-    const float p0 = fm_pow23(s0);
-    const float n1 = fabsf(s1) + p0;
-    const float phi1 = s1 + ((s0 < 0.0f) ? -p0 : p0);
-    const float psi1 = (n1 > 0.0f) ? (phi1 / n1) : 0.0f;
-    const float w = 2.0f * sqrtf(n1);
+    float n1;
+    float w;
+    const float psi1 = f32_psi1_w(s0, s1, &n1, &w);
     const float den = fabsf(s2) + w;
     if (!(den > 0.0f) || !isfinite(den)) {
         return 0.0f;
@@ -31,13 +40,12 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
     if (!isfinite(s0 + s1 + s2) || !(ha > 0.0f)) {
         return 0.0f;
     }
-    const float p0 = fm_pow23(s0);
-    const float n1 = fabsf(s1) + p0;
+    float n1;
+    float w;
+    const float psi1 = f32_psi1_w(s0, s1, &n1, &w);
     if (!(n1 > 0.0f)) { /* Psi = Sgn(v): v = 0 when the step can reach it */
         return (fabsf(s2) <= ha) ? (s2 / ha) : ((s2 < 0.0f) ? -1.0f : 1.0f);
     }
-    const float psi1 = (s1 + ((s0 < 0.0f) ? -p0 : p0)) / n1;
-    const float w = 2.0f * sqrtf(n1);
     const float g0 = (ha * psi1) - s2; /* the equation at v = 0 */
     if (g0 == 0.0f) {
         return psi1;
@@ -78,7 +86,8 @@ int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
         k++;
     }
     c->k_hold = k;
-    c->ha = cfg->dt * cfg->alpha;
+    c->k2 = cfg->kappa * cfg->kappa;
+    c->hak = (cfg->dt * cfg->alpha) / c->k2; /* as the step would compute it: same bits */
     qc3_f32_reset(c);
     return IWIP_OK;
 }
@@ -97,9 +106,8 @@ float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float
     }
     {
         const float k = c->cfg.kappa;
-        const float k2 = k * k;
-        c->psi = (c->cfg.implicit == 1u) ? qc3_f32_psi_implicit(s0, s1 / k, s2 / k2, c->ha / k2)
-                                         : qc3_f32_psi(s0, s1 / k, s2 / k2);
+        c->psi = (c->cfg.implicit == 1u) ? qc3_f32_psi_implicit(s0, s1 / k, s2 / c->k2, c->hak)
+                                         : qc3_f32_psi(s0, s1 / k, s2 / c->k2);
     }
     if (c->k <= c->k_hold) { /* (float)k * dt <= t0 */
         c->u = 0.0f;

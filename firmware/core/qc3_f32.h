@@ -51,7 +51,8 @@ typedef struct {
     uint32_t k_hold; /* u is held at 0 while k <= k_hold, i.e. k*dt <= t0 */
     float u;      /* integrated control */
     float psi;    /* last Psi, for telemetry */
-    float ha;     /* dt * alpha */
+    float k2;     /* kappa^2 */
+    float hak;    /* dt alpha / kappa^2: the implicit step's ha */
 } qc3_f32_t;
 
 /* Psi(s0, s1, s2); |Psi| <= 1, finite for all finite input, 0 at the origin.

@@ -8,11 +8,6 @@
 #include "fmath_f32.h"
 #include "iwip_err.h"
 
-static float sgn(float x)
-{
-    return (x > 0.0f) ? 1.0f : ((x < 0.0f) ? -1.0f : 0.0f);
-}
-
 int sta_f32_init(sta_f32_t *c, const sta_f32_cfg_t *cfg)
 {
     const float pos[] = {cfg->dt, cfg->inertia, cfg->c, cfg->k1, cfg->k2, cfg->L, cfg->l0,
@@ -74,8 +69,8 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     const float sl = sqrtf(g->L);
     for (uint16_t i = 0u; i < g->substeps; i++) {
         const float d = c->z[0] - e;
-        const float corr0 = (fresh != 0) ? (-g->l1 * sl * fm_sqrtabs(d) * sgn(d)) : 0.0f;
-        const float corr1 = (fresh != 0) ? (-g->l0 * g->L * sgn(d)) : 0.0f;
+        const float corr0 = (fresh != 0) ? (-g->l1 * sl * fm_sqrtabs(d) * fm_sg(d, 0.0f)) : 0.0f;
+        const float corr1 = (fresh != 0) ? (-g->l0 * g->L * fm_sg(d, 0.0f)) : 0.0f;
         c->z[0] += h * (corr0 + c->z[1]);
         c->z[1] += h * corr1;
     }
@@ -84,7 +79,7 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     }
 
     const float s = c->z[1] + (g->c * c->z[0]);
-    const float v = (-g->k1 * fm_sqrtabs(s) * sgn(s)) + c->q;
+    const float v = (-g->k1 * fm_sqrtabs(s) * fm_sg(s, 0.0f)) + c->q;
     float lo;
     float hi;
     act_f32_bounds(&g->act, c->w, &lo, &hi);
@@ -93,10 +88,10 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     if (running != 0u) {
         const float want = g->inertia * (((g->model_a * fm_sinf(c->y)) - r[2]) +
                                          (g->c * c->z[1]) - v);
-        c2 = (want > hi) ? hi : ((want < lo) ? lo : want);
+        c2 = fm_clampf(want, lo, hi);
         /* q integrates unless C2 is held at the bound q's step would push it past
          * (a larger q means a smaller C2) */
-        const float dq = -g->k2 * sgn(s) * g->dt;
+        const float dq = -g->k2 * fm_sg(s, 0.0f) * g->dt;
         const bool wind = ((dq > 0.0f) && (c2 <= lo)) || ((dq < 0.0f) && (c2 >= hi));
         if (!wind) {
             c->q += dq;
@@ -118,8 +113,7 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     tl->lean = lean;
     tl->wheel_err = c->mom.e;
     tl->running = running;
-    tl->sat = (uint8_t)((((running != 0u) && (c2 >= hi)) ? 1u : 0u) |
-                        (((running != 0u) && (c2 <= lo)) ? 2u : 0u) | (c->mom.sat ? 4u : 0u));
+    tl->sat = (uint8_t)(act_f32_sat_bits(running, c2, lo, hi) | (c->mom.sat ? 4u : 0u));
     if (c->k < UINT32_MAX) {
         c->k++;
     }
