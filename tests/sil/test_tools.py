@@ -230,5 +230,14 @@ def test_a_backgrounded_sil_answers_sigint(tmp_path):
     assert p.returncode == 130, err
     assert "interrupted" in err
     assert not trace.exists() and os.path.exists(str(trace) + ".part")
-    left = subprocess.run(["pgrep", "-f", "iwip-(fw|sim) paper_sine"], capture_output=True)
-    assert left.returncode == 1, left.stdout  # no child left running
+    # no child left running (read /proc: procps is not a dependency)
+    left = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                argv = f.read().split(b"\0")
+        except OSError:
+            continue
+        if argv and os.path.basename(argv[0]) in (b"iwip-fw", b"iwip-sim"):
+            left.append(pid)
+    assert left == [], left
