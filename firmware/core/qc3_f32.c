@@ -8,7 +8,7 @@
 
 /* N1 = |s1| + |s0|^(2/3) (into *n1), W = 2 N1^(1/2) (into *w) and Psi1 (0 at
  * N1 = 0): the part of Psi both steps share */
-static float f32_psi1_w(float s0, float s1, float *n1, float *w)
+static inline float f32_psi1_w(float s0, float s1, float *n1, float *w)
 {
     const float p0 = fm_pow23(s0);
     *n1 = fabsf(s1) + p0;
