@@ -235,7 +235,7 @@ int main(int argc, char **argv)
     if (a.dump || a.dump_calib) {
         return dump(&a, &sc);
     }
-    if (scenario_check_size(&sc, a.trace != NULL, a.allow_long, "--allow-long", err) != 0) {
+    if (scenario_check_size(&sc, a.trace != NULL, a.allow_long, err) != 0) {
         fprintf(stderr, "mil: %s\n", err);
         return 2;
     }

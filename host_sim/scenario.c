@@ -309,7 +309,7 @@ static int finish(scenario_t *s, char err[SCENARIO_ERR_LEN])
     return 0;
 }
 
-int scenario_check_size(const scenario_t *s, int trace, int allow_long, const char *flag,
+int scenario_check_size(const scenario_t *s, int trace, int allow_long,
                         char err[SCENARIO_ERR_LEN])
 {
     const calib_t *c = &s->calib.c;
@@ -317,23 +317,23 @@ int scenario_check_size(const scenario_t *s, int trace, int allow_long, const ch
     const unsigned diff = (c->law == CALIB_LAW_HOSM) ? c->diff_substeps
                           : (c->law == CALIB_LAW_STA) ? c->sta_substeps
                                                       : 1u;
-    const double work = periods * (double)(s->substeps + diff);
     if (allow_long) {
         return 0;
     }
+    const double work = periods * (double)(s->substeps + diff);
     if (work > SCENARIO_WORK_MAX) {
         (void)ini_keys_errorf(err,
                        "%s: run too large: %.0f periods x (%u plant + %u differentiator "
-                       "sub-steps) = %.3g evaluations, above %.3g (about a minute); %s runs it "
-                       "anyway", s->path, periods, s->substeps, diff, work, SCENARIO_WORK_MAX,
-                       flag);
+                       "sub-steps) = %.3g evaluations, above %.3g (about a minute); --allow-long "
+                       "runs it anyway", s->path, periods, s->substeps, diff, work,
+                       SCENARIO_WORK_MAX);
         return -1;
     }
     if (trace && periods > SCENARIO_TRACE_ROWS_MAX) {
         (void)ini_keys_errorf(err,
-                       "%s: trace too large: %.0f rows (about %.0f MB), above %.3g; %s writes "
-                       "it anyway", s->path, periods, periods * 350e-6, SCENARIO_TRACE_ROWS_MAX,
-                       flag);
+                       "%s: trace too large: %.0f rows (about %.0f MB), above %.3g; --allow-long "
+                       "writes it anyway", s->path, periods, periods * 260e-6,
+                       SCENARIO_TRACE_ROWS_MAX);
         return -1;
     }
     return 0;

@@ -165,12 +165,12 @@ int scenario_write(FILE *f, const scenario_t *s, const char *calibration);
 /* The run's size: periods x (plant sub-steps + the law's differentiator
  * sub-steps) evaluations, and the trace's rows.  A run beyond
  * SCENARIO_WORK_MAX evaluations (about a minute here) or, with a trace, beyond
- * SCENARIO_TRACE_ROWS_MAX rows (about 350 MB) is refused unless allow_long:
+ * SCENARIO_TRACE_ROWS_MAX rows (about 260 MB: a row is ~260 bytes) is refused unless allow_long:
  * te_s 1e-4 s over 3600 s with 1000 sub-steps each would run for hours and
- * write gigabytes.  @retval 0  @retval -1 too large (err says why and the flag) */
+ * write gigabytes.  @retval 0  @retval -1 too large (err says why and names --allow-long) */
 #define SCENARIO_WORK_MAX 3.0e8
 #define SCENARIO_TRACE_ROWS_MAX 1.0e6
-int scenario_check_size(const scenario_t *s, int trace, int allow_long, const char *flag,
+int scenario_check_size(const scenario_t *s, int trace, int allow_long,
                         char err[SCENARIO_ERR_LEN]);
 
 /* The key table as Markdown (scenarios/README.md). */

@@ -192,7 +192,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "iwip-sim: %s\n", err);
         return 2;
     }
-    if (scenario_check_size(&sc, trace_path != NULL, allow_long, "--allow-long", err) != 0) {
+    if (scenario_check_size(&sc, trace_path != NULL, allow_long, err) != 0) {
         fprintf(stderr, "iwip-sim: %s\n", err);
         return 2;
     }
