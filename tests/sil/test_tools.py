@@ -216,7 +216,8 @@ def test_a_backgrounded_sil_answers_sigint(tmp_path):
     answered only SIGTERM.  It handles SIGINT itself: 130, both children
     stopped, the rows written kept in TRACE.part."""
     import signal
-    import time
+
+    from conftest import wait_for
 
     trace = tmp_path / "t.csv"
     p = subprocess.Popen([sys.executable, "-m", "iwip_tools.sil", "paper_sine", "--channel",
@@ -224,7 +225,10 @@ def test_a_backgrounded_sil_answers_sigint(tmp_path):
                          env=TOOLS_ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
-    time.sleep(8.0)  # python imports under emulation, then the run
+    # the run is under way (its trace being written) only after iwip-sil set its
+    # handlers: no fixed sleep (python imports in 5-13 s under emulation)
+    part = str(trace) + ".part"
+    assert wait_for(lambda: os.path.exists(part) and os.path.getsize(part) > 0, 120)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
