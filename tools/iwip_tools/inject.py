@@ -45,6 +45,14 @@ EPS = 1e-9                    # [s] tolerance on window edges (t = k * TE is ine
 EXIT_NO_SYNC = 4              # --wait expired without a SYNC (like iwip-sim's peer timeouts)
 
 
+def c1_out_of_range(c1: float, t: Optional[float] = None) -> Optional[str]:
+    """The message for a C1 that DistC1 cannot carry, else None."""
+    if math.isfinite(c1) and abs(c1) <= C1_MAX:
+        return None
+    where = f" at t = {t:.3f} s" if t is not None else ""
+    return f"C1 = {c1:g} N.m{where} is outside DistC1's range +-{C1_MAX} N.m"
+
+
 class ProfileError(ValueError):
     """A profile's parameters or its CSV file are unusable (one-line message)."""
 
@@ -364,10 +372,9 @@ class Sum:
             n = int(math.ceil(end / rate - EPS))
             for k in range(n + 1):
                 t = k * rate
-                c1 = self(t)
-                if not math.isfinite(c1) or abs(c1) > C1_MAX:
-                    raise ProfileError(f"C1 = {c1:g} N.m at t = {t:.3f} s is outside DistC1's "
-                                       f"range +-{C1_MAX} N.m (nothing was sent)")
+                bad = c1_out_of_range(self(t), t)
+                if bad:
+                    raise ProfileError(f"{bad} (nothing was sent)")
             return
         bound = math.fsum(term.peak() for term in self.terms)
         if not bound <= C1_MAX:
@@ -490,9 +497,9 @@ class Tx:
 
     def disturbance(self, c1: float, apply_at: int = APPLY_NOW, off: bool = False,
                     t: Optional[float] = None) -> can.Message:
-        if not math.isfinite(c1) or abs(c1) > C1_MAX:
-            where = f" at t = {t:.3f} s" if t is not None else ""
-            raise ToolError(f"C1 = {c1:g} N.m{where} is outside DistC1's range +-{C1_MAX} N.m")
+        bad = c1_out_of_range(c1, t)
+        if bad:
+            raise ToolError(bad)
         data = self.dist.encode({"DistC1": 0.0 if off else c1, "DistApplyAt": apply_at,
                                  "DistMode": MODE_OFF if off else MODE_SET})
         return can.Message(arbitration_id=self.dist.frame_id, data=data, is_extended_id=False)
