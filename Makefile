@@ -9,6 +9,7 @@
 #   make bench                    instr/step on QEMU targets and host, footprint, MIL and SIL figures
 #   make faults                   paper_sine through every fault class of the gateway: the table
 #   make fuzz [FUZZ_SECONDS=60]   libFuzzer on the frame path and the scenario parser
+#   make fuzz-long [FUZZ_LONG_RUNS=10000000]   each fuzz target until that many executions (not in make test)
 #   make lint                     cppcheck (MISRA C:2012 addon) + clang-tidy; fails on new findings
 #   make sil GATEWAY="id=0x110,kind=drop,rate=0.05,seed=1;..."   SIL through the fault gateway
 #   make table [DURATION=60] [SEEDS=1000] [CALIB=name] [SET=calib.arithmetic=fixed]   closed-loop table (20 seeds),

@@ -5,6 +5,11 @@
 #                      fails on a crash. FUZZ_UPDATE_CORPUS=1 merges new coverage
 #                      into tests/fuzz/corpus/<target>/ (else only $(BUILD)/fuzz/corpus)
 #   make fuzz-smoke    the same, FUZZ_SMOKE_SECONDS (10) s per target (CI)
+#   make fuzz-long     each target until FUZZ_LONG_RUNS (10^7) executions (libFuzzer
+#                      -runs), FUZZ_LONG_JOBS (nproc) targets at once, one process and
+#                      core each; fails on a crash/leak/timeout or fewer executions than
+#                      required (FUZZ_LONG_MAX_SECONDS, 0 = no cap, stops it early).
+#                      Not part of make test or test-fuzz
 #   make fuzz-regress  replay tests/fuzz/regressions/<target>/ and the seeds with a
 #                      plain (non-fuzzing) build: $(CC), ASan+UBSan, no libFuzzer
 #   make fuzz-seeds    regenerate tests/fuzz/corpus/frames/ (gen_seeds.c)
@@ -20,6 +25,9 @@ FUZZ_REPLAY_CC     ?= $(CC)
 FUZZ_SECONDS       ?= 60
 FUZZ_SMOKE_SECONDS ?= 10
 FUZZ_UPDATE_CORPUS ?= 0
+FUZZ_LONG_RUNS     ?= 10000000
+FUZZ_LONG_JOBS     ?= $(shell nproc 2>/dev/null || echo 1)
+FUZZ_LONG_MAX_SECONDS ?= 0
 # ids of reported but unfixed findings the harnesses tolerate (README.md); empty = strict
 # (F1, control characters in scenario error messages, is fixed: host_sim/scenario.c)
 FUZZ_KNOWN_OPEN    ?=
@@ -62,7 +70,7 @@ $(FUZZ_DIR)/replay/fuzz_$(1): $$(FUZZ_$(1)_SRC) $$(FUZZ_COMMON) tests/fuzz/repla
 endef
 $(foreach t,$(FUZZ_TARGETS),$(eval $(call FUZZ_TARGET_RULES,$(t))))
 
-.PHONY: fuzz fuzz-smoke fuzz-build fuzz-regress fuzz-seeds fuzz-clean
+.PHONY: fuzz fuzz-smoke fuzz-long fuzz-build fuzz-regress fuzz-seeds fuzz-clean
 
 fuzz-build: $(FUZZ_BINS)
 
@@ -80,6 +88,11 @@ fuzz: $(FUZZ_BINS) $(FUZZ_DIR)/scenario.dict
 fuzz-smoke: $(FUZZ_BINS) $(FUZZ_DIR)/scenario.dict
 	FUZZ_KNOWN_OPEN="$(FUZZ_KNOWN_OPEN)" FUZZ_UPDATE_CORPUS=0 \
 	  tests/fuzz/run.sh $(FUZZ_SMOKE_SECONDS) $(FUZZ_DIR) $(FUZZ_TARGETS)
+
+fuzz-long: $(FUZZ_BINS) $(FUZZ_DIR)/scenario.dict
+	FUZZ_KNOWN_OPEN="$(FUZZ_KNOWN_OPEN)" FUZZ_UPDATE_CORPUS=$(FUZZ_UPDATE_CORPUS) \
+	  tests/fuzz/run.sh -n $(FUZZ_LONG_RUNS) -j $(FUZZ_LONG_JOBS) $(FUZZ_LONG_MAX_SECONDS) \
+	  $(FUZZ_DIR) $(FUZZ_TARGETS)
 
 fuzz-regress: $(FUZZ_REPLAY)
 	@set -e; for t in $(FUZZ_TARGETS); do \
