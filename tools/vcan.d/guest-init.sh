@@ -104,5 +104,32 @@ log "running job"
     </dev/null >"/mnt$JOB/stdout" 2>"/mnt$JOB/stderr"
 rc=$?
 log "job exited with $rc"
+# With the cached root share (cache=loose) CMD's writes to the host's files
+# may still sit in this guest's page cache, and a write the host refuses (its
+# disk full, a quota) fails only at writeback, after CMD's write() and close()
+# succeeded: the host file is short or empty and CMD exited 0.  Write
+# everything back now and ask: syncfs(2) reports a writeback error on the
+# share that nobody has seen yet (the kernel keeps one per filesystem, from
+# any file, also one written back and closed long ago).  busybox's `sync -f`
+# ignores syncfs's status, coreutils' checks it: use the host's (in the
+# chroot, by its path: busybox's chroot would run its own applet for "sync").
+# Then the run fails: 125 if CMD itself succeeded, else CMD's own status.
+cu_sync=
+for f in /usr/bin/sync /bin/sync; do
+    if [ -z "$cu_sync" ] && chroot /mnt "$f" --version 2>/dev/null | grep -q coreutils; then
+        cu_sync=$f
+    fi
+done
+if [ -n "$cu_sync" ]; then
+    if ! wb=$(chroot /mnt "$cu_sync" -f / 2>&1); then
+        wb=$(echo "$wb" | tr '\n' ' ')
+        log "writeback to the host failed: $wb"
+        echo "vcan (guest): the host refused some of CMD's writes (${wb% }): files CMD wrote on the host may be short or empty (status 125 if CMD exited 0)" >>"/mnt$JOB/stderr"
+        [ "$rc" = 0 ] && rc=125
+    fi
+else
+    sync
+    log "no coreutils sync in the chroot: a failed writeback to the host goes unnoticed"
+fi
 echo "$rc" >"/mnt$JOB/rc.tmp" && mv "/mnt$JOB/rc.tmp" "/mnt$JOB/rc"
 off
