@@ -390,6 +390,82 @@ def test_sync_fault_only_sends_no_disturbance_and_cleans_up():
     assert st.setpoints == 0 and st.off_frames == 0 and st.control_frames == 2
 
 
+def _crc8_j1850(data):
+    """CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF), written out here so
+    that the test does not take the sender's own function on trust."""
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def _simctl_crc(data):
+    """SimCtlCrc: over the data id 0x201 (LE: 01 02) then bytes 0..6."""
+    return _crc8_j1850(bytes([0x01, 0x02]) + bytes(data[:7]))
+
+
+def test_sim_control_frames_carry_crc_and_a_fresh_alive_counter():
+    """TOOL_SimControl is E2E protected (data id 0x201): the simulator refuses a
+    wrong SimCtlCrc or a SimCtlAlive that repeats the last one it accepted."""
+    assert _crc8_j1850(b"123456789") == 0x4B  # the catalogue's check value
+    faults = [SensorFault("stuck", start=0.01, duration=0.01),
+              SensorFault("offset", 0.02, start=0.03, duration=0.01),
+              SensorFault("dropout", start=0.05, duration=0.01)]
+    inj = Injector(inject.run_sync, None, faults, idle=10.0)
+    for c in range(14):
+        inj.peer.send(_sync(c))
+    time.sleep(0.3)
+    st, rest = inj.finish()
+    ctl = [m for m in rest if m.arbitration_id == 0x201]
+    assert len(ctl) == st.control_frames == 6  # three faults on and off
+    alive = []
+    for m in ctl:
+        d = CTL.decode(m.data, decode_choices=False)
+        assert m.dlc == 8 and m.data[7] == _simctl_crc(m.data) == d["SimCtlCrc"], m
+        assert d["SimCtlAlive"] == m.data[6] >> 4
+        alive.append(d["SimCtlAlive"])
+    # one more per frame (mod 16): no two consecutive frames share a counter
+    assert all(b == (a + 1) % 16 for a, b in zip(alive, alive[1:])), alive
+    assert [CTL.decode(m.data, decode_choices=False)["SensorFault"] for m in ctl] == \
+        [2, 0, 1, 0, 3, 0]
+    # a corrupted frame no longer matches (one flipped bit in the value)
+    bad = bytearray(ctl[2].data)
+    bad[2] ^= 0x01
+    assert bad[7] != _simctl_crc(bad)
+    # the process's counter runs on across senders: the next Tx goes on from there
+    tx = inject.Tx(None, inject.Stats(), DB)
+    assert tx.control(None).data[6] >> 4 == (alive[-1] + 1) % 16
+
+
+def test_sim_control_stop_frame():
+    """sim_control_frame: what a test or another tool sends for a Stop."""
+    m = inject.sim_control_frame(CTL, 9, command=2)
+    assert m.arbitration_id == 0x201 and len(m.data) == 8
+    assert m.data[0] == 2 and m.data[6] >> 4 == 9 and m.data[7] == _simctl_crc(m.data)
+
+
+def test_sim_control_alive_starts_at_random_per_process():
+    """The first SimCtlAlive of a process is random (a fixed start would make a
+    second injector's first frame repeat the first one's counter, and be
+    refused): 4 fresh interpreters (24 if those 4 agree, a 1 in 4 096 chance) do
+    not all start at the same value."""
+    code = ("import sys; sys.path.insert(0, 'tools'); from iwip_tools import inject; "
+            "print(inject._CTL_ALIVE.value)")
+    starts = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             cwd=ROOT, check=True).stdout.strip() for _ in range(4)}
+    assert len(starts) > 1 or _more_starts(code, starts)
+
+
+def _more_starts(code, starts):
+    # 4 equal starts by chance: 1 in 16^3; then 20 more (1 in 16^23 all equal)
+    for _ in range(20):
+        starts.add(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                  cwd=ROOT, check=True).stdout.strip())
+    return len(starts) > 1
+
+
 def test_sync_wait_gives_up():
     inj = Injector(inject.run_sync, PROFILE, wait=0.2)
     inj.th.join(5)

@@ -243,11 +243,20 @@ def test_simcontrol_stop_is_an_incomplete_run(tmp_path):
     few hundred of 12 000 rows and wrote "complete": true, exit 0.  A run that did
     not reach its duration is incomplete: exit 6, the rows in TRACE.part (equal to
     MIL's), the JSON with "complete": false."""
+    from conftest import wait_for
+    from iwip_tools.common import load_dbc
+    from iwip_tools.inject import sim_control_frame
+
     trace, js = tmp_path / "t.csv", tmp_path / "t.json"
     fw = start_fw("paper_sine")
     sim = start_sim("paper_sine", "--trace", str(trace), "--json", str(js), "--duration", "600")
-    time.sleep(2.0)
-    cansend("201#0200000000000000")  # SimCommand = Stop
+    # mid-run: more than 50 rows (258 bytes each) in TRACE.part, not a fixed sleep
+    part = str(trace) + ".part"
+    assert wait_for(lambda: os.path.exists(part) and os.path.getsize(part) > 60 * 258, 60)
+    # SimCommand = Stop, E2E protected (SimCtlAlive 5, SimCtlCrc): the simulator
+    # refuses a TOOL_SimControl whose CRC is wrong
+    stop = sim_control_frame(load_dbc().get_message_by_name("TOOL_SimControl"), 5, command=2)
+    cansend(f"201#{stop.data.hex().upper()}")
     _, err = sim.communicate(timeout=30)
     fw.communicate(timeout=30)
     assert sim.returncode == 6, err

@@ -18,6 +18,7 @@ import argparse
 import bisect
 import logging
 import math
+import random
 import signal
 import sys
 import threading
@@ -29,6 +30,7 @@ import can
 
 from .common import (TE, ToolError, add_bus_arguments, announce_ready, load_dbc, open_bus,
                      run_main)
+from .gateway import e2e_protect  # the one Python E2E (CRC-8 SAE J1850, e2e.c's)
 
 PROG = "iwip-inject"
 LOG = logging.getLogger("iwip_tools.inject")
@@ -452,6 +454,34 @@ def sample(profile: Callable[[float], float], times) -> List[float]:
 
 # --------------------------------------------------------------------------- frames
 
+class _Alive:
+    """A 4-bit alive counter: next() gives the current value and advances."""
+
+    def __init__(self, start: int):
+        self.value = start & 0x0F
+
+    def next(self) -> int:
+        v = self.value
+        self.value = (v + 1) & 0x0F
+        return v
+
+
+# the process's SimCtlAlive: a random start, then one more per frame, whichever
+# Tx sends it
+_CTL_ALIVE = _Alive(random.SystemRandom().randrange(16))
+
+
+def sim_control_frame(ctl, alive: int, command: int = 0, fault: int = 0,
+                      value: float = 0.0) -> can.Message:
+    """A TOOL_SimControl frame with its E2E protection (alive counter `alive`,
+    CRC over data id 0x201); ctl is the DBC message (tests and other tools use
+    this for a Stop: command=2)."""
+    data = ctl.encode({"SimCommand": command, "SensorFault": fault, "SensorFaultValue": value,
+                       "SimCtlAlive": alive & 0x0F, "SimCtlCrc": 0})
+    data = e2e_protect(bytes(data), ctl.frame_id, alive)
+    return can.Message(arbitration_id=ctl.frame_id, data=data, is_extended_id=False)
+
+
 @dataclass
 class Stats:
     mode: str = "sync"
@@ -486,14 +516,23 @@ class Stats:
 
 
 class Tx:
-    """Encodes TOOL_Disturbance / TOOL_SimControl through the DBC and sends them."""
+    """Encodes TOOL_Disturbance / TOOL_SimControl through the DBC and sends them.
 
-    def __init__(self, bus: can.BusABC, stats: Stats, db=None):
+    TOOL_SimControl is E2E protected like SIM_Encoder (data id 0x201): SimCtlAlive
+    (byte 6, bits 4..7) advances by one per frame, from a random start per
+    process (a second injector's first frame then repeats the counter the
+    simulator accepted last from the one before only by a 1 in 16 chance; alive
+    given: this Tx's own counter from there), and SimCtlCrc
+    (byte 7) is CRC-8 SAE J1850 over the data id (LE) and bytes 0..6. The
+    simulator refuses a wrong CRC or a repeated counter."""
+
+    def __init__(self, bus: can.BusABC, stats: Stats, db=None, alive: Optional[int] = None):
         db = db if db is not None else load_dbc()
         self.bus = bus
         self.stats = stats
         self.dist = db.get_message_by_name(DIST_NAME)
         self.ctl = db.get_message_by_name(CTL_NAME)
+        self.ctl_alive = _CTL_ALIVE if alive is None else _Alive(alive)
 
     def disturbance(self, c1: float, apply_at: int = APPLY_NOW, off: bool = False,
                     t: Optional[float] = None) -> can.Message:
@@ -504,11 +543,12 @@ class Tx:
                                  "DistMode": MODE_OFF if off else MODE_SET})
         return can.Message(arbitration_id=self.dist.frame_id, data=data, is_extended_id=False)
 
-    def control(self, fault: Optional[SensorFault]) -> can.Message:
-        data = self.ctl.encode({"SimCommand": 0,
-                                "SensorFault": fault.code if fault else 0,
-                                "SensorFaultValue": fault.value if fault else 0.0})
-        return can.Message(arbitration_id=self.ctl.frame_id, data=data, is_extended_id=False)
+    def control(self, fault: Optional[SensorFault], command: int = 0) -> can.Message:
+        """The next TOOL_SimControl frame (its alive counter advances)."""
+        alive = self.ctl_alive.next()
+        return sim_control_frame(self.ctl, alive, command=command,
+                                 fault=fault.code if fault else 0,
+                                 value=fault.value if fault else 0.0)
 
     def send(self, msg: can.Message) -> None:
         try:
