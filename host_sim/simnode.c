@@ -50,6 +50,8 @@ void simnode_init(simnode_t *s, const scenario_t *sc, trace_t *tr)
     }
     feasible_compute(sc, &s->truth, &s->need);
     e2e_rx_init(&s->cmd_e2e, 14u);
+    e2e_rx_init(&s->ctl_e2e, 15u); /* one-shot commands: any new counter */
+    s->n.drive_fault_first = -1;
     metrics_init(&s->m, sc->ref_amplitude);
 }
 
@@ -182,8 +184,28 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
         s->cmd_rejected = 1u;
         return;
     }
-    if (m.cmd_sync != (s->k & 0x0FFFu)) {
-        s->n.stale_cmd++; /* answers another step; still the drive's latest command */
+    /* the step it answers: this one, or one off (real time: late by a step;
+     * the firmware's last command on exit answers the next) */
+    const uint16_t off = (uint16_t)((m.cmd_sync - s->k) & 0x0FFFu);
+    if ((off != 0u) && (off != 1u) && (off != 0x0FFFu)) {
+        s->n.stale_cmd++;
+        s->cmd_rejected = 1u;
+        return;
+    }
+    if (s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync) {
+        /* a second valid command for a step already answered: two commanders */
+        s->n.cmd_conflict++;
+        s->cmd_rejected = 1u;
+        if (!s->drive_fault) {
+            s->drive_fault = 1u;
+            s->n.drive_fault_first = (int32_t)s->k;
+        }
+        return;
+    }
+    s->last_cmd_sync = m.cmd_sync;
+    s->have_cmd_sync = 1u;
+    if (off != 0u) {
+        s->n.stale_cmd++; /* late (or the next step's): still the drive's latest command */
     } else {
         s->got_cmd = 1u;
     }
@@ -278,6 +300,11 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
     case IWIP_TOOL_SIM_CONTROL_FRAME_ID: {
         struct iwip_tool_sim_control_t m;
         if (f->dlc != 8u || iwip_tool_sim_control_unpack(&m, buf, 8u) != 0) break;
+        const enum e2e_status st = e2e_check(&s->ctl_e2e, buf, IWIP_TOOL_SIM_CONTROL_FRAME_ID);
+        if (st == E2E_WRONG_CRC || st == E2E_REPEATED) {
+            s->n.ctl_refused++;
+            return;
+        }
         if (m.sim_command == 2u) {
             s->stop_requested = 1u;
         }
@@ -344,6 +371,10 @@ void simnode_advance(simnode_t *s)
         }
         bits |= SIM_BIT_WATCHDOG;
         s->n.watchdog_steps++;
+        s->cmd.on = 0;
+    }
+    if (s->drive_fault) {
+        bits |= SIM_BIT_DRIVE_FAULT;
         s->cmd.on = 0;
     }
     drive_cmd_t applied = s->cmd;
@@ -419,13 +450,16 @@ void simnode_drive_json(const simnode_t *s, FILE *f, const char *indent)
             "%s\"drive_watchdog_steps\": %u,\n%s\"drive_watchdog_first_step\": %d,\n"
             "%s\"drive_cmd_wrong_mode\": %u,\n%s\"drive_current_limited_steps\": %u,\n"
             "%s\"drive_voltage_limited_steps\": %u,\n"
-            "%s\"drive_status_bits\": %u,\n%s\"lockstep_step_timeouts\": %u",
+            "%s\"drive_status_bits\": %u,\n%s\"lockstep_step_timeouts\": %u,\n"
+            "%s\"drive_cmd_conflicts\": %u,\n%s\"drive_fault_step\": %d,\n"
+            "%s\"sim_control_refused\": %u",
             indent, n->cmd, indent, n->stale_cmd, indent, n->lost, indent, simnode_cmd_bad_e2e(s),
             indent, n->bad_crc, indent, n->repeated, indent, n->wrong_seq, indent, n->cmd_bad_dlc,
             indent, n->watchdog_trips, indent, n->watchdog_steps, indent, (int)n->watchdog_first,
             indent, n->cmd_wrong_mode, indent, n->current_limited, indent, n->voltage_limited,
             indent, (unsigned)s->drive_bits,
-            indent, n->step_timeouts);
+            indent, n->step_timeouts, indent, n->cmd_conflict, indent, (int)n->drive_fault_first,
+            indent, n->ctl_refused);
 }
 
 void simnode_record_json(const simnode_t *s, FILE *f, const char *indent)

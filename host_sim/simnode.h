@@ -27,7 +27,12 @@
  *
  * The drive checks every FW_MotorCmd's E2E protection (CRC-8 and alive
  * counter, e2e.c) and its DLC; a rejected command is counted and ignored (it
- * neither sets the torque nor feeds the watchdog).
+ * neither sets the torque nor feeds the watchdog). A command answering
+ * neither this step nor the one before or after (CmdSync, mod 4096) is
+ * refused too (stale_cmd); one answering a step already answered is a
+ * second commander: drive fault.
+ * TOOL_SimControl is E2E protected (data id 0x201): a bad CRC or a repeated
+ * alive counter is refused (ctl_refused), any new counter accepted.
  *
  * SIM_MotorStatus (the wheel speed, the current at t_k, DriveMode) and its
  * MotorStatusBits, published in step k, describe the period [t_(k-1), t_k)
@@ -42,8 +47,10 @@
  *                              voltage mode: an over-current warning
  *   bit3 SIM_BIT_VOLTAGE_LIMIT the supply could not hold the commanded
  *                              current, or the duty was clipped to +-1
- *   bit4 SIM_BIT_DRIVE_FAULT   drive fault: reserved, never set (no internal
- *                              drive fault is modelled)
+ *   bit4 SIM_BIT_DRIVE_FAULT   drive fault, latched for the rest of the run,
+ *                              the motor off: two valid commands answered the
+ *                              same SYNC (CmdSync), i.e. a second commander
+ *                              on the bus (cmd_conflict)
  *   bit5 SIM_BIT_CMD_REJECTED  at least one FW_MotorCmd of this period was
  *                              rejected (E2E: bad CRC, repeated or wrong
  *                              sequence counter; a wrong DLC; another mode)
@@ -87,6 +94,9 @@ typedef struct {
     uint32_t current_limited;   /* periods with status bit 2 */
     uint32_t voltage_limited;   /* periods with status bit 3 */
     uint32_t step_timeouts;     /* lockstep: steps advanced without their command (sim_main) */
+    uint32_t cmd_conflict;      /* valid commands answering a step already answered */
+    int32_t drive_fault_first;  /* step of the drive fault, -1 never */
+    uint32_t ctl_refused;       /* TOOL_SimControl refused (E2E) */
 } simnode_counters_t;
 
 typedef struct {
@@ -106,6 +116,10 @@ typedef struct {
     int64_t wheel_count;        /* the motor sensor's count at t_k */
     feasible_t need;            /* the scenario's demand and the drive's limits */
     uint8_t cmd_rejected;       /* a command was rejected during the current period */
+    uint16_t last_cmd_sync;     /* CmdSync of the last command applied */
+    uint8_t have_cmd_sync;
+    uint8_t drive_fault;        /* latched: a second commander (SIM_BIT_DRIVE_FAULT) */
+    e2e_rx_t ctl_e2e;           /* TOOL_SimControl */
     uint8_t got_cmd, got_state; /* for step k */
     /* bus disturbance */
     double c1_bus, c1_pending;

@@ -6,8 +6,11 @@
 #include "../core/iwip_err.h"
 #include "../protocol/iwip_msg.h"
 
+/* what the firmware consumes, and its own ids (another sender of them is a
+ * second firmware: ID_CLASH) */
 static const uint32_t k_rx_ids[] = {IWIP_SYNC_FRAME_ID, IWIP_SIM_ENCODER_FRAME_ID,
-                                    IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_TOOL_FW_CONTROL_FRAME_ID};
+                                    IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_TOOL_FW_CONTROL_FRAME_ID,
+                                    IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_HEARTBEAT_FRAME_ID};
 
 /* Every id of the DBC, to tell "not for me" from "unknown". */
 static int known_id(uint32_t id)
@@ -55,6 +58,8 @@ int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
     /* accept counter jumps up to the stale limit: more lost frames is a fault anyway */
     e2e_rx_init(&a->enc_e2e, (uint8_t)((cfg->enc_timeout < 14u) ? (cfg->enc_timeout + 1u) : 14u));
     e2e_rx_init(&a->mot_e2e, 14u);
+    e2e_rx_init(&a->ctl_e2e, 15u); /* one-shot commands: any new counter */
+    a->clash_age = UINT16_MAX;
     if (port.ops != NULL) {
         can_frame_t hb;
         msg_heartbeat_pack(&hb, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_BOOTUP);
@@ -63,8 +68,9 @@ int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
     return IWIP_OK;
 }
 
-static int e2e_verdict(app_t *a, e2e_rx_t *rx, enum e2e_status s)
+static int e2e_verdict(app_t *a, e2e_rx_t *rx, const uint8_t frame[8], uint16_t id)
 {
+    const enum e2e_status s = e2e_check(rx, frame, id);
     switch (s) {
     case E2E_OK:
     case E2E_INITIAL:
@@ -77,11 +83,10 @@ static int e2e_verdict(app_t *a, e2e_rx_t *rx, enum e2e_status s)
         return 0;
     case E2E_WRONG_SEQ:
         a->n.wrong_seq++;
-        /* reject this frame and take the next one as a new start (AUTOSAR's
-         * re-synchronisation in its simplest form): otherwise every following
-         * frame would be WRONG_SEQ until the 4-bit counter wraps back. A
-         * replayed or old frame is still caught by EncSync and the jump check. */
-        e2e_rx_init(rx, rx->max_delta);
+        /* reject this frame and make its counter the reference: a frame that
+         * follows it is accepted again (a counter that jumped once costs one
+         * more frame), a sender with counters out of order keeps failing */
+        e2e_rx_resync(rx, frame);
         return 0;
     case E2E_WRONG_CRC:
     default:
@@ -135,9 +140,18 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
-        a->sync = c;
-        a->have_sync = 1u;
         a->n.sync++;
+        /* 1..APP_SYNC_MAX_GAP ahead of the last accepted one, else not a step */
+        const uint16_t d = (uint16_t)(c - a->sync_rx);
+        if ((a->have_sync != 0u) && ((d == 0u) || (d > APP_SYNC_MAX_GAP))) {
+            a->n.sync_bad++;
+            a->sync_refused = 1u;
+            return APP_RX_BAD;
+        }
+        a->sync = c;
+        a->sync_rx = c;
+        a->have_sync = 1u;
+        a->sync_fresh = 1u;
         return APP_RX_SYNC;
     }
     case IWIP_SIM_ENCODER_FRAME_ID: {
@@ -148,8 +162,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
-        if (!e2e_verdict(a, &a->enc_e2e,
-                         e2e_check(&a->enc_e2e, f->data, IWIP_SIM_ENCODER_FRAME_ID))) {
+        if (!e2e_verdict(a, &a->enc_e2e, f->data, IWIP_SIM_ENCODER_FRAME_ID)) {
             return APP_RX_BAD;
         }
         a->n.encoder++;
@@ -172,8 +185,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
-        if (!e2e_verdict(a, &a->mot_e2e,
-                         e2e_check(&a->mot_e2e, f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID))) {
+        if (!e2e_verdict(a, &a->mot_e2e, f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID)) {
             return APP_RX_BAD;
         }
         a->wheel_speed = m.wheel_speed;
@@ -190,8 +202,17 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
     }
     case IWIP_TOOL_FW_CONTROL_FRAME_ID: {
         uint8_t cmd;
-        if (msg_fwctl_unpack(f, &cmd) != IWIP_OK) {
+        uint16_t fs;
+        if (msg_fwctl_unpack(f, &cmd, &fs) != IWIP_OK) {
             a->n.bad_dlc++;
+            return APP_RX_BAD;
+        }
+        /* fresh: the sender's SYNC at most APP_FWCTL_MAX_AGE behind, or one
+         * ahead (a SYNC it saw before this step took it) */
+        const uint16_t age = (uint16_t)(a->sync - fs);
+        if ((e2e_check(&a->ctl_e2e, f->data, IWIP_TOOL_FW_CONTROL_FRAME_ID) >= E2E_REPEATED) ||
+            ((age > APP_FWCTL_MAX_AGE) && (age != 0xFFFFu))) {
+            a->n.fwctl_refused++;
             return APP_RX_BAD;
         }
         if (cmd == 1u) {
@@ -200,6 +221,12 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
         a->n.control++;
         return APP_RX_CONTROL;
     }
+    case IWIP_FW_MOTOR_CMD_FRAME_ID:
+    case IWIP_FW_HEARTBEAT_FRAME_ID:
+        /* the firmware does not receive its own frames: another node sends them */
+        a->n.id_clash++;
+        a->clash = 1u;
+        return APP_RX_OTHER;
     default:
         if (known_id(f->id)) {
             a->n.other++;
@@ -252,7 +279,8 @@ static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *caus
     } k[] = {{APP_FAULT_ENC_STALE, 0x8100u, 0x11u}, {APP_FAULT_ENC_INVALID, 0x7300u, 0x21u},
              {APP_FAULT_WHEEL_SPEED, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 0x8250u, 0x11u},
              {APP_FAULT_LAW, 0x6100u, 0x01u}, {APP_FAULT_TILT, 0x8611u, 0x21u},
-             {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}, {APP_FAULT_BUS_FLOOD, 0x8110u, 0x11u}};
+             {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}, {APP_FAULT_BUS_FLOOD, 0x8110u, 0x11u},
+             {APP_FAULT_SCHEDULE, 0x8200u, 0x11u}, {APP_FAULT_ID_CLASH, 0x8150u, 0x11u}};
     *code = 0x1000u; /* generic error: unreachable with a known flag */
     *reg = 0x01u;
     *cause = why;
@@ -298,7 +326,23 @@ void app_step(app_t *a)
     msg_tlm_t tlm;
     if (!a->have_sync) {
         a->sync = (uint16_t)a->n.steps; /* free-running: own step count */
+    } else if (a->sync_fresh == 0u) {
+        a->sync++; /* a step without its SYNC (real time): the count goes on */
+        a->n.sync_missing++;
+        a->sync_age = age_inc(a->sync_age);
+    } else {
+        a->sync_age = 0u;
     }
+    /* SYNC out of schedule, missing, or the port's watchdog */
+    const uint8_t sched = ((a->sync_refused != 0u) || (a->watchdog != 0u) ||
+                           (a->sync_age > cfg->enc_timeout)) ? 1u : 0u;
+    a->sync_fresh = 0u;
+    a->sync_refused = 0u;
+    a->watchdog = 0u;
+    a->clash_age = (a->clash != 0u) ? 0u : age_inc(a->clash_age);
+    a->clash = 0u;
+    /* no frame with an own id for a heartbeat period: no second firmware */
+    const uint8_t alone = (a->clash_age >= cfg->heartbeat_steps) ? 1u : 0u;
     a->n.steps++;
     /* a flood is two flooded periods in a row: one late step of a stalled loop
      * catches up a backlog of several periods' frames once */
@@ -352,7 +396,7 @@ void app_step(app_t *a)
 
     /* 2. reset: only in FAULT, only once the causes have cleared */
     if ((a->state == APP_FAULT) && a->reset_request) {
-        if (in_engage && drive_ok && !mot_stale && !overspeed) {
+        if (in_engage && drive_ok && !mot_stale && !overspeed && alone) {
             a->state = APP_INIT;
             a->faults = 0u;
             a->n.resets++;
@@ -363,7 +407,7 @@ void app_step(app_t *a)
     a->reset_request = 0u;
 
     if ((a->state == APP_INIT) && usable) {
-        if (in_engage && drive_ok) {
+        if (in_engage && drive_ok && alone) {
             law->ops->reset(law->self, a->enc_theta);
             a->state = APP_WARMUP;
         } else if (!in_engage) {
@@ -393,6 +437,8 @@ void app_step(app_t *a)
         why |= mot_stale ? APP_FAULT_MOTOR_STALE : 0u;
         why |= wrong_mode ? APP_FAULT_DRIVE_MODE : 0u;
         why |= (flood != 0u) ? APP_FAULT_BUS_FLOOD : 0u;
+        why |= (sched != 0u) ? APP_FAULT_SCHEDULE : 0u;
+        why |= (a->clash_age == 0u) ? APP_FAULT_ID_CLASH : 0u;
         if (usable && (cfg->abort_raw > 0u) && (uabs32(a->enc_theta) > cfg->abort_raw)) {
             why |= APP_FAULT_TILT;
         }
@@ -459,4 +505,11 @@ void app_step(app_t *a)
             send_calib_info(a);
         }
     }
+}
+
+void app_watchdog(app_t *a)
+{
+    a->n.watchdog++;
+    a->watchdog = 1u;
+    app_step(a);
 }

@@ -11,8 +11,9 @@
  *
  * Receive path of SIM_Encoder, in this order (each rejection counted once):
  *   DLC (bad_dlc) -> E2E CRC + alive counter (bad_crc, repeated, wrong_seq;
- *   lost counts accepted gaps; after wrong_seq the counter re-synchronises on
- *   the next frame) -> EncStatus bit0 (enc_invalid) -> |Theta1| <=
+ *   lost counts accepted gaps; a wrong_seq frame's counter becomes the
+ *   reference, so only a frame that follows it is accepted again: a sender
+ *   with counters out of order keeps being refused) -> EncStatus bit0 (enc_invalid) -> |Theta1| <=
  *   enc_theta_max (enc_range) -> |Theta1 - last used| <= enc_jump_max * d,
  *   d = periods since the last sample a step used (at least 1: every frame of
  *   one period is held to one period's bound; a sample refused for its
@@ -21,7 +22,26 @@
  *   step's SYNC counter (off by one: used, enc_sync_skew; further:
  *   enc_sync_mismatch; not checked before the first SYNC).
  * A period without a usable sample is "missing" (the law predicts); more than
- * enc_timeout consecutive ones is a fault.
+ * enc_timeout consecutive ones is a fault. A skewed sample (one period late)
+ * is used: a constant skew is a transport delay of one period, which the
+ * law tolerates (docs/safety.md, make faults' delay rows), and is counted.
+ *
+ * The control plane:
+ *   SYNC: the counter must advance by 1..APP_SYNC_MAX_GAP on the last one
+ *     accepted; any other (repeated, backwards, far ahead: a second SYNC
+ *     source, a replay) is refused, is not a step, and in WARMUP/RUN is a
+ *     SCHEDULE fault at the next step. A step without a SYNC since the last
+ *     one (real time) advances the step's counter by itself (sync_missing);
+ *     more than enc_timeout such steps in a row is a SCHEDULE fault.
+ *   Own ids: FW_MotorCmd or FW_Heartbeat received means another node sends
+ *     as this firmware (a second firmware on the bus): an ID_CLASH fault in
+ *     WARMUP/RUN; INIT does not engage and FAULT does not reset until none
+ *     has been seen for heartbeat_steps periods.
+ *   TOOL_FwControl: E2E (CRC over data id 0x202, a repeated counter refused)
+ *     and FwCtlSync at most APP_FWCTL_MAX_AGE periods behind the step's SYNC
+ *     counter (or one ahead); else refused (fwctl_refused).
+ *   app_watchdog(): the port's scheduler lost the schedule (no SYNC for its
+ *     timeout in lockstep, or its own loop stalled): a SCHEDULE fault now.
  *
  * State machine:
  *   INIT --a usable encoder sample inside the engage angle (|Theta1| <=
@@ -37,6 +57,8 @@
  *   WARMUP/RUN --a motor status in another mode than the calibration's-->
  *        FAULT (DRIVE_MODE)
  *   WARMUP/RUN --law command non-finite or |C2| > cmd_absurd--> FAULT (LAW)
+ *   WARMUP/RUN --SYNC refused, SYNC missing, app_watchdog--> FAULT (SCHEDULE)
+ *   WARMUP/RUN --a frame with the firmware's own id--> FAULT (ID_CLASH)
  *   FAULT --TOOL_FwControl FwCommand=1 in a period with a usable encoder
  *        sample inside the engage angle (and, with the motor monitored, a
  *        fresh in-limit motor status in the right mode)--> INIT --same
@@ -77,6 +99,8 @@ enum app_rx_kind {
  *   TILT         0x8611 following error (CiA 402)       reg 0x21
  *   DRIVE_MODE   0x6320 parameter error                 reg 0x21
  *   BUS_FLOOD    0x8110 CAN overrun (CiA 301)           reg 0x11
+ *   SCHEDULE     0x8200 protocol error, generic (301)   reg 0x11
+ *   ID_CLASH     0x8150 CAN-ID collision (CiA 301)      reg 0x11
  * If several are detected in the same step, the EMCY carries the code of the
  * first in this list and all flags. */
 enum {
@@ -87,9 +111,17 @@ enum {
     APP_FAULT_LAW = 1u << 4,         /* law command non-finite or absurd */
     APP_FAULT_TILT = 1u << 5,        /* |Theta1| beyond the abort angle */
     APP_FAULT_DRIVE_MODE = 1u << 6,  /* the drive reports another mode than the calibration's */
-    APP_FAULT_BUS_FLOOD = 1u << 7    /* more than APP_RX_MAX_PER_PERIOD frames for the firmware
+    APP_FAULT_BUS_FLOOD = 1u << 7,   /* more than APP_RX_MAX_PER_PERIOD frames for the firmware
                                       * in each of two periods in a row (a babbling node) */
+    APP_FAULT_SCHEDULE = 0x100u,     /* (1 << 8) the step schedule broke: a SYNC refused, SYNCs
+                                      * missing, or the port's watchdog (app_watchdog) */
+    APP_FAULT_ID_CLASH = 0x200u      /* (1 << 9) another node sends the firmware's own ids */
 };
+
+/* A SYNC may advance by at most this much on the last one accepted (lost
+ * SYNC frames); TOOL_FwControl's FwCtlSync may be this many periods old. */
+#define APP_SYNC_MAX_GAP 16u
+#define APP_FWCTL_MAX_AGE 200u
 
 /* The frames for the firmware in one period, at most (the plant node sends 3,
  * the tools a few): beyond it the period is a BUS_FLOOD, and a port's receive
@@ -158,6 +190,11 @@ typedef struct {
     uint32_t resets, reset_rejected; /* FwCommand=1 in FAULT: accepted / refused */
     uint32_t rx_flood;          /* periods with more than APP_RX_MAX_PER_PERIOD frames
                                  * (two in a row are a BUS_FLOOD fault) */
+    uint32_t sync_bad;          /* SYNCs refused: repeated, backwards or too far ahead */
+    uint32_t sync_missing;      /* steps without a SYNC since the last (after the first) */
+    uint32_t id_clash;          /* frames received with the firmware's own ids */
+    uint32_t fwctl_refused;     /* TOOL_FwControl refused: E2E or stale FwCtlSync */
+    uint32_t watchdog;          /* app_watchdog calls */
 } app_counters_t;
 
 typedef struct {
@@ -166,7 +203,15 @@ typedef struct {
     can_port_t port;
     enum app_state state;
     uint16_t faults;
-    uint16_t sync;             /* last SYNC counter (or own step count without SYNC) */
+    uint16_t sync;             /* the step's SYNC counter: the last SYNC, advanced by the
+                                * steps without one (own step count before any SYNC) */
+    uint16_t sync_rx;          /* the last SYNC accepted */
+    uint8_t sync_fresh;        /* a SYNC was accepted since the last step */
+    uint8_t sync_refused;      /* a SYNC was refused since the last step */
+    uint16_t sync_age;         /* steps since the last SYNC */
+    uint8_t watchdog;          /* app_watchdog asked for this step */
+    uint16_t clash_age;        /* steps since the last frame with an own id (UINT16_MAX never) */
+    uint8_t clash;             /* such a frame arrived since the last step */
     uint32_t rx_period;        /* frames through app_rx since the last step */
     uint8_t flood_prev;        /* the last step's period had more than APP_RX_MAX_PER_PERIOD */
     uint8_t have_sync;
@@ -185,7 +230,7 @@ typedef struct {
     uint8_t have_motor;        /* a motor status was received */
     uint8_t mot_fresh;         /* a valid motor status arrived since the last step */
     uint16_t mot_age;          /* steps since the last valid motor status */
-    e2e_rx_t enc_e2e, mot_e2e;
+    e2e_rx_t enc_e2e, mot_e2e, ctl_e2e;
     uint8_t cmd_alive;
     uint8_t reset_request;
     uint32_t hb_count;
@@ -203,6 +248,10 @@ typedef struct {
 int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port);
 enum app_rx_kind app_rx(app_t *a, const can_frame_t *f);
 void app_step(app_t *a);
+/* The port's scheduler lost the schedule (lockstep: no SYNC for its timeout;
+ * any mode: its own loop stalled beyond it): one step now that enters FAULT
+ * (SCHEDULE) from WARMUP/RUN and sends the drive-off command and the EMCY. */
+void app_watchdog(app_t *a);
 /* Drain the port through app_rx; returns the number of SYNCs seen. */
 unsigned app_poll(app_t *a);
 /* The ids the firmware consumes (for kernel/hardware filters). */

@@ -34,6 +34,12 @@ void e2e_rx_init(e2e_rx_t *rx, uint8_t max_delta)
     rx->max_delta = (max_delta == 0u) ? 1u : max_delta;
 }
 
+void e2e_rx_resync(e2e_rx_t *rx, const uint8_t frame[8])
+{
+    rx->last = (uint8_t)(frame[E2E_ALIVE_BYTE] >> 4);
+    rx->have_last = 1u;
+}
+
 enum e2e_status e2e_check(e2e_rx_t *rx, const uint8_t frame[8], uint16_t data_id)
 {
     if (frame[E2E_CRC_BYTE] != frame_crc(frame, data_id)) {

@@ -42,5 +42,10 @@ void e2e_rx_init(e2e_rx_t *rx, uint8_t max_delta);
 /* Check an 8-byte frame. Updates the counter state only for accepted frames
  * (E2E_OK, E2E_INITIAL, E2E_OK_SOME_LOST). Returns the verdict. */
 enum e2e_status e2e_check(e2e_rx_t *rx, const uint8_t frame[8], uint16_t data_id);
+/* After E2E_WRONG_SEQ: take the refused frame's counter as the reference
+ * (the frame itself stays refused), so that the next frame is OK only if it
+ * follows that one; a sender with counters out of order keeps failing
+ * instead of restarting as INITIAL on every frame. */
+void e2e_rx_resync(e2e_rx_t *rx, const uint8_t frame[8]);
 
 #endif /* E2E_H */

@@ -111,7 +111,7 @@ int msg_sync_unpack(const can_frame_t *f, uint16_t *counter)
     return IWIP_OK;
 }
 
-int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command)
+int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command, uint16_t *sync)
 {
     struct iwip_tool_fw_control_t m;
     if (f->dlc != IWIP_TOOL_FW_CONTROL_LENGTH ||
@@ -119,5 +119,16 @@ int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command)
         return IWIP_EBADMSG;
     }
     *command = m.fw_command;
+    *sync = m.fw_ctl_sync;
     return IWIP_OK;
+}
+
+void msg_fwctl_pack(can_frame_t *f, uint8_t command, uint16_t sync, uint8_t *alive)
+{
+    struct iwip_tool_fw_control_t m = {0};
+    m.fw_command = command;
+    m.fw_ctl_sync = sync;
+    frame(f, IWIP_TOOL_FW_CONTROL_FRAME_ID,
+          iwip_tool_fw_control_pack(f->data, &m, sizeof f->data));
+    e2e_protect(f->data, IWIP_TOOL_FW_CONTROL_FRAME_ID, alive);
 }

@@ -62,6 +62,10 @@ typedef struct {
 } msg_motor_t;
 int msg_motor_unpack(const can_frame_t *f, msg_motor_t *out);
 int msg_sync_unpack(const can_frame_t *f, uint16_t *counter);
-int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command);
+/* TOOL_FwControl: the command and FwCtlSync, the SYNC counter its sender saw
+ * (the E2E check is the receiver's, e2e_check with data id 0x202). */
+int msg_fwctl_unpack(const can_frame_t *f, uint8_t *command, uint16_t *sync);
+/* A TOOL_FwControl frame, E2E protected (*alive advances). */
+void msg_fwctl_pack(can_frame_t *f, uint8_t command, uint16_t sync, uint8_t *alive);
 
 #endif /* IWIP_MSG_H */

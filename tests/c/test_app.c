@@ -22,7 +22,7 @@ typedef struct {
     app_t app;
     ctrl_f32_t ctrl;
     ctrl_q31_t q31;
-    uint8_t enc_alive, mot_alive;
+    uint8_t enc_alive, mot_alive, ctl_alive;
     uint16_t k;
     int kind;
 } rig_t;
@@ -153,9 +153,12 @@ static void send_motor(int32_t wheel_speed)
     send(&f);
 }
 
+/* TOOL_FwControl reset as a tool sends it: E2E protected, FwCtlSync the last
+ * SYNC it saw (the step just done, g.k - 1) */
 static void send_reset(void)
 {
-    const can_frame_t r = {IWIP_TOOL_FW_CONTROL_FRAME_ID, 1u, {1u}};
+    can_frame_t r;
+    msg_fwctl_pack(&r, 1u, (uint16_t)(g.k - 1u), &g.ctl_alive);
     send(&r);
 }
 
@@ -183,12 +186,19 @@ typedef struct {
 
 /* One lockstep period after the caller has sent its frames for it (encoder,
  * motor, control): SYNC, app_poll, app_step; returns what the app sent. */
+static obs_t collect(void);
 static obs_t step_now(void)
 {
     sync_frame();
     ck_assert_uint_eq(app_poll(&g.app), 1u); /* one SYNC seen; app_poll never steps */
     app_step(&g.app);
     g.k++;
+    return collect();
+}
+
+/* What the app sent since the last call (one step's frames). */
+static obs_t collect(void)
+{
     obs_t o;
     memset(&o, 0, sizeof o);
     memset(&o.cmd, 0xFF, sizeof o.cmd);
@@ -1433,6 +1443,209 @@ START_TEST(test_real_cores_current_mode)
 }
 END_TEST
 
+/* Issue 14: SYNC is protected by its counter. A SYNC storm (the period's
+ * SYNC and four more with its counter) is one step, the four are refused,
+ * and that is a SCHEDULE fault (EMCY 0x8200); so is a SYNC that goes back or
+ * jumps far ahead. A few lost SYNCs (the counter 3 ahead) are not. */
+START_TEST(test_sync_out_of_sequence_is_a_schedule_fault)
+{
+    const int16_t jump[] = {0, -5, 100};
+    rig_init();
+    run_to_run(0.03f);
+    g.k = (uint16_t)(g.k + 2u); /* two SYNCs lost */
+    uint8_t st = 0;
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_RUN);
+    ck_assert_uint_eq(g.app.n.sync_bad, 0u);
+    const can_frame_t e = encoder_frame(0.03f);
+    send(&e);
+    if (_i == 0) {
+        for (int i = 0; i < 5; i++) {
+            sync_frame();
+        }
+        ck_assert_uint_eq(app_poll(&g.app), 1u); /* one step, not five */
+        ck_assert_uint_eq(g.app.n.sync_bad, 4u);
+    } else {
+        sync_frame();
+        const uint16_t k = g.k;
+        g.k = (uint16_t)(g.k + jump[_i]);
+        sync_frame(); /* from another source */
+        g.k = k;
+        ck_assert_uint_eq(app_poll(&g.app), 1u);
+        ck_assert_uint_eq(g.app.n.sync_bad, 1u);
+    }
+    app_step(&g.app);
+    g.k++;
+    const obs_t o = collect();
+    assert_safe(&o, APP_FAULT_SCHEDULE, 0x8200u);
+}
+END_TEST
+
+/* Issue 14: in real time the step does not wait for SYNC. A step without
+ * one advances the step's counter itself, so good samples (EncSync going
+ * on) stay usable (they were refused as "encoder stale" when the counter
+ * froze); more than enc_timeout (3) such steps in a row is a SCHEDULE
+ * fault, not an encoder one. */
+START_TEST(test_sync_missing_is_named)
+{
+    rig_init();
+    run_to_run(0.03f);
+    for (int i = 1; i <= 4; i++) {
+        const can_frame_t e = encoder_frame(0.03f);
+        send(&e);
+        ck_assert_uint_eq(app_poll(&g.app), 0u);
+        app_step(&g.app);
+        g.k++;
+        const obs_t o = collect();
+        ck_assert_uint_eq(g.app.n.sync_missing, (uint32_t)i);
+        if (i <= 3) {
+            ck_assert_uint_eq(o.state, APP_RUN);
+            ck_assert(!law_predicted()); /* the sample was used */
+        } else {
+            assert_safe(&o, APP_FAULT_SCHEDULE, 0x8200u);
+        }
+    }
+    ck_assert_uint_eq(g.app.n.enc_sync_mismatch, 0u);
+    ck_assert_uint_eq(g.app.n.enc_missing, 0u);
+}
+END_TEST
+
+/* Issue 14: a second firmware on the bus. Its FW_MotorCmd or FW_Heartbeat
+ * (the firmware never receives its own) is an ID_CLASH fault, EMCY 0x8150;
+ * a reset is refused while the other one is heard, and taken after a
+ * heartbeat period of silence; in INIT the firmware does not engage. */
+START_TEST(test_second_firmware_is_an_id_clash)
+{
+    rig_init();
+    run_to_run(0.03f);
+    can_frame_t other;
+    uint8_t alive = 3u;
+    msg_cmd_pack(&other, 1u, 1000000, g.k, &alive); /* answering the same SYNC */
+    send(&other);
+    const can_frame_t e = encoder_frame(0.03f);
+    send(&e);
+    const obs_t o = step_now();
+    assert_safe(&o, APP_FAULT_ID_CLASH, 0x8150u);
+    ck_assert_uint_eq(g.app.n.id_clash, 1u);
+    can_frame_t hb;
+    msg_heartbeat_pack(&hb, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_OPERATIONAL);
+    send(&hb);
+    send_reset();
+    uint8_t st = 0;
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_FAULT);
+    ck_assert_uint_eq(g.app.n.reset_rejected, 1u);
+    for (unsigned i = 0; i < g.app.cfg.heartbeat_steps; i++) {
+        (void)period(1, 0.03f, &st);
+    }
+    send_reset();
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_WARMUP);
+
+    rig_init(); /* INIT: no engagement while another firmware talks */
+    send(&hb);
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_INIT);
+    for (unsigned i = 1; i < g.app.cfg.heartbeat_steps; i++) {
+        (void)period(1, 0.03f, &st);
+        ck_assert_uint_eq(st, APP_INIT);
+    }
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_WARMUP);
+}
+END_TEST
+
+/* Issue 14: after a wrong-sequence frame the counter re-synchronises on it,
+ * not on a fresh start: a sender with random counters (valid CRCs) is
+ * refused often enough to fault (it had 115 of 200 periods used and never
+ * faulted), while one counter jump costs one period. */
+START_TEST(test_random_counters_fault)
+{
+    rig_init();
+    run_to_run(0.03f);
+    g.enc_alive = (uint8_t)((g.enc_alive + 7u) & 0x0Fu); /* one jump of 8 */
+    uint8_t st = 0;
+    const uint32_t missing = g.app.n.enc_missing;
+    for (int i = 0; i < 5; i++) {
+        (void)period(1, 0.03f, &st);
+        ck_assert_uint_eq(st, APP_RUN);
+    }
+    ck_assert_uint_eq(g.app.n.enc_missing - missing, 1u);
+    uint32_t lcg = 12345u;
+    int used = 0, at = -1;
+    for (int i = 0; i < 200 && at < 0; i++) {
+        lcg = (lcg * 1664525u) + 1013904223u;
+        g.enc_alive = (uint8_t)(lcg >> 28);
+        const uint32_t m0 = g.app.n.enc_missing;
+        (void)period(1, 0.03f, &st);
+        used += (g.app.n.enc_missing == m0) ? 1 : 0;
+        at = (st == APP_FAULT) ? i : -1;
+    }
+    ck_assert_msg(at >= 0, "no fault in 200 periods of random counters (%d used)", used);
+    ck_assert_uint_eq(g.app.faults & APP_FAULT_ENC_STALE, APP_FAULT_ENC_STALE);
+}
+END_TEST
+
+/* Issue 14: TOOL_FwControl could un-latch a fault from any node in one byte.
+ * Now: the old 1-byte frame is refused (DLC), so are a corrupted frame, a
+ * stale one (FwCtlSync 201 periods old), one 2 ahead, and a replay of an
+ * accepted one (its counter repeats); a fresh protected one resets. */
+START_TEST(test_fw_control_protected)
+{
+    rig_init();
+    run_to_run(0.03f);
+    uint8_t st = 0;
+    for (int i = 0; i < 4; i++) {
+        (void)period(0, 0.0f, &st);
+    }
+    ck_assert_uint_eq(st, APP_FAULT);
+    const can_frame_t old = {IWIP_TOOL_FW_CONTROL_FRAME_ID, 1u, {1u}};
+    const uint32_t dlc = g.app.n.bad_dlc;
+    send(&old);
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(g.app.n.bad_dlc, dlc + 1u);
+    can_frame_t r;
+    msg_fwctl_pack(&r, 1u, (uint16_t)(g.k - 1u), &g.ctl_alive);
+    r.data[1] ^= 0x10u;
+    send(&r);
+    msg_fwctl_pack(&r, 1u, (uint16_t)(g.k - 1u - 201u), &g.ctl_alive);
+    send(&r);
+    msg_fwctl_pack(&r, 1u, (uint16_t)(g.k + 1u), &g.ctl_alive);
+    send(&r);
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_FAULT);
+    ck_assert_uint_eq(g.app.n.fwctl_refused, 3u);
+    ck_assert_uint_eq(g.app.n.resets, 0u);
+    msg_fwctl_pack(&r, 1u, (uint16_t)(g.k - 1u - 200u), &g.ctl_alive); /* 200 old: fresh */
+    send(&r);
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_WARMUP);
+    for (int i = 0; i < 4; i++) {
+        (void)period(0, 0.0f, &st);
+    }
+    ck_assert_uint_eq(st, APP_FAULT);
+    send(&r); /* the accepted frame replayed */
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_FAULT);
+    ck_assert_uint_eq(g.app.n.fwctl_refused, 4u);
+    ck_assert_uint_eq(g.app.n.resets, 1u);
+}
+END_TEST
+
+/* Issue 14: the port's watchdog (no SYNC in lockstep, its own stall): the
+ * safe state at once, SCHEDULE, with the EMCY in that step. */
+START_TEST(test_watchdog_is_a_schedule_fault)
+{
+    rig_init();
+    run_to_run(0.03f);
+    app_watchdog(&g.app);
+    g.k++;
+    const obs_t o = collect();
+    assert_safe(&o, APP_FAULT_SCHEDULE, 0x8200u);
+    ck_assert_uint_eq(g.app.n.watchdog, 1u);
+}
+END_TEST
+
 Suite *app_suite(void)
 {
     Suite *s = suite_create("app");
@@ -1447,6 +1660,12 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_each_rx_event_counted_once);
     tcase_add_test(tc, test_jump_bound_is_per_period);
     tcase_add_test(tc, test_bus_flood_is_a_fault);
+    tcase_add_loop_test(tc, test_sync_out_of_sequence_is_a_schedule_fault, 0, 3);
+    tcase_add_test(tc, test_sync_missing_is_named);
+    tcase_add_test(tc, test_second_firmware_is_an_id_clash);
+    tcase_add_test(tc, test_random_counters_fault);
+    tcase_add_test(tc, test_fw_control_protected);
+    tcase_add_test(tc, test_watchdog_is_a_schedule_fault);
     tcase_add_test(tc, test_bad_frames_counted_and_ignored);
     tcase_add_loop_test(tc, test_wheel_speed_limit, 0, 2);
     tcase_add_test(tc, test_wheel_speed_off_by_default_and_motor_stale);

@@ -386,6 +386,90 @@ END_TEST
 /* The status of step 0 describes the drive before any command: off (bit 0
  * clear), the initial wheel speed; rejected frames of a wrong DLC count
  * too. */
+/* Issue 14: two firmwares on one bus. A second valid command answering a
+ * SYNC already answered is a second commander: the drive latches a fault
+ * (status bit 4), turns the motor off for the rest of the run and counts it;
+ * a command answering a step more than one off is refused (stale). */
+START_TEST(test_second_commander_is_a_drive_fault)
+{
+    node("current", "", "");
+    for (int i = 0; i < 3; i++) {
+        const pub_t p = step1(cmd_frame(2u, 1000000));
+        ck_assert_uint_eq(p.mot.motor_status_bits, SIM_BIT_ENABLED);
+    }
+    /* a command for a step 5 ahead: refused, the last one stands */
+    const can_frame_t good = cmd_frame(2u, 1000000);
+    can_frame_t far = cmd_frame(2u, 3000000);
+    struct iwip_fw_motor_cmd_t m;
+    ck_assert_int_eq(iwip_fw_motor_cmd_unpack(&m, far.data, 8u), 0);
+    m.cmd_sync = (uint16_t)((g_sn.k + 5u) & 0x0FFFu);
+    (void)iwip_fw_motor_cmd_pack(far.data, &m, 8u);
+    g_alive = (uint8_t)((g_alive - 1u) & 0x0Fu);
+    e2e_protect(far.data, IWIP_FW_MOTOR_CMD_FRAME_ID, &g_alive);
+    const uint32_t stale = g_sn.n.stale_cmd;
+    can_frame_t both[2] = {good, far};
+    pub_t p = step(both, 2u);
+    ck_assert_uint_eq(g_sn.n.stale_cmd, stale + 1u);
+    ck_assert_double_eq(g_sn.cmd.value, 1.0);
+    ck_assert_uint_eq(g_sn.n.cmd_conflict, 0u);
+    /* two valid commands answering the same step */
+    can_frame_t two[2] = {cmd_frame(2u, 1000000), cmd_frame(2u, -2000000)};
+    p = step(two, 2u);
+    ck_assert_uint_eq(g_sn.n.cmd_conflict, 1u);
+    ck_assert_int_eq(g_sn.n.drive_fault_first, (int32_t)g_sn.k - 1);
+    ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_DRIVE_FAULT, SIM_BIT_DRIVE_FAULT);
+    ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_ENABLED, 0u);
+    ck_assert_double_eq(g_sn.acc.end.i, 0.0);
+    /* latched: a good command later does not turn it back on */
+    for (int i = 0; i < 3; i++) {
+        p = step1(cmd_frame(2u, 1000000));
+        ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_DRIVE_FAULT, SIM_BIT_DRIVE_FAULT);
+        ck_assert_double_eq(g_sn.acc.end.i, 0.0);
+    }
+}
+END_TEST
+
+/* Issue 14: TOOL_SimControl is E2E protected: a frame without the CRC (as
+ * tools sent it before), a corrupted one or a repeated counter is refused;
+ * a protected one with a new counter is taken (here: Stop). */
+static can_frame_t simctl_frame(uint8_t command, uint8_t *alive)
+{
+    struct iwip_tool_sim_control_t m;
+    memset(&m, 0, sizeof m);
+    m.sim_command = command;
+    can_frame_t f;
+    memset(&f, 0, sizeof f);
+    f.id = IWIP_TOOL_SIM_CONTROL_FRAME_ID;
+    f.dlc = (uint8_t)iwip_tool_sim_control_pack(f.data, &m, 8u);
+    e2e_protect(f.data, IWIP_TOOL_SIM_CONTROL_FRAME_ID, alive);
+    return f;
+}
+
+START_TEST(test_sim_control_protected)
+{
+    node("ideal", "", "");
+    uint8_t alive = 5u;
+    can_frame_t f = simctl_frame(2u, &alive);
+    can_frame_t bare = f;
+    bare.data[6] = 0u;
+    bare.data[7] = 0u; /* unprotected, as before */
+    simnode_rx(&g_sn, &bare);
+    can_frame_t bad = f;
+    bad.data[0] ^= 0x40u; /* one bit */
+    simnode_rx(&g_sn, &bad);
+    ck_assert_uint_eq(g_sn.n.ctl_refused, 2u);
+    ck_assert_uint_eq(g_sn.stop_requested, 0u);
+    can_frame_t none = simctl_frame(0u, &alive);
+    simnode_rx(&g_sn, &none);
+    ck_assert_uint_eq(g_sn.n.control, 1u);
+    simnode_rx(&g_sn, &none); /* the same frame again: repeated */
+    ck_assert_uint_eq(g_sn.n.ctl_refused, 3u);
+    simnode_rx(&g_sn, &f); /* an older counter, not the last one: a new command */
+    ck_assert_uint_eq(g_sn.stop_requested, 1u);
+    ck_assert_uint_eq(g_sn.n.control, 2u);
+}
+END_TEST
+
 START_TEST(test_initial_status_and_bad_dlc)
 {
     node("voltage", "wheel_speed_0_rad_s = -40\n", "");
@@ -418,6 +502,8 @@ Suite *simnode_suite(void)
     tcase_add_test(tc, test_wheel_counts_per_period);
     tcase_add_test(tc, test_wheel_counts_from_a_turning_wheel);
     tcase_add_test(tc, test_initial_status_and_bad_dlc);
+    tcase_add_test(tc, test_second_commander_is_a_drive_fault);
+    tcase_add_test(tc, test_sim_control_protected);
     suite_add_tcase(s, tc);
     return s;
 }

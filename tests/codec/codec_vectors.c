@@ -244,6 +244,8 @@ static const struct signal_desc tool_sim_control_signals[] = {
     {"SimCommand", INT64_C(0), INT64_C(255)},
     {"SensorFault", INT64_C(0), INT64_C(255)},
     {"SensorFaultValue", INT64_C(-2147483648), INT64_C(2147483647)},
+    {"SimCtlAlive", INT64_C(0), INT64_C(15)},
+    {"SimCtlCrc", INT64_C(0), INT64_C(255)},
 };
 
 static int tool_sim_control_pack(uint8_t *dst, const int64_t *v)
@@ -253,6 +255,8 @@ static int tool_sim_control_pack(uint8_t *dst, const int64_t *v)
     msg.sim_command = (uint8_t)v[0];
     msg.sensor_fault = (uint8_t)v[1];
     msg.sensor_fault_value = (int32_t)v[2];
+    msg.sim_ctl_alive = (uint8_t)v[3];
+    msg.sim_ctl_crc = (uint8_t)v[4];
     return iwip_tool_sim_control_pack(dst, &msg, IWIP_TOOL_SIM_CONTROL_LENGTH);
 }
 
@@ -264,12 +268,17 @@ static int tool_sim_control_unpack(int64_t *v, const uint8_t *src)
     v[0] = (int64_t)msg.sim_command;
     v[1] = (int64_t)msg.sensor_fault;
     v[2] = (int64_t)msg.sensor_fault_value;
+    v[3] = (int64_t)msg.sim_ctl_alive;
+    v[4] = (int64_t)msg.sim_ctl_crc;
     return rc;
 }
 
-/* TOOL_FwControl (0x202, 1 bytes) */
+/* TOOL_FwControl (0x202, 8 bytes) */
 static const struct signal_desc tool_fw_control_signals[] = {
     {"FwCommand", INT64_C(0), INT64_C(255)},
+    {"FwCtlSync", INT64_C(0), INT64_C(65535)},
+    {"FwCtlAlive", INT64_C(0), INT64_C(15)},
+    {"FwCtlCrc", INT64_C(0), INT64_C(255)},
 };
 
 static int tool_fw_control_pack(uint8_t *dst, const int64_t *v)
@@ -277,6 +286,9 @@ static int tool_fw_control_pack(uint8_t *dst, const int64_t *v)
     struct iwip_tool_fw_control_t msg;
     memset(&msg, 0, sizeof(msg));
     msg.fw_command = (uint8_t)v[0];
+    msg.fw_ctl_sync = (uint16_t)v[1];
+    msg.fw_ctl_alive = (uint8_t)v[2];
+    msg.fw_ctl_crc = (uint8_t)v[3];
     return iwip_tool_fw_control_pack(dst, &msg, IWIP_TOOL_FW_CONTROL_LENGTH);
 }
 
@@ -286,6 +298,9 @@ static int tool_fw_control_unpack(int64_t *v, const uint8_t *src)
     memset(&msg, 0, sizeof(msg));
     const int rc = iwip_tool_fw_control_unpack(&msg, src, IWIP_TOOL_FW_CONTROL_LENGTH);
     v[0] = (int64_t)msg.fw_command;
+    v[1] = (int64_t)msg.fw_ctl_sync;
+    v[2] = (int64_t)msg.fw_ctl_alive;
+    v[3] = (int64_t)msg.fw_ctl_crc;
     return rc;
 }
 
@@ -688,8 +703,8 @@ static const struct message_desc messages[] = {
     {"SIM_MotorStatus", IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_SIM_MOTOR_STATUS_LENGTH, 6u, sim_motor_status_signals, sim_motor_status_pack, sim_motor_status_unpack},
     {"FW_MotorCmd", IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_MOTOR_CMD_LENGTH, 7u, fw_motor_cmd_signals, fw_motor_cmd_pack, fw_motor_cmd_unpack},
     {"TOOL_Disturbance", IWIP_TOOL_DISTURBANCE_FRAME_ID, IWIP_TOOL_DISTURBANCE_LENGTH, 3u, tool_disturbance_signals, tool_disturbance_pack, tool_disturbance_unpack},
-    {"TOOL_SimControl", IWIP_TOOL_SIM_CONTROL_FRAME_ID, IWIP_TOOL_SIM_CONTROL_LENGTH, 3u, tool_sim_control_signals, tool_sim_control_pack, tool_sim_control_unpack},
-    {"TOOL_FwControl", IWIP_TOOL_FW_CONTROL_FRAME_ID, IWIP_TOOL_FW_CONTROL_LENGTH, 1u, tool_fw_control_signals, tool_fw_control_pack, tool_fw_control_unpack},
+    {"TOOL_SimControl", IWIP_TOOL_SIM_CONTROL_FRAME_ID, IWIP_TOOL_SIM_CONTROL_LENGTH, 5u, tool_sim_control_signals, tool_sim_control_pack, tool_sim_control_unpack},
+    {"TOOL_FwControl", IWIP_TOOL_FW_CONTROL_FRAME_ID, IWIP_TOOL_FW_CONTROL_LENGTH, 4u, tool_fw_control_signals, tool_fw_control_pack, tool_fw_control_unpack},
     {"FW_TlmRef", IWIP_FW_TLM_REF_FRAME_ID, IWIP_FW_TLM_REF_LENGTH, 2u, fw_tlm_ref_signals, fw_tlm_ref_pack, fw_tlm_ref_unpack},
     {"FW_TlmZ01", IWIP_FW_TLM_Z01_FRAME_ID, IWIP_FW_TLM_Z01_LENGTH, 2u, fw_tlm_z01_signals, fw_tlm_z01_pack, fw_tlm_z01_unpack},
     {"FW_TlmZ2U", IWIP_FW_TLM_Z2_U_FRAME_ID, IWIP_FW_TLM_Z2_U_LENGTH, 2u, fw_tlm_z2_u_signals, fw_tlm_z2_u_pack, fw_tlm_z2_u_unpack},

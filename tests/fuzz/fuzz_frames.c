@@ -15,7 +15,8 @@
  *     kind 5          well-formed SIM_MotorStatus: 8 data bytes, rig counter
  *     kind 6          raw frame through the loopback port, then app_poll()
  *     kind 7          sel bit 0: SYNC with a 2-byte counter, else
- *                     TOOL_FwControl with a 1-byte command (1 = reset)
+ *                     TOOL_FwControl, E2E protected by the rig's counter, with a
+ *                     fuzzed command (1 = reset) and FwCtlSync
  *   frame id          sel < 20: the DBC id number sel; else the next two
  *                     bytes, not masked to 11 bits (app_rx must not care)
  *   frame dlc         one byte & 0x0F (0..15: app_rx must reject > 8 too)
@@ -75,6 +76,7 @@ typedef struct {
     e2e_rx_t model_rx; /* direct e2e_check target */
     uint32_t steps;
     uint8_t reset_seen; /* a reset command was accepted since the last step */
+    uint8_t ctl_alive;  /* the rig's TOOL_FwControl counter */
 } rig_t;
 
 static rig_t g;
@@ -162,7 +164,8 @@ static void direct_checks(const can_frame_t *f)
                "dlc %u", f->dlc);
     FUZZ_CHECK((msg_sync_unpack(f, &u16) == IWIP_OK) == (f->dlc == IWIP_SYNC_LENGTH), "dlc %u",
                f->dlc);
-    FUZZ_CHECK((msg_fwctl_unpack(f, &v8) == IWIP_OK) == (f->dlc == IWIP_TOOL_FW_CONTROL_LENGTH),
+    FUZZ_CHECK((msg_fwctl_unpack(f, &v8, &u16) == IWIP_OK) ==
+                   (f->dlc == IWIP_TOOL_FW_CONTROL_LENGTH),
                "dlc %u", f->dlc);
 
     /* e2e_check against a model of its contract (data id: the low 16 bits) */
@@ -366,13 +369,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             const int rc = can_port_send(&g.sim, &f);
             FUZZ_CHECK((rc == IWIP_OK) == (f.dlc <= 8u && f.id <= CAN_PORT_SFF_MASK),
                        "loopback send %d for id %x dlc %u", rc, (unsigned)f.id, f.dlc);
-            if (rc == IWIP_OK && f.id == IWIP_TOOL_FW_CONTROL_FRAME_ID && f.dlc == 1u &&
-                f.data[0] == 1u) {
+            const uint32_t syncs_before = g.app.n.sync - g.app.n.sync_bad;
+            const uint32_t control_before = g.app.n.control;
+            const unsigned syncs = app_poll(&g.app);
+            /* a reset the app accepted (a refused one does not count) */
+            if (rc == IWIP_OK && f.id == IWIP_TOOL_FW_CONTROL_FRAME_ID && f.data[0] == 1u &&
+                g.app.n.control != control_before) {
                 g.reset_seen = 1u;
             }
-            const uint32_t syncs_before = g.app.n.sync;
-            const unsigned syncs = app_poll(&g.app);
-            FUZZ_CHECK(syncs == g.app.n.sync - syncs_before, "app_poll returned %u", syncs);
+            FUZZ_CHECK(syncs == (g.app.n.sync - g.app.n.sync_bad) - syncs_before,
+                       "app_poll returned %u", syncs);
             break;
         }
         default:
@@ -383,9 +389,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 f.data[0] = fuzz_u8(&in);
                 f.data[1] = fuzz_u8(&in);
             } else {
-                f.id = IWIP_TOOL_FW_CONTROL_FRAME_ID;
-                f.dlc = IWIP_TOOL_FW_CONTROL_LENGTH;
-                f.data[0] = fuzz_u8(&in);
+                const uint8_t command = fuzz_u8(&in);
+                const uint16_t fs = (uint16_t)(fuzz_u8(&in) | ((unsigned)fuzz_u8(&in) << 8));
+                msg_fwctl_pack(&f, command, fs, &g.ctl_alive);
             }
             direct_checks(&f);
             rig_rx(&f);

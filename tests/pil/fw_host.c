@@ -20,8 +20,9 @@ int main(int argc, char **argv)
     for (unsigned long i = 0; i < n; i++) {
         fw_stub_period(&fw);
     }
-    printf("periods %lu\ncommands %u\nbad_commands %u\nstate %u\napp_steps %u\ncrc %08x\n", n,
-           (unsigned)fw.commands, (unsigned)fw.bad_commands, (unsigned)fw.app.state,
+    /* in hex, as the target image prints them (fw_main.c) */
+    printf("periods %08lx\ncommands %08x\nbad_commands %08x\nstate %08x\napp_steps %08x\n"
+           "crc %08x\n", n, (unsigned)fw.commands, (unsigned)fw.bad_commands, (unsigned)fw.app.state,
            (unsigned)fw.app.n.steps, (unsigned)fw.crc);
     return 0;
 }

@@ -42,6 +42,10 @@ TIDY_RE = re.compile(r"^(?P<file>[^:\s][^:]*):(?P<line>\d+):\d+: (?:warning|erro
                      r"\[(?P<rules>[A-Za-z0-9_.,-]+)\]$")
 
 
+# findings that mean a file was not analysed (or only in part)
+PARSE_ERRORS = frozenset(("clang-diagnostic-error", "preprocessorErrorDirective", "syntaxError",
+                          "internalError", "unknownMacro", "internalAstError"))
+
 def rel(path):
     p = os.path.relpath(os.path.abspath(os.path.join(ROOT, path)), ROOT)
     return p.replace(os.sep, "/")
@@ -247,7 +251,12 @@ def main():
         print("lint: wrote %s (%d findings in %d entries), %.1f s" % (
             rel(args.baseline), sum(counts.values()), len(counts), time.time() - t0))
         return 0
-    if gone:
+    # a tool that could not parse a file reports fewer findings, not better code
+    broken = any(f[2] in PARSE_ERRORS for f in found)
+    if gone and (new or broken):
+        print("lint: %d baseline entries would be lowered, but not from a run with new "
+              "findings or a file a tool could not parse" % len(gone))
+    elif gone:
         # a fixed finding must not leave slack for a new one: the baseline follows
         # every improvement at once (only the lowered entries change)
         tight = collections.Counter(base)

@@ -31,10 +31,14 @@ void SysTick_Handler(void)
     }
 }
 
+/* "KEY xxxxxxxx" in hex: the decimal printer would cost this image its
+ * power-of-ten table and loop (the M0 budget, cross.mk); fw_host prints the same */
 static void put(const char *k, uint32_t v)
 {
+    char hex[9];
+    sh_hex32(v, hex);
     sh_write0(k);
-    sh_put_u32(v);
+    sh_write0(hex);
     sh_write0("\n");
 }
 
@@ -52,15 +56,11 @@ int main(void)
         __asm__ volatile("wfi");
     }
     SYST_CSR = 0u;
-    char hex[9];
-    sh_hex32(g_fw.crc, hex);
     put("periods ", g_periods);
     put("commands ", g_fw.commands);
     put("bad_commands ", g_fw.bad_commands);
     put("state ", (uint32_t)g_fw.app.state);
     put("app_steps ", g_fw.app.n.steps);
-    sh_write0("crc ");
-    sh_write0(hex);
-    sh_write0("\n");
+    put("crc ", g_fw.crc);
     return 0;
 }

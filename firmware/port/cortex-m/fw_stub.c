@@ -20,15 +20,17 @@ int fw_stub_init(fw_stub_t *s, const law_t *law)
     return app_init(&s->app, &fw_calib_app, *law, can_loopback_port(&s->bus.b));
 }
 
-/* 2 deg, then a triangle of +-1.5 deg over 2 s, plus a +-1e-4 rad LCG dither */
+/* 2 deg, then a triangle of +-1.5 deg over 512 periods (2.56 s), plus a
+ * +-1.6e-4 rad LCG dither; powers of two: no division (the Cortex-M0 has no
+ * divide instruction, and libgcc's costs the image's budget 270 bytes) */
 static int32_t angle_raw(uint16_t k, uint32_t *lcg)
 {
-    const int32_t tri = (int32_t)k % 400;
-    const int32_t ramp = (tri < 200) ? tri : (400 - tri); /* 0..200 */
+    const uint16_t phase = (uint16_t)(k & 511u);
+    const int32_t tri = (int32_t)phase;
+    const int32_t ramp = (tri < 256) ? tri : (512 - tri); /* 0..256 */
     *lcg = (*lcg * 1664525u) + 1013904223u;
-    const uint32_t r = (*lcg >> 16) % 20001u; /* 0..20000 */
-    const int32_t dither = (int32_t)r - 10000; /* 1e-8 rad */
-    return 3490659 + ((ramp - 100) * 26180) + dither;
+    const int32_t dither = (int32_t)(*lcg >> 17) - 16384; /* 1e-8 rad */
+    return 3490659 + ((ramp - 128) * 20453) + dither;
 }
 
 void fw_stub_period(fw_stub_t *s)
@@ -44,12 +46,13 @@ void fw_stub_period(fw_stub_t *s)
     e2e_protect(f.data, IWIP_SIM_ENCODER_FRAME_ID, &s->enc_alive);
     (void)can_port_send(&s->peer, &f);
     /* the drive: in the calibration's mode, its wheel speed a +-50 rad/s
-     * triangle over 8 s (0.002 rad/s units) */
+     * triangle over 2048 periods (10.24 s; 0.002 rad/s units) */
     struct iwip_sim_motor_status_t ms;
     (void)memset(&ms, 0, sizeof ms);
-    const int32_t tri = (int32_t)s->k % 1600;
+    const uint16_t phase = (uint16_t)(s->k & 2047u);
+    const int32_t tri = (int32_t)phase;
     /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
-    ms.wheel_speed = ((tri < 800) ? (tri - 400) : (1200 - tri)) * 62;
+    ms.wheel_speed = ((tri < 1024) ? (tri - 512) : (1536 - tri)) * 48;
     ms.motor_status_bits = 1u;
     ms.drive_mode = fw_calib_app.cmd_mode;
     f.id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;

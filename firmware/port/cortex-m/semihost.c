@@ -47,14 +47,26 @@ void sh_hex32(uint32_t v, char *buf9)
 
 void sh_put_u32(uint32_t v)
 {
+    /* decimal by subtracting powers of ten: the Cortex-M0 has no divide
+     * instruction, and libgcc's division would cost the firmware image 270 B */
+    static const uint32_t k_pow10[] = {1000000000u, 100000000u, 10000000u, 1000000u, 100000u,
+                                       10000u, 1000u, 100u, 10u, 1u};
     char b[11];
-    int i = 10;
-    b[i] = '\0';
-    do {
-        b[--i] = (char)('0' + v % 10u);
-        v /= 10u;
-    } while (v != 0u);
-    sh_write0(&b[i]);
+    unsigned n = 0u;
+    uint32_t r = v;
+    for (unsigned i = 0u; i < 10u; i++) {
+        char d = '0';
+        while (r >= k_pow10[i]) {
+            r -= k_pow10[i];
+            d++;
+        }
+        if ((d != '0') || (n > 0u) || (i == 9u)) {
+            b[n] = d;
+            n++;
+        }
+    }
+    b[n] = '\0';
+    sh_write0(b);
 }
 
 static uint32_t cstrlen(const char *s)

@@ -56,6 +56,10 @@ static void usage(FILE *f)
             "  -f, --fifo PRIO         realtime: run under SCHED_FIFO at PRIO (needs root)\n"
             "  -t, --idle-timeout MS   exit 4 when the simulator is silent this long\n"
             "                          (no SYNC in lockstep, no encoder in realtime; default 2000)\n"
+            "  -w, --sync-timeout MS   the schedule watchdog (default 1000; 0 = off): in lockstep\n"
+            "                          no SYNC for this long once running, or in either mode the\n"
+            "                          process itself stalled this long (SIGSTOP, starved), is a\n"
+            "                          SCHEDULE fault: drive off, EMCY 0x8200, and exit 5\n"
             "  -n, --steps N           stop after N steps (default: run until the simulator\n"
             "                          reports Stopped in its heartbeat)\n"
             "  -j, --json FILE         write counters (and realtime jitter) as JSON ('-' =\n"
@@ -74,13 +78,13 @@ static void usage(FILE *f)
             "\n"
             "exit status: 0 done (simulator stopped, step limit, or SIGTERM), 2 bad arguments\n"
             "or calibration, 3 CAN error (no SocketCAN, no such interface), 4 simulator silent,\n"
-            "130 SIGINT.\n");
+            "5 the schedule watchdog tripped (the run is not to be trusted), 130 SIGINT.\n");
 }
 
 typedef struct {
     const char *iface, *json, *dir, *calib, *calib_dir;
     int realtime, fifo, quiet;
-    long idle_ms, steps;
+    long idle_ms, steps, sync_ms;
 } opts_t;
 
 /* The part of a scenario the firmware reads: [firmware] calibration. */
@@ -117,12 +121,15 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
             "rejected: unknown id %u, bad dlc %u, bad crc %u, repeated %u, wrong sequence %u; "
             "lost (counter gaps) %u; encoder: missing %u, stale max %u, invalid %u, "
             "implausible %u (range %u, jump %u), sync mismatch %u; waiting to engage %u, "
-            "drive mode mismatch %u; faults 0x%x",
+            "drive mode mismatch %u; SYNC refused %u, missing %u; own ids from another node %u; "
+            "control refused %u; watchdog %u; faults 0x%x",
             a->n.steps, (int)a->state, a->n.sync, a->n.encoder, a->n.motor, a->n.control,
             a->n.other, a->n.unknown, a->n.bad_dlc, a->n.bad_crc, a->n.repeated, a->n.wrong_seq,
             a->n.lost, a->n.enc_missing, a->n.enc_stale_max, a->n.enc_invalid,
             a->n.enc_range + a->n.enc_jump, a->n.enc_range, a->n.enc_jump,
-            a->n.enc_sync_mismatch, a->n.engage_wait, a->n.mode_mismatch, (unsigned)a->faults);
+            a->n.enc_sync_mismatch, a->n.engage_wait, a->n.mode_mismatch, a->n.sync_bad,
+            a->n.sync_missing, a->n.id_clash, a->n.fwctl_refused, a->n.watchdog,
+            (unsigned)a->faults);
     if (a->safe_state_step >= 0) {
         fprintf(f, " (safe state at step %lld, cause 0x%x)", (long long)a->safe_state_step,
                 (unsigned)a->fault_cause);
@@ -162,13 +169,15 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             "\"enc_sync_mismatch\": %u, \"enc_sync_skew\": %u, \"mot_stale_max\": %u, \"torque_clamped\": %u, "
             "\"fault_entries\": %u, \"resets\": %u, \"reset_rejected\": %u, "
             "\"engage_wait\": %u, \"mode_mismatch\": %u, \"rx_flood\": %u, "
-            "\"safe_state_step\": %lld, \"fault_cause\": %u",
+            "\"safe_state_step\": %lld, \"fault_cause\": %u, \"sync_bad\": %u, "
+            "\"sync_missing\": %u, \"id_clash\": %u, \"fwctl_refused\": %u, \"watchdog\": %u",
             a->n.enc_missing, a->n.enc_stale_max, a->n.enc_invalid,
             a->n.enc_range + a->n.enc_jump, a->n.enc_range, a->n.enc_jump,
             a->n.enc_sync_mismatch, a->n.enc_sync_skew, a->n.mot_stale_max, a->n.torque_clamped, a->n.fault_entries,
             a->n.resets, a->n.reset_rejected, a->n.engage_wait, a->n.mode_mismatch, a->n.rx_flood,
             (long long)a->safe_state_step,
-            (unsigned)a->fault_cause);
+            (unsigned)a->fault_cause, a->n.sync_bad, a->n.sync_missing, a->n.id_clash,
+            a->n.fwctl_refused, a->n.watchdog);
     if (rt != NULL) {
         fprintf(f, ", ");
         rt_stats_json(rt, f);
@@ -217,18 +226,19 @@ static int parse_args(args_t *a, int argc, char **argv)
     static const struct option lo[] = {
         {"iface", required_argument, NULL, 'i'}, {"mode", required_argument, NULL, 'm'},
         {"fifo", required_argument, NULL, 'f'}, {"idle-timeout", required_argument, NULL, 't'},
+        {"sync-timeout", required_argument, NULL, 'w'},
         {"steps", required_argument, NULL, 'n'}, {"json", required_argument, NULL, 'j'},
         {"scenario-dir", required_argument, NULL, 'D'}, {"quiet", no_argument, NULL, 'q'},
         {"set", required_argument, NULL, 'S'}, {"calib", required_argument, NULL, 'c'},
         {"calib-dir", required_argument, NULL, 'C'}, {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
     const opts_t dflt = {"vcan0", NULL, ini_keys_env_or("IWIP_SCENARIO_DIR", "scenarios"), NULL,
-                         calib_ini_dir(), 0, 0, 0, 2000, -1};
+                         calib_ini_dir(), 0, 0, 0, 2000, -1, 1000};
     opts_t *o = &a->o;
     long v = 0;
     int c;
     *o = dflt;
-    while ((c = getopt_long(argc, argv, "i:m:f:t:n:j:D:S:c:C:qh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:f:t:w:n:j:D:S:c:C:qh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': o->iface = optarg; break;
         case 'm':
@@ -248,6 +258,12 @@ static int parse_args(args_t *a, int argc, char **argv)
         case 't':
             if (parse_long(optarg, 1, 86400000L, &o->idle_ms) != 0) {
                 fprintf(stderr, "iwip-fw: --idle-timeout: expected milliseconds > 0\n");
+                return 2;
+            }
+            break;
+        case 'w':
+            if (parse_long(optarg, 0, 86400000L, &o->sync_ms) != 0) {
+                (void)fprintf(stderr, "iwip-fw: --sync-timeout: expected milliseconds >= 0\n");
                 return 2;
             }
             break;
@@ -364,6 +380,10 @@ int main(int argc, char **argv)
     const uint32_t *ids;
     const unsigned nids = app_rx_ids(&ids);
     uint32_t flt[8];
+    if ((nids + 1u) > ((sizeof flt) / (sizeof flt[0]))) {
+        (void)fprintf(stderr, "iwip-fw: %u receive ids do not fit the filter table\n", nids + 1u);
+        return 2;
+    }
     memcpy(flt, ids, nids * sizeof ids[0]);
     flt[nids] = IWIP_SIM_HEARTBEAT_FRAME_ID;
     (void)port.ops->set_filters(port.ctx, flt, nids + 1u);
@@ -397,8 +417,10 @@ int main(int argc, char **argv)
         timerfd_settime(tfd, 0, &its, NULL);
         rt_stats_init(&rt, te);
     }
-    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
-    int started = 0, done = 0, rearmed = 0;
+    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0, last_sync = 0;
+    uint64_t last_pass = rt_now_ns();
+    const uint64_t sync_ns = (uint64_t)o.sync_ms * 1000000ULL;
+    int started = 0, done = 0, rearmed = 0, tripped = 0, wd_armed = 0;
     while (!g_stop && !done) {
         struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
         const int np = poll(p, o.realtime ? 2 : 1, 100);
@@ -406,6 +428,26 @@ int main(int argc, char **argv)
             fprintf(stderr, "iwip-fw: poll: %s\n", strerror(errno));
             rc = 3;
             break;
+        }
+        {
+            /* the schedule watchdog, before any frame of this pass: a pass
+             * takes at most the 100 ms poll, so a longer gap is this process
+             * stalled (SIGSTOP, starved); in lockstep, no SYNC for the timeout
+             * once running is a dead or stuck simulator. Either way the step
+             * schedule broke: SCHEDULE fault (drive off, EMCY), exit 5 */
+            const uint64_t now = rt_now_ns();
+            const bool stalled = (sync_ns > 0u) && ((now - last_pass) > sync_ns);
+            const bool no_sync = (sync_ns > 0u) && (o.realtime == 0) && (wd_armed != 0) &&
+                                 ((now - last_sync) > sync_ns);
+            last_pass = now;
+            if (stalled || no_sync) {
+                (void)fprintf(stderr, "iwip-fw: schedule watchdog: %s for more than %ld ms; "
+                        "SCHEDULE fault, drive off\n",
+                        stalled ? "this process was stalled" : "no SYNC", o.sync_ms);
+                app_watchdog(&app);
+                tripped = 1;
+                wd_armed = 0; /* once per silence; the next SYNC re-arms it */
+            }
         }
         can_frame_t f;
         /* at most APP_RX_MAX_PER_PERIOD + 1 frames per pass (one more than a
@@ -419,6 +461,10 @@ int main(int argc, char **argv)
                 break;
             }
             const enum app_rx_kind k = app_rx(&app, &f);
+            if (k == APP_RX_SYNC) {
+                last_sync = rt_now_ns();
+                wd_armed = 1;
+            }
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
                 if (o.realtime && (k == APP_RX_SYNC) && !rearmed &&
@@ -472,10 +518,12 @@ int main(int argc, char **argv)
             break;
         }
     }
-    /* leave the drive with a zero command */
+    /* leave the drive with a zero command, as the command of the next step
+     * (CmdSync + 1): a second command answering the step already answered
+     * is what the drive takes for a second commander */
     {
         can_frame_t f;
-        msg_cmd_pack(&f, 0, 0u, app.sync, &app.cmd_alive);
+        msg_cmd_pack(&f, 0, 0u, (uint16_t)(app.sync + 1u), &app.cmd_alive);
         (void)can_port_send(&port, &f);
         msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_STOPPED);
         (void)can_port_send(&port, &f);
@@ -495,5 +543,5 @@ int main(int argc, char **argv)
     if (g_stop == SIGINT) {
         return 130;
     }
-    return rc;
+    return ((rc == 0) && (tripped != 0)) ? 5 : rc;
 }

@@ -860,6 +860,8 @@ int iwip_tool_sim_control_pack(
     dst_p[3] |= pack_right_shift_u32(sensor_fault_value, 8u, 0xffu);
     dst_p[4] |= pack_right_shift_u32(sensor_fault_value, 16u, 0xffu);
     dst_p[5] |= pack_right_shift_u32(sensor_fault_value, 24u, 0xffu);
+    dst_p[6] |= pack_left_shift_u8(src_p->sim_ctl_alive, 4u, 0xf0u);
+    dst_p[7] |= pack_left_shift_u8(src_p->sim_ctl_crc, 0u, 0xffu);
 
     return (8);
 }
@@ -882,6 +884,8 @@ int iwip_tool_sim_control_unpack(
     sensor_fault_value |= unpack_left_shift_u32(src_p[4], 16u, 0xffu);
     sensor_fault_value |= unpack_left_shift_u32(src_p[5], 24u, 0xffu);
     dst_p->sensor_fault_value = (int32_t)sensor_fault_value;
+    dst_p->sim_ctl_alive = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
+    dst_p->sim_ctl_crc = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
 
     return (0);
 }
@@ -931,20 +935,46 @@ bool iwip_tool_sim_control_sensor_fault_value_is_in_phys_range(double value)
     return ((value >= -21.47483648) && (value <= 21.47483647));
 }
 
+bool iwip_tool_sim_control_sim_ctl_alive_is_in_range(uint8_t value)
+{
+    return (value <= 15u);
+}
+
+bool iwip_tool_sim_control_sim_ctl_alive_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 15.0));
+}
+
+bool iwip_tool_sim_control_sim_ctl_crc_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_tool_sim_control_sim_ctl_crc_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 255.0));
+}
+
 int iwip_tool_fw_control_pack(
     uint8_t *dst_p,
     const struct iwip_tool_fw_control_t *src_p,
     size_t size)
 {
-    if (size < 1u) {
+    if (size < 8u) {
         return (-EINVAL);
     }
 
-    memset(&dst_p[0], 0, 1);
+    memset(&dst_p[0], 0, 8);
 
     dst_p[0] |= pack_left_shift_u8(src_p->fw_command, 0u, 0xffu);
+    dst_p[1] |= pack_left_shift_u16(src_p->fw_ctl_sync, 0u, 0xffu);
+    dst_p[2] |= pack_right_shift_u16(src_p->fw_ctl_sync, 8u, 0xffu);
+    dst_p[6] |= pack_left_shift_u8(src_p->fw_ctl_alive, 4u, 0xf0u);
+    dst_p[7] |= pack_left_shift_u8(src_p->fw_ctl_crc, 0u, 0xffu);
 
-    return (1);
+    return (8);
 }
 
 int iwip_tool_fw_control_unpack(
@@ -952,11 +982,15 @@ int iwip_tool_fw_control_unpack(
     const uint8_t *src_p,
     size_t size)
 {
-    if (size < 1u) {
+    if (size < 8u) {
         return (-EINVAL);
     }
 
     dst_p->fw_command = unpack_right_shift_u8(src_p[0], 0u, 0xffu);
+    dst_p->fw_ctl_sync = unpack_right_shift_u16(src_p[1], 0u, 0xffu);
+    dst_p->fw_ctl_sync |= unpack_left_shift_u16(src_p[2], 8u, 0xffu);
+    dst_p->fw_ctl_alive = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
+    dst_p->fw_ctl_crc = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
 
     return (0);
 }
@@ -978,6 +1012,40 @@ bool iwip_tool_fw_control_fw_command_is_in_range(uint8_t value)
 }
 
 bool iwip_tool_fw_control_fw_command_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 255.0));
+}
+
+bool iwip_tool_fw_control_fw_ctl_sync_is_in_range(uint16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_tool_fw_control_fw_ctl_sync_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 65535.0));
+}
+
+bool iwip_tool_fw_control_fw_ctl_alive_is_in_range(uint8_t value)
+{
+    return (value <= 15u);
+}
+
+bool iwip_tool_fw_control_fw_ctl_alive_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 15.0));
+}
+
+bool iwip_tool_fw_control_fw_ctl_crc_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool iwip_tool_fw_control_fw_ctl_crc_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 255.0));
 }

@@ -76,7 +76,7 @@ extern "C" {
 #define IWIP_FW_MOTOR_CMD_LENGTH (8u)
 #define IWIP_TOOL_DISTURBANCE_LENGTH (8u)
 #define IWIP_TOOL_SIM_CONTROL_LENGTH (8u)
-#define IWIP_TOOL_FW_CONTROL_LENGTH (1u)
+#define IWIP_TOOL_FW_CONTROL_LENGTH (8u)
 #define IWIP_FW_TLM_REF_LENGTH (8u)
 #define IWIP_FW_TLM_Z01_LENGTH (8u)
 #define IWIP_FW_TLM_Z2_U_LENGTH (8u)
@@ -231,7 +231,12 @@ extern "C" {
 #define IWIP_TOOL_SIM_CONTROL_SIM_COMMAND_NAME "SimCommand"
 #define IWIP_TOOL_SIM_CONTROL_SENSOR_FAULT_NAME "SensorFault"
 #define IWIP_TOOL_SIM_CONTROL_SENSOR_FAULT_VALUE_NAME "SensorFaultValue"
+#define IWIP_TOOL_SIM_CONTROL_SIM_CTL_ALIVE_NAME "SimCtlAlive"
+#define IWIP_TOOL_SIM_CONTROL_SIM_CTL_CRC_NAME "SimCtlCrc"
 #define IWIP_TOOL_FW_CONTROL_FW_COMMAND_NAME "FwCommand"
+#define IWIP_TOOL_FW_CONTROL_FW_CTL_SYNC_NAME "FwCtlSync"
+#define IWIP_TOOL_FW_CONTROL_FW_CTL_ALIVE_NAME "FwCtlAlive"
+#define IWIP_TOOL_FW_CONTROL_FW_CTL_CRC_NAME "FwCtlCrc"
 #define IWIP_FW_TLM_REF_TLM_REF_NAME "TlmRef"
 #define IWIP_FW_TLM_REF_TLM_REF_DOT_NAME "TlmRefDot"
 #define IWIP_FW_TLM_Z01_TLM_Z0_NAME "TlmZ0"
@@ -294,7 +299,7 @@ struct iwip_sync_t {
 /**
  * Signals in message FW_Emcy.
  *
- * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd, 0x8611 tilt beyond the abort angle (following error), 0x6320 the drive is not in the mode the calibration commands (parameter error), 0x8110 more frames for the firmware in one period than it accepts (CAN overrun).
+ * CANopen-style emergency of node 1 (0x80 + node id), sent on a fault transition. Codes: 0x8100 encoder stale, 0x7300 encoder invalid, 0x8400 wheel speed, 0x8250 motor status stale, 0x6100 control law output non-finite or absurd, 0x8611 tilt beyond the abort angle (following error), 0x6320 the drive is not in the mode the calibration commands (parameter error), 0x8110 more frames for the firmware in one period than it accepts (CAN overrun), 0x8200 the step schedule broke (SYNC out of sequence, no SYNC, or the firmware missed its periods; CiA 301 protocol error), 0x8150 another node sends the firmware's own ids (a second firmware; CiA 301 CAN-ID collision).
  *
  * All signal values are as on the CAN bus.
  */
@@ -397,7 +402,7 @@ struct iwip_sim_motor_status_t {
     int16_t motor_current;
 
     /**
-     * bit0 the motor on (a valid command in the drive's mode, no watchdog), bit1 command watchdog tripped (motor off), bit2 current limit (current mode: the command was clamped; voltage mode: over-current), bit3 voltage limit (the supply could not hold the current, or the duty was clipped), bit4 drive fault (reserved), bit5 a command was rejected (E2E, DLC or wrong mode) in the period
+     * bit0 the motor on (a valid command in the drive's mode, no watchdog), bit1 command watchdog tripped (motor off), bit2 current limit (current mode: the command was clamped; voltage mode: over-current), bit3 voltage limit (the supply could not hold the current, or the duty was clipped), bit4 drive fault (latched: two commands answering the same SYNC, a second commander on the bus; the motor stays off), bit5 a command was rejected (E2E, DLC or wrong mode) in the period
      *
      * Range: 0..255 (0..255 -)
      * Scale: 1
@@ -522,7 +527,7 @@ struct iwip_tool_disturbance_t {
 /**
  * Signals in message TOOL_SimControl.
  *
- * Simulator control and sensor-fault injection.
+ * Simulator control and sensor-fault injection. E2E protected (data id 0x201): SimCtlAlive counts 0..15 (the simulator refuses a repeated counter), SimCtlCrc is CRC-8 SAE J1850 over the data id and bytes 0..6.
  *
  * All signal values are as on the CAN bus.
  */
@@ -547,12 +552,26 @@ struct iwip_tool_sim_control_t {
      * Offset: 0
      */
     int32_t sensor_fault_value;
+
+    /**
+     * Range: 0..15 (0..15 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t sim_ctl_alive;
+
+    /**
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t sim_ctl_crc;
 };
 
 /**
  * Signals in message TOOL_FwControl.
  *
- * Firmware control: FwCommand 1 = reset a latched fault.
+ * Firmware control: FwCommand 1 = reset a latched fault. E2E protected (data id 0x202; a repeated FwCtlAlive is refused) and fresh: FwCtlSync is the last SYNC counter the sender saw, and the firmware refuses one more than 200 SYNCs (1 s) behind its own or ahead of it.
  *
  * All signal values are as on the CAN bus.
  */
@@ -563,6 +582,27 @@ struct iwip_tool_fw_control_t {
      * Offset: 0
      */
     uint8_t fw_command;
+
+    /**
+     * Range: 0..65535 (0..65535 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint16_t fw_ctl_sync;
+
+    /**
+     * Range: 0..15 (0..15 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t fw_ctl_alive;
+
+    /**
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t fw_ctl_crc;
 };
 
 /**
@@ -1877,6 +1917,50 @@ bool iwip_tool_sim_control_sensor_fault_value_is_in_range(int32_t value);
 bool iwip_tool_sim_control_sensor_fault_value_is_in_phys_range(double value);
 
 /**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_sim_control_sim_ctl_alive_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_sim_control_sim_ctl_alive_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_sim_control_sim_ctl_crc_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_sim_control_sim_ctl_crc_is_in_phys_range(double value);
+
+/**
  * Pack message TOOL_FwControl.
  *
  * @param[out] dst_p Buffer to pack the message into.
@@ -1934,6 +2018,72 @@ bool iwip_tool_fw_control_fw_command_is_in_range(uint8_t value);
  * @return true if in range, false otherwise.
  */
 bool iwip_tool_fw_control_fw_command_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_sync_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_sync_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_alive_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_alive_is_in_phys_range(double value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_crc_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool iwip_tool_fw_control_fw_ctl_crc_is_in_phys_range(double value);
 
 /**
  * Pack message FW_TlmRef.
