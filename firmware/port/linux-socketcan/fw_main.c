@@ -347,6 +347,36 @@ static int load_calibration(const args_t *a, calib_file_t *cal, char err[INI_KEY
     return rc;
 }
 
+typedef struct {
+    uint64_t last_pass;   /* start of the loop's last pass */
+    uint64_t last_sync;   /* the last SYNC accepted */
+    int armed;            /* a SYNC since the last trip: the no-SYNC check is on */
+} watchdog_t;
+
+/* The schedule watchdog, at the start of each pass of the loop (before its
+ * frames) and once after it: a pass takes at most its 100 ms poll, so a
+ * longer gap is this process stalled (SIGSTOP, starved); in lockstep (with
+ * check_sync), no SYNC for the timeout once running is a dead or stuck
+ * simulator. Either way the step schedule broke: a SCHEDULE fault (drive off,
+ * EMCY), and iwip-fw exits 5. @retval 1 it tripped */
+static int schedule_watchdog(app_t *app, const opts_t *o, watchdog_t *w, bool check_sync)
+{
+    const uint64_t sync_ns = (uint64_t)o->sync_ms * 1000000ULL;
+    const uint64_t now = rt_now_ns();
+    const bool stalled = (sync_ns > 0u) && ((now - w->last_pass) > sync_ns);
+    const bool no_sync = check_sync && (sync_ns > 0u) && (o->realtime == 0) && (w->armed != 0) &&
+                         ((now - w->last_sync) > sync_ns);
+    w->last_pass = now;
+    if (!stalled && !no_sync) {
+        return 0;
+    }
+    (void)fprintf(stderr, "iwip-fw: schedule watchdog: %s for more than %ld ms; SCHEDULE fault, "
+                  "drive off\n", stalled ? "this process was stalled" : "no SYNC", o->sync_ms);
+    app_watchdog(app);
+    w->armed = 0; /* once per silence; the next SYNC re-arms it */
+    return 1;
+}
+
 int main(int argc, char **argv)
 {
     static args_t args;
@@ -417,10 +447,9 @@ int main(int argc, char **argv)
         timerfd_settime(tfd, 0, &its, NULL);
         rt_stats_init(&rt, te);
     }
-    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0, last_sync = 0;
-    uint64_t last_pass = rt_now_ns();
-    const uint64_t sync_ns = (uint64_t)o.sync_ms * 1000000ULL;
-    int started = 0, done = 0, rearmed = 0, tripped = 0, wd_armed = 0;
+    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
+    watchdog_t wd = {rt_now_ns(), 0u, 0};
+    int started = 0, done = 0, rearmed = 0, tripped = 0;
     while (!g_stop && !done) {
         struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
         const int np = poll(p, o.realtime ? 2 : 1, 100);
@@ -429,25 +458,8 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
-        {
-            /* the schedule watchdog, before any frame of this pass: a pass
-             * takes at most the 100 ms poll, so a longer gap is this process
-             * stalled (SIGSTOP, starved); in lockstep, no SYNC for the timeout
-             * once running is a dead or stuck simulator. Either way the step
-             * schedule broke: SCHEDULE fault (drive off, EMCY), exit 5 */
-            const uint64_t now = rt_now_ns();
-            const bool stalled = (sync_ns > 0u) && ((now - last_pass) > sync_ns);
-            const bool no_sync = (sync_ns > 0u) && (o.realtime == 0) && (wd_armed != 0) &&
-                                 ((now - last_sync) > sync_ns);
-            last_pass = now;
-            if (stalled || no_sync) {
-                (void)fprintf(stderr, "iwip-fw: schedule watchdog: %s for more than %ld ms; "
-                        "SCHEDULE fault, drive off\n",
-                        stalled ? "this process was stalled" : "no SYNC", o.sync_ms);
-                app_watchdog(&app);
-                tripped = 1;
-                wd_armed = 0; /* once per silence; the next SYNC re-arms it */
-            }
+        if (schedule_watchdog(&app, &o, &wd, true)) {
+            tripped = 1;
         }
         can_frame_t f;
         /* at most APP_RX_MAX_PER_PERIOD + 1 frames per pass (one more than a
@@ -462,8 +474,8 @@ int main(int argc, char **argv)
             }
             const enum app_rx_kind k = app_rx(&app, &f);
             if (k == APP_RX_SYNC) {
-                last_sync = rt_now_ns();
-                wd_armed = 1;
+                wd.last_sync = rt_now_ns();
+                wd.armed = 1;
             }
             if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
                 last_heard = rt_now_ns();
@@ -517,6 +529,11 @@ int main(int argc, char **argv)
             rc = 4;
             break;
         }
+    }
+    /* a stall inside the last pass (stopped while draining, then the
+     * simulator's Stopped heartbeat in the queue) is a stall all the same */
+    if (schedule_watchdog(&app, &o, &wd, false)) {
+        tripped = 1;
     }
     /* leave the drive with a zero command, as the command of the next step
      * (CmdSync + 1): a second command answering the step already answered
