@@ -6,7 +6,13 @@ case: a clean baseline through a gateway without rules, random loss of the
 encoder (SIM_Encoder 0x110, plant -> firmware) at 1 %, 5 % and 20 %, bursts of
 2, 5 and 50 frames (every 200 frames from SYNC 400 = t 2 s), delays of 1 and
 4 ms, 1 % one-bit corruption, a stuck encoder and encoder silence (both from
-SYNC 400), the silence repeated --repeat times (noise seeds 1, 2, ...).
+SYNC 400), the silence repeated --repeat times (noise seeds 1, 2, ...); then the
+control plane (issue 14): a SYNC storm (each SYNC from 400 on arrives 5 times), an
+encoder flood (80 extra copies of every encoder frame for 10 periods from SYNC 400:
+more frames than the firmware takes in a period), a second firmware joining
+once the run has 400 rows, the simulator killed then, and forged control
+frames (an unprotected TOOL_FwControl reset and TOOL_SimControl Stop, ones with
+a bad CRC, an encoder frame with a bad CRC) sent then.
 
 For each run it prints one row: still tracking (no fall) and the RMS error
 (t >= 3 s, % of the amplitude), the faults injected (the gateway's JSON), what
@@ -22,6 +28,11 @@ frame of step k being sent before SYNC k. Then it checks the targets:
   corruption  every corrupted frame detected: injected == firmware rx_bad_crc
   loss 5 %    no fall and RMS <= 2x the clean RMS
   silence     safe state within N = 3 encoder periods of the onset, every run
+  control     syncstorm: SCHEDULE (fault_cause 0x100) at the onset; encflood:
+              BUS_FLOOD (0x80) within 2 periods; secondfw: ID_CLASH (0x200) in the
+              running firmware and the drive's fault (iwip-sim status 7); simkill:
+              SCHEDULE in the firmware (its watchdog, no SYNC); forgery: still
+              tracking, no fault, every forged frame refused
 Writes the table as JSON and CSV (--out DIR/faults.{json,csv}) and keeps every
 run's trace, summaries and fault log in DIR. Exit 0 if every target holds, 1 if
 one does not, 2/3 usage or run errors.
@@ -75,7 +86,69 @@ def cases(repeat: int, onset_sync: int):
     out.append(("stuck", [f"{e},kind=stuck,{at}"], "stuck", None))
     for i in range(repeat):
         out.append((f"silence{i + 1}", [f"{e},kind=silence,{at}"], "silence", i + 1))
+    out.append(("syncstorm", [f"id=0x080,dir=p2f,kind=duplicate,copies=4,{at}"], "syncstorm",
+                None))
+    out.append(("encflood", [f"{e},kind=duplicate,copies=80,{at},until_sync={onset_sync + 10}"],
+                "encflood", None))
+    for name in ("secondfw", "simkill", "forgery"):
+        out.append((name, ["none"], name, None))
     return out
+
+
+# the frames of the forgery case: (bus side, cansend frame, what it is)
+FORGED = (("fw", "202#01", "TOOL_FwControl reset, the old 1-byte frame"),
+          ("fw", "202#0100000000000000", "TOOL_FwControl reset, 8 bytes, bad CRC"),
+          ("fw", "110#0000000000001000", "SIM_Encoder, bad CRC"),
+          ("plant", "201#02", "TOOL_SimControl Stop, the old frame"),
+          ("plant", "201#0200000000000000", "TOOL_SimControl Stop, bad CRC"))
+ACTION_ROWS = 400      # the action cases act once the trace has this many rows
+ACTIONS = {"secondfw": f"a second iwip-fw on the firmware bus at row {ACTION_ROWS}",
+           "simkill": f"iwip-sim killed (SIGKILL) at row {ACTION_ROWS}",
+           "forgery": f"forged control frames at row {ACTION_ROWS}"}
+ROW_BYTES = 258        # one trace row, about
+
+
+def _act(kind, a, pair, base, sim_pid_of):
+    """The action of a control-plane case, once the run has ACTION_ROWS rows;
+    returns the second firmware's process (secondfw) or None."""
+    part = base + ".csv.part"
+    t_end = time.monotonic() + 600
+    while time.monotonic() < t_end:
+        try:
+            if os.path.getsize(part) > ACTION_ROWS * ROW_BYTES:
+                break
+        except OSError:
+            pass
+        time.sleep(0.05)
+    else:
+        return None
+    build = os.environ.get("IWIP_BUILD", "build")
+    if kind == "secondfw":
+        return subprocess.Popen([os.path.join(build, "iwip-fw"), a.scenario, "--iface", pair[0],
+                                 "--quiet", "--json", base + ".fw2.json"])
+    if kind == "simkill":
+        pid = sim_pid_of(base + ".csv")
+        if pid is not None:
+            os.kill(pid, 9)
+    if kind == "forgery":
+        for side, frame, _ in FORGED:
+            subprocess.call(["cansend", pair[0] if side == "fw" else pair[1], frame])
+    return None
+
+
+def _sim_pid(trace):
+    """The pid of the iwip-sim writing this trace (from /proc)."""
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                argv = f.read().split(b"\0")
+        except OSError:
+            continue
+        if argv and argv[0].endswith(b"iwip-sim") and trace.encode() in argv:
+            return int(d)
+    return None
 
 
 def _load(path):
@@ -137,24 +210,52 @@ def run_case(case, a, pair, outdir):
     for r in rules:
         cmd += ["--gateway", r]
     t0 = time.monotonic()
+    fw2 = None
     with open(base + ".out", "w") as out:
-        rc = subprocess.call(cmd, stdout=out, stderr=subprocess.STDOUT)
+        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
+        if kind in ACTIONS:
+            fw2 = _act(kind, a, pair, base, _sim_pid)
+        rc = p.wait()
+        if fw2 is not None:
+            try:
+                fw2.wait(30)
+            except subprocess.TimeoutExpired:
+                fw2.kill()
+                fw2.wait()
     wall = time.monotonic() - t0
     sim, fw, gw = _load(base + ".json"), _load(base + ".fw.json"), _load(base + ".faults.json")
     row = {"case": name, "rule": "; ".join(rules), "rc": rc, "wall_s": round(wall, 1)}
+    if kind in ACTIONS:
+        row["rule"] = ACTIONS[kind]
+    if kind == "simkill" and sim is None and fw is not None and gw is not None:
+        sim = {"fell": False, "rms_err_pct": None, "seed": None}  # killed: no summary
+        row["sim_killed"] = True
     if sim is None or fw is None or gw is None:
         row["error"] = f"run failed (status {rc}), see {base}.out"
         return row
+    if fw2 is not None:
+        row["fw2"] = _load(base + ".fw2.json")
+    row["sim_drive_fault_step"] = sim.get("drive_fault_step")
+    row["sim_control_refused"] = sim.get("sim_control_refused")
+    row["fwctl_refused"] = fw.get("fwctl_refused")
+    row["sync_bad"] = fw.get("sync_bad")
+    row["id_clash"] = fw.get("id_clash")
+    row["rx_flood"] = fw.get("rx_flood")
     enc = gw["counts"].get("p2f", {}).get(f"0x{ENC:03X}", {"faults": {}, "rx": 0,
                                                              "forwarded": 0})
     injected = sum(enc["faults"].values())
     onset = _onset(base + ".faults.csv") if kind in ("burst", "stuck", "silence") else None
+    if kind in ("syncstorm", "encflood"):
+        onset = a.onset_sync  # the first faulted step: the SYNC (or its encoder frame) 400
+    if kind == "secondfw":
+        onset = sim.get("drive_fault_step")
     safe_trace = _trace_safe_step(base + ".csv", onset if onset is not None else 0)
     if fw.get("state") != 3:
         safe_trace = None  # torque 0 without a fault: not a safe state
     row.update({
         "seed": sim.get("seed"), "fell": sim["fell"], "fall_time_s": sim.get("fall_time_s"),
-        "tracked": not sim["fell"], "rms_pct": sim["rms_err_pct"],
+        "tracked": (not sim["fell"]) and not row.get("sim_killed"),
+        "rms_pct": sim["rms_err_pct"],
         "injected": injected, "injected_kind": enc["faults"],
         "gw_rx": enc["rx"], "gw_forwarded": enc["forwarded"],
         "fw_state": fw.get("state"), "fw_not_accepted": fw["rx_sync"] - fw["rx_encoder"],
@@ -198,7 +299,7 @@ def table(rows, clean_rms):
         if "error" in r:
             lines.append(f"| {r['case']:<10} | {r['error']}")
             continue
-        x = (r["rms_pct"] / clean_rms) if clean_rms and not r["fell"] else None
+        x = (r["rms_pct"] / clean_rms) if clean_rms and not r["fell"] and r["rms_pct"] else None
         vals = [r["case"], r["tracked"], r["rms_pct"] if not r["fell"] else None,
                 None if x is None else f"{x:.2f}", r["injected"], r["fw_not_accepted"],
                 r["rx_bad_crc"], r["rx_lost"], r["rx_repeated"], r["rx_wrong_seq"],
@@ -235,6 +336,50 @@ def targets(rows, n_periods):
         out.append((ok, f"silence: safe state {lats} periods after the first missing sample "
                         f"in {len(sil)} runs (target <= N = {n_periods}; the firmware enters it "
                         f"when the sample is stale for more than enc_timeout = 3 periods)"))
+    out.extend(control_targets(by))
+    return out
+
+
+def control_targets(by):
+    """Issue 14's rows: each ends in its documented safe state with its code, or,
+    for forged frames, keeps tracking with every forgery refused."""
+    out = []
+
+    def ok_row(name):
+        r = by.get(name)
+        return r if r and "error" not in r else None
+
+    for name, cause, code, latency in (("syncstorm", 0x100, "SCHEDULE 0x8200", 1),
+                                       ("encflood", 0x80, "BUS_FLOOD 0x8110", 2)):
+        r = ok_row(name)
+        if r:
+            lat = r.get("safe_latency_periods")
+            ok = r["fault_cause"] == cause and r["fw_state"] == 3 and lat is not None \
+                and 0 <= lat <= latency
+            out.append((ok, f"{name}: fault_cause 0x{r['fault_cause'] or 0:x} (want {code}), "
+                            f"safe state {lat} periods after the onset (target <= {latency})"))
+    r = ok_row("secondfw")
+    if r:
+        fw2 = r.get("fw2") or {}
+        ok = (r["fault_cause"] == 0x200 and r["rc"] == 7 and r["sim_drive_fault_step"] is not None
+              and r["sim_drive_fault_step"] >= 0 and fw2.get("state") in (0, 3))
+        out.append((ok, f"secondfw: running firmware fault_cause 0x{r['fault_cause'] or 0:x} "
+                        f"(want ID_CLASH 0x200, EMCY 0x8150), drive fault at step "
+                        f"{r['sim_drive_fault_step']}, iwip-sil status {r['rc']} (want 7), the "
+                        f"second firmware in state {fw2.get('state')} (never ran the law)"))
+    r = ok_row("simkill")
+    if r:
+        ok = r["fault_cause"] == 0x100 and r["fw_state"] == 3
+        out.append((ok, f"simkill: firmware fault_cause 0x{r['fault_cause'] or 0:x} (want "
+                        f"SCHEDULE 0x100: its watchdog, no SYNC), state {r['fw_state']}"))
+    r = ok_row("forgery")
+    if r:
+        ok = (r["tracked"] and not r["faults"] and (r["fwctl_refused"] or 0) >= 1
+              and (r["sim_control_refused"] or 0) >= 1 and r["rx_bad_crc"] >= 1 and r["rc"] == 0)
+        out.append((ok, f"forgery: tracked {r['tracked']}, faults {r['faults']}, refused: "
+                        f"TOOL_FwControl {r['fwctl_refused']} (+ the 1-byte one as a bad DLC), "
+                        f"TOOL_SimControl {r['sim_control_refused']}, encoder bad CRC "
+                        f"{r['rx_bad_crc']}; iwip-sil status {r['rc']}"))
     return out
 
 
