@@ -6,12 +6,6 @@
 #include "../core/iwip_err.h"
 #include "../protocol/iwip_msg.h"
 
-/* what the firmware consumes, and its own ids (another sender of them is a
- * second firmware: ID_CLASH) */
-static const uint32_t k_rx_ids[] = {IWIP_SYNC_FRAME_ID, IWIP_SIM_ENCODER_FRAME_ID,
-                                    IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_TOOL_FW_CONTROL_FRAME_ID,
-                                    IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_HEARTBEAT_FRAME_ID};
-
 /* Every id of the DBC, to tell "not for me" from "unknown". */
 static int known_id(uint32_t id)
 {
@@ -34,6 +28,11 @@ static int known_id(uint32_t id)
 
 unsigned app_rx_ids(const uint32_t **ids)
 {
+    /* what the firmware consumes, and its own ids (another sender of them is a
+     * second firmware: ID_CLASH) */
+    static const uint32_t k_rx_ids[] = {IWIP_SYNC_FRAME_ID, IWIP_SIM_ENCODER_FRAME_ID,
+                                        IWIP_SIM_MOTOR_STATUS_FRAME_ID, IWIP_TOOL_FW_CONTROL_FRAME_ID,
+                                        IWIP_FW_MOTOR_CMD_FRAME_ID, IWIP_FW_HEARTBEAT_FRAME_ID};
     *ids = k_rx_ids;
     return (unsigned)((sizeof k_rx_ids) / (sizeof k_rx_ids[0]));
 }
@@ -49,7 +48,7 @@ int app_init(app_t *a, const app_cfg_t *cfg, law_t law, can_port_t port)
         ((cfg->engage_raw > 0u) && (cfg->abort_raw > 0u) && (cfg->engage_raw > cfg->abort_raw))) {
         return IWIP_EINVAL;
     }
-    memset(a, 0, sizeof(*a));
+    (void)memset(a, 0, sizeof(*a));
     a->cfg = *cfg;
     a->law = law;
     a->port = port;
@@ -136,7 +135,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
     switch (f->id) {
     case IWIP_SYNC_FRAME_ID: {
         uint16_t c;
-        if (msg_sync_unpack(f, &c) != IWIP_OK) {
+        if (msg_sync_unpack(f, &c) != (int)IWIP_OK) {
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
@@ -158,7 +157,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
         int32_t th;
         uint16_t s;
         uint8_t st;
-        if (msg_encoder_unpack(f, &th, &s, &st) != IWIP_OK) {
+        if (msg_encoder_unpack(f, &th, &s, &st) != (int)IWIP_OK) {
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
@@ -181,7 +180,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
     }
     case IWIP_SIM_MOTOR_STATUS_FRAME_ID: {
         msg_motor_t m;
-        if (msg_motor_unpack(f, &m) != IWIP_OK) {
+        if (msg_motor_unpack(f, &m) != (int)IWIP_OK) {
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
@@ -203,7 +202,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
     case IWIP_TOOL_FW_CONTROL_FRAME_ID: {
         uint8_t cmd;
         uint16_t fs;
-        if (msg_fwctl_unpack(f, &cmd, &fs) != IWIP_OK) {
+        if (msg_fwctl_unpack(f, &cmd, &fs) != (int)IWIP_OK) {
             a->n.bad_dlc++;
             return APP_RX_BAD;
         }
@@ -228,7 +227,7 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
         a->clash = 1u;
         return APP_RX_OTHER;
     default:
-        if (known_id(f->id)) {
+        if (known_id(f->id) != 0) {
             a->n.other++;
             return APP_RX_OTHER;
         }
@@ -241,7 +240,7 @@ unsigned app_poll(app_t *a)
 {
     can_frame_t f;
     unsigned syncs = 0u;
-    while (can_port_recv(&a->port, &f) == IWIP_OK) {
+    while (can_port_recv(&a->port, &f) == (int)IWIP_OK) {
         if (app_rx(a, &f) == APP_RX_SYNC) {
             syncs++;
         }
@@ -251,7 +250,7 @@ unsigned app_poll(app_t *a)
 
 static void send(app_t *a, const can_frame_t *f)
 {
-    if (can_port_send(&a->port, f) != IWIP_OK) {
+    if (can_port_send(&a->port, f) != (int)IWIP_OK) {
         a->n.tx_errors++;
     }
 }
@@ -269,14 +268,17 @@ static void send_calib_info(app_t *a)
     a->info_index = (a->info_index >= k_last) ? 0u : (uint8_t)(a->info_index + 1u);
 }
 
+typedef struct {
+    uint16_t flag;
+    uint16_t code;
+    uint8_t reg;
+} emcy_entry_t;
+
 /* EMCY code and error register (CiA 301 object 0x1001 bits: 0 generic,
  * 4 communication, 5 device profile) of the highest-priority flag in why. */
 static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *cause)
 {
-    static const struct {
-        uint16_t flag, code;
-        uint8_t reg;
-    } k[] = {{APP_FAULT_ENC_STALE, 0x8100u, 0x11u}, {APP_FAULT_ENC_INVALID, 0x7300u, 0x21u},
+    static const emcy_entry_t k[] = {{APP_FAULT_ENC_STALE, 0x8100u, 0x11u}, {APP_FAULT_ENC_INVALID, 0x7300u, 0x21u},
              {APP_FAULT_WHEEL_SPEED, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 0x8250u, 0x11u},
              {APP_FAULT_LAW, 0x6100u, 0x01u}, {APP_FAULT_TILT, 0x8611u, 0x21u},
              {APP_FAULT_DRIVE_MODE, 0x6320u, 0x21u}, {APP_FAULT_BUS_FLOOD, 0x8110u, 0x11u},
@@ -299,7 +301,8 @@ static void emcy_code(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *caus
  * heartbeat "stopped" right after this step's (zero) command. */
 static void enter_fault(app_t *a, uint16_t why)
 {
-    uint16_t code, cause;
+    uint16_t code;
+    uint16_t cause;
     uint8_t reg;
     emcy_code(why, &code, &reg, &cause);
     a->state = APP_FAULT;
@@ -315,16 +318,25 @@ static uint16_t age_inc(uint16_t age)
     return (uint16_t)((age < UINT16_MAX) ? (age + 1u) : UINT16_MAX);
 }
 
-void app_step(app_t *a)
+/* What one period brought, for the step's decisions (all 0/1). */
+typedef struct {
+    uint8_t sched;       /* SYNC refused or missing too long, or the watchdog */
+    uint8_t alone;       /* no frame with an own id for a heartbeat period */
+    uint8_t flood;       /* the second flooded period in a row */
+    uint8_t usable;      /* an encoder sample this step may use */
+    uint8_t bad_content; /* an E2E-valid sample was refused for its content */
+    uint8_t mot_fresh;   /* a valid motor status arrived */
+    uint8_t mot_stale;
+    uint8_t overspeed;
+    uint8_t wrong_mode;
+    uint8_t in_engage;   /* a usable sample inside the engage angle */
+    uint8_t drive_ok;    /* the drive is ready for the law */
+} period_t;
+
+/* The step's SYNC counter and the control plane's flags; counts the step. */
+static void step_schedule(app_t *a, period_t *p)
 {
-    int32_t cmd = 0;
-    uint8_t mode = 0u;
-    uint8_t running = 0u;
-    uint8_t entered = 0u; /* FAULT entered in this step */
-    const law_t *law = &a->law;
-    const app_cfg_t *cfg = &a->cfg;
-    msg_tlm_t tlm;
-    if (!a->have_sync) {
+    if (a->have_sync == 0u) {
         a->sync = (uint16_t)a->n.steps; /* free-running: own step count */
     } else if (a->sync_fresh == 0u) {
         a->sync++; /* a step without its SYNC (real time): the count goes on */
@@ -334,32 +346,35 @@ void app_step(app_t *a)
         a->sync_age = 0u;
     }
     /* SYNC out of schedule, missing, or the port's watchdog */
-    const uint8_t sched = ((a->sync_refused != 0u) || (a->watchdog != 0u) ||
-                           (a->sync_age > cfg->enc_timeout)) ? 1u : 0u;
+    p->sched = ((a->sync_refused != 0u) || (a->watchdog != 0u) ||
+                (a->sync_age > a->cfg.enc_timeout)) ? 1u : 0u;
     a->sync_fresh = 0u;
     a->sync_refused = 0u;
     a->watchdog = 0u;
     a->clash_age = (a->clash != 0u) ? 0u : age_inc(a->clash_age);
     a->clash = 0u;
-    /* no frame with an own id for a heartbeat period: no second firmware */
-    const uint8_t alone = (a->clash_age >= cfg->heartbeat_steps) ? 1u : 0u;
+    p->alone = (a->clash_age >= a->cfg.heartbeat_steps) ? 1u : 0u;
     a->n.steps++;
     /* a flood is two flooded periods in a row: one late step of a stalled loop
      * catches up a backlog of several periods' frames once */
     const uint8_t flooded = (a->rx_period > APP_RX_MAX_PER_PERIOD) ? 1u : 0u;
     a->rx_period = 0u;
-    const uint8_t flood = ((flooded != 0u) && (a->flood_prev != 0u)) ? 1u : 0u;
+    p->flood = ((flooded != 0u) && (a->flood_prev != 0u)) ? 1u : 0u;
     a->flood_prev = flooded;
     if (flooded != 0u) {
         a->n.rx_flood++;
     }
+}
 
-    /* 1. this period's inputs */
-    /* EncSync within one period of the step's SYNC counter: in real time a
-     * sample and its SYNC can straddle the firmware's tick (the encoder frame
-     * of k+1 in, SYNC k+1 not yet), and a lockstep sample delayed past its own
-     * SYNC is one period late; both are used and counted (enc_sync_skew).
-     * Further off: not y_k, rejected (enc_sync_mismatch), the law predicts. */
+/* This period's encoder and motor inputs. EncSync within one period of the
+ * step's SYNC counter: in real time a sample and its SYNC can straddle the
+ * firmware's tick (the encoder frame of k+1 in, SYNC k+1 not yet), and a
+ * lockstep sample delayed past its own SYNC is one period late; both are used
+ * and counted (enc_sync_skew). Further off: not y_k, rejected
+ * (enc_sync_mismatch), the law predicts. */
+static void step_inputs(app_t *a, period_t *p)
+{
+    const app_cfg_t *cfg = &a->cfg;
     const uint16_t skew = (uint16_t)(a->sync - a->enc_sync);
     const uint8_t near = ((skew == 0u) || (skew == 1u) || (skew == 0xFFFFu)) ? 1u : 0u;
     const uint8_t sync_ok = ((a->have_sync == 0u) || (near != 0u)) ? 1u : 0u;
@@ -370,33 +385,40 @@ void app_step(app_t *a)
     } else {
         /* on time, or no sample: nothing to count */
     }
-    const uint8_t usable = (a->enc_fresh && sync_ok) ? 1u : 0u;
-    if (usable != 0u) {
+    p->usable = ((a->enc_fresh != 0u) && (sync_ok != 0u)) ? 1u : 0u;
+    if (p->usable != 0u) {
         a->ref_theta = a->enc_theta;
         a->ref_step = a->n.steps;
         a->have_ref = 1u;
     }
-    const uint8_t mot_fresh = a->mot_fresh;
-    const uint8_t bad_content = a->enc_bad_content;
+    p->mot_fresh = a->mot_fresh;
+    p->bad_content = a->enc_bad_content;
     a->enc_fresh = 0u;
     a->enc_bad_content = 0u;
-    a->enc_age = usable ? 0u : age_inc(a->enc_age);
-    a->mot_age = a->mot_fresh ? 0u : age_inc(a->mot_age);
+    a->enc_age = (p->usable != 0u) ? 0u : age_inc(a->enc_age);
+    a->mot_age = (a->mot_fresh != 0u) ? 0u : age_inc(a->mot_age);
     a->mot_fresh = 0u;
     const uint8_t speed_on = (cfg->wheel_speed_max > 0u) ? 1u : 0u;
-    const uint8_t monitored = (speed_on || cfg->need_motor) ? 1u : 0u;
-    const uint8_t mot_stale = (monitored && (a->mot_age > cfg->mot_timeout)) ? 1u : 0u;
-    const uint8_t overspeed =
-        (speed_on && (uabs32(a->wheel_speed) >= cfg->wheel_speed_max)) ? 1u : 0u;
-    const uint8_t wrong_mode = (a->have_motor && (a->drive_mode != cfg->cmd_mode)) ? 1u : 0u;
-    const uint8_t in_engage = (usable && ((cfg->engage_raw == 0u) ||
+    const uint8_t monitored = ((speed_on != 0u) || (cfg->need_motor != 0u)) ? 1u : 0u;
+    p->mot_stale = ((monitored != 0u) && (a->mot_age > cfg->mot_timeout)) ? 1u : 0u;
+    p->overspeed =
+        ((speed_on != 0u) && (uabs32(a->wheel_speed) >= cfg->wheel_speed_max)) ? 1u : 0u;
+    p->wrong_mode = ((a->have_motor != 0u) && (a->drive_mode != cfg->cmd_mode)) ? 1u : 0u;
+    p->in_engage = ((p->usable != 0u) && ((cfg->engage_raw == 0u) ||
                                           (uabs32(a->enc_theta) <= cfg->engage_raw))) ? 1u : 0u;
     /* the drive is ready for the law: fresh, in its mode (when the law needs it) */
-    const uint8_t drive_ok = (!wrong_mode && (!cfg->need_motor || mot_fresh)) ? 1u : 0u;
+    p->drive_ok = ((p->wrong_mode == 0u) &&
+                   ((cfg->need_motor == 0u) || (p->mot_fresh != 0u))) ? 1u : 0u;
+}
 
-    /* 2. reset: only in FAULT, only once the causes have cleared */
-    if ((a->state == APP_FAULT) && a->reset_request) {
-        if (in_engage && drive_ok && !mot_stale && !overspeed && alone) {
+/* A reset (only in FAULT, only once the causes have cleared), then INIT's
+ * engagement on a usable sample. */
+static void step_reset_engage(app_t *a, const period_t *p)
+{
+    const law_t *law = &a->law;
+    if ((a->state == APP_FAULT) && (a->reset_request != 0u)) {
+        if ((p->in_engage != 0u) && (p->drive_ok != 0u) && (p->mot_stale == 0u) &&
+            (p->overspeed == 0u) && (p->alone != 0u)) {
             a->state = APP_INIT;
             a->faults = 0u;
             a->n.resets++;
@@ -405,22 +427,27 @@ void app_step(app_t *a)
         }
     }
     a->reset_request = 0u;
-
-    if ((a->state == APP_INIT) && usable) {
-        if (in_engage && drive_ok && alone) {
+    if ((a->state == APP_INIT) && (p->usable != 0u)) {
+        if ((p->in_engage != 0u) && (p->drive_ok != 0u) && (p->alone != 0u)) {
             law->ops->reset(law->self, a->enc_theta);
             a->state = APP_WARMUP;
-        } else if (!in_engage) {
+        } else if (p->in_engage == 0u) {
             a->n.engage_wait++;
         } else {
             /* the drive is not ready: wait for it */
         }
     }
+}
 
-    /* 3. monitors of the running loop */
+/* The monitors of the running loop (WARMUP/RUN); returns 1 if FAULT was
+ * entered. */
+static uint8_t step_monitors(app_t *a, const period_t *p)
+{
+    const app_cfg_t *cfg = &a->cfg;
+    uint8_t entered = 0u;
     if ((a->state == APP_WARMUP) || (a->state == APP_RUN)) {
         a->n.enc_stale = a->enc_age;
-        if (!usable) {
+        if (p->usable == 0u) {
             a->n.enc_missing++;
         }
         if (a->enc_age > a->n.enc_stale_max) {
@@ -431,15 +458,16 @@ void app_step(app_t *a)
         }
         uint16_t why = 0u;
         if (a->enc_age > cfg->enc_timeout) {
-            why |= bad_content ? APP_FAULT_ENC_INVALID : APP_FAULT_ENC_STALE;
+            why |= (p->bad_content != 0u) ? APP_FAULT_ENC_INVALID : APP_FAULT_ENC_STALE;
         }
-        why |= overspeed ? APP_FAULT_WHEEL_SPEED : 0u;
-        why |= mot_stale ? APP_FAULT_MOTOR_STALE : 0u;
-        why |= wrong_mode ? APP_FAULT_DRIVE_MODE : 0u;
-        why |= (flood != 0u) ? APP_FAULT_BUS_FLOOD : 0u;
-        why |= (sched != 0u) ? APP_FAULT_SCHEDULE : 0u;
+        why |= (p->overspeed != 0u) ? APP_FAULT_WHEEL_SPEED : 0u;
+        why |= (p->mot_stale != 0u) ? APP_FAULT_MOTOR_STALE : 0u;
+        why |= (p->wrong_mode != 0u) ? APP_FAULT_DRIVE_MODE : 0u;
+        why |= (p->flood != 0u) ? APP_FAULT_BUS_FLOOD : 0u;
+        why |= (p->sched != 0u) ? APP_FAULT_SCHEDULE : 0u;
         why |= (a->clash_age == 0u) ? APP_FAULT_ID_CLASH : 0u;
-        if (usable && (cfg->abort_raw > 0u) && (uabs32(a->enc_theta) > cfg->abort_raw)) {
+        if ((p->usable != 0u) && (cfg->abort_raw > 0u) &&
+            (uabs32(a->enc_theta) > cfg->abort_raw)) {
             why |= APP_FAULT_TILT;
         }
         if (why != 0u) {
@@ -447,42 +475,58 @@ void app_step(app_t *a)
             entered = 1u;
         }
     }
+    return entered;
+}
+
+/* The law's step (WARMUP/RUN) into *cmd / *mode, its own sanity check (a LAW
+ * fault: *entered) and the app's clamp; returns 1 if the law ran. */
+static uint8_t step_law(app_t *a, const period_t *p, int32_t *cmd, uint8_t *mode,
+                        uint8_t *entered)
+{
+    const app_cfg_t *cfg = &a->cfg;
+    const law_t *law = &a->law;
+    uint8_t running = 0u;
     if ((a->state == APP_WARMUP) || (a->state == APP_RUN)) {
         /* a missing sample (age 1..enc_timeout) is a pure prediction */
-        const law_in_t in = {a->enc_theta, a->wheel_speed, usable, mot_fresh};
+        const law_in_t in = {a->enc_theta, a->wheel_speed, p->usable, p->mot_fresh};
         law_out_t out;
         law->ops->step(law->self, &in, &out);
         running = 1u;
-        mode = out.mode;
-        cmd = out.cmd;
+        *mode = out.mode;
+        *cmd = out.cmd;
         /* law_f32 returns INT32_MIN for a non-finite command; both extremes
          * also mean |C2| >= 21.47 N m, the int32 saturation of the law; a law
          * that commands another mode than the calibration's is broken */
         if ((out.c2 == INT32_MIN) || (out.c2 == INT32_MAX) || (out.mode != cfg->cmd_mode) ||
             ((cfg->cmd_absurd_raw > 0u) && (uabs32(out.c2) > cfg->cmd_absurd_raw))) {
             enter_fault(a, APP_FAULT_LAW);
-            entered = 1u;
-            cmd = 0;
-            mode = 0u;
+            *entered = 1u;
+            *cmd = 0;
+            *mode = 0u;
             running = 0u;
-        } else if ((cfg->cmd_max_raw > 0u) && (uabs32(cmd) > cfg->cmd_max_raw)) {
-            cmd = (cmd < 0) ? -(int32_t)cfg->cmd_max_raw : (int32_t)cfg->cmd_max_raw;
+        } else if ((cfg->cmd_max_raw > 0u) && (uabs32(*cmd) > cfg->cmd_max_raw)) {
+            *cmd = (*cmd < 0) ? -(int32_t)cfg->cmd_max_raw : (int32_t)cfg->cmd_max_raw;
             a->n.torque_clamped++;
+        } else {
+            /* within the limits */
         }
     }
-    /* telemetry of the last step the law took (in INIT/FAULT: the last one before) */
-    const uint8_t past_t0 = law->ops->telemetry(law->self, &tlm);
-    if (running) {
-        a->state = past_t0 ? APP_RUN : APP_WARMUP;
-    }
+    return running;
+}
 
+/* The period's frames: the command first (the latency-critical one), on a
+ * fault entry the EMCY and the NMT state at once, the telemetry, and the
+ * periodic heartbeat with one FW_CalibInfo entry. */
+static void step_send(app_t *a, int32_t cmd, uint8_t mode, uint8_t entered, const msg_tlm_t *tlm)
+{
     can_frame_t f[IWIP_TLM_FRAMES];
     msg_cmd_pack(&f[0], mode, cmd, a->sync, &a->cmd_alive);
-    send(a, &f[0]); /* the command first: it is the latency-critical frame */
-    if (entered) {
+    send(a, &f[0]);
+    if (entered != 0u) {
         /* one EMCY per fault entry, and the NMT state at once, not up to
          * heartbeat_steps later (then periodic again from here) */
-        uint16_t code, cause;
+        uint16_t code;
+        uint16_t cause;
         uint8_t reg;
         emcy_code(a->faults, &code, &reg, &cause);
         msg_emcy_pack(&f[0], code, reg, a->faults, a->sync);
@@ -491,13 +535,13 @@ void app_step(app_t *a)
         send(a, &f[0]);
         a->hb_count = 0u;
     }
-    msg_tlm_pack(f, &tlm, (uint8_t)a->state, a->sync, a->faults);
+    msg_tlm_pack(f, tlm, (uint8_t)a->state, a->sync, a->faults);
     for (unsigned i = 0; i < IWIP_TLM_FRAMES; i++) {
         send(a, &f[i]);
     }
-    if (!entered) {
+    if (entered == 0u) {
         a->hb_count++;
-        if (a->hb_count >= cfg->heartbeat_steps) {
+        if (a->hb_count >= a->cfg.heartbeat_steps) {
             a->hb_count = 0u;
             msg_heartbeat_pack(&f[0], IWIP_FW_HEARTBEAT_FRAME_ID,
                                (a->state == APP_FAULT) ? NMT_STOPPED : NMT_OPERATIONAL);
@@ -505,6 +549,25 @@ void app_step(app_t *a)
             send_calib_info(a);
         }
     }
+}
+
+void app_step(app_t *a)
+{
+    int32_t cmd = 0;
+    uint8_t mode = 0u;
+    period_t p;
+    msg_tlm_t tlm;
+    step_schedule(a, &p);
+    step_inputs(a, &p);
+    step_reset_engage(a, &p);
+    uint8_t entered = step_monitors(a, &p);
+    const uint8_t running = step_law(a, &p, &cmd, &mode, &entered);
+    /* telemetry of the last step the law took (in INIT/FAULT: the last one before) */
+    const uint8_t past_t0 = a->law.ops->telemetry(a->law.self, &tlm);
+    if (running != 0u) {
+        a->state = (past_t0 != 0u) ? APP_RUN : APP_WARMUP;
+    }
+    step_send(a, cmd, mode, entered, &tlm);
 }
 
 void app_watchdog(app_t *a)

@@ -171,8 +171,19 @@ typedef struct {
 } app_cfg_t;
 
 typedef struct {
-    uint32_t sync, encoder, motor, control, other, unknown, bad_dlc, bad_crc, repeated, lost,
-        wrong_seq, steps, tx_errors;
+    uint32_t sync;      /* SYNC frames (accepted or not) */
+    uint32_t encoder;   /* E2E-valid encoder frames */
+    uint32_t motor;     /* E2E-valid motor status frames */
+    uint32_t control;   /* TOOL_FwControl accepted */
+    uint32_t other;     /* DBC ids the firmware does not consume */
+    uint32_t unknown;   /* ids not in the DBC */
+    uint32_t bad_dlc;
+    uint32_t bad_crc;
+    uint32_t repeated;
+    uint32_t lost;      /* counter gaps accepted */
+    uint32_t wrong_seq;
+    uint32_t steps;
+    uint32_t tx_errors;
     /* encoder content and timing (see the receive path above) */
     uint32_t enc_invalid;       /* EncStatus bit0 = 0 */
     uint32_t enc_range;         /* |Theta1| > enc_theta_max */
@@ -187,7 +198,8 @@ typedef struct {
     uint32_t engage_wait;       /* INIT periods with a usable sample outside the engage angle */
     uint32_t mode_mismatch;     /* motor status frames in another mode than cmd_mode */
     uint32_t fault_entries;     /* transitions into FAULT */
-    uint32_t resets, reset_rejected; /* FwCommand=1 in FAULT: accepted / refused */
+    uint32_t resets;            /* FwCommand=1 in FAULT: accepted */
+    uint32_t reset_rejected;    /* ... refused (the causes have not cleared) */
     uint32_t rx_flood;          /* periods with more than APP_RX_MAX_PER_PERIOD frames
                                  * (two in a row are a BUS_FLOOD fault) */
     uint32_t sync_bad;          /* SYNCs refused: repeated, backwards or too far ahead */
@@ -230,7 +242,9 @@ typedef struct {
     uint8_t have_motor;        /* a motor status was received */
     uint8_t mot_fresh;         /* a valid motor status arrived since the last step */
     uint16_t mot_age;          /* steps since the last valid motor status */
-    e2e_rx_t enc_e2e, mot_e2e, ctl_e2e;
+    e2e_rx_t enc_e2e;
+    e2e_rx_t mot_e2e;
+    e2e_rx_t ctl_e2e;
     uint8_t cmd_alive;
     uint8_t reset_request;
     uint32_t hb_count;

@@ -458,7 +458,7 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
-        if (schedule_watchdog(&app, &o, &wd, true)) {
+        if (schedule_watchdog(&app, &o, &wd, true) != 0) {
             tripped = 1;
         }
         can_frame_t f;
@@ -532,7 +532,7 @@ int main(int argc, char **argv)
     }
     /* a stall inside the last pass (stopped while draining, then the
      * simulator's Stopped heartbeat in the queue) is a stall all the same */
-    if (schedule_watchdog(&app, &o, &wd, false)) {
+    if (schedule_watchdog(&app, &o, &wd, false) != 0) {
         tripped = 1;
     }
     /* leave the drive with a zero command, as the command of the next step
