@@ -184,7 +184,7 @@ test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
 	$(BUILD)/check_all
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $(BUILD)/asan/check_all
 
-test-py: $(BUILD)/mil $(BUILD)/asan/mil $(BUILD)/iwip-fw $(GEN_CALIB) $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST)
+test-py: $(BUILD)/mil $(BUILD)/asan/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(GEN_CALIB) $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST)
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m pytest -q tests/py
 
 # SIL tests need a real vcan0: one vcan guest boot for the whole suite

@@ -76,6 +76,10 @@ static void usage(FILE *f)
             "  -I, --sync-inject       lockstep: also wait, every step, for a TOOL_Disturbance\n"
             "                          set-point for that step (DistApplyAt = SYNC counter), as\n"
             "                          'iwip-inject --sync' sends: deterministic injection\n"
+            "  -W, --wait-inject MS    --sync-inject: before SYNC 0, wait at most MS for the\n"
+            "                          injector's first frame (iwip-inject sends one at\n"
+            "                          start-up; a Python tool takes seconds to start, 5-13 s\n"
+            "                          in the vcan guest), then exit 4 (default 30000)\n"
             "  -D, --scenario-dir DIR  where names are looked up (default scenarios)\n"
             "  -M, --allow-calibration-mismatch\n"
             "                          go on (exit 0) when the firmware announces another\n"
@@ -86,11 +90,15 @@ static void usage(FILE *f)
             "  -q, --quiet             no summary on stdout\n"
             "  -h, --help\n"
             "\n"
-            "exit status: 0 ran (see the summary for falls), 2 bad arguments or scenario,\n"
-            "3 CAN or I/O error, 5 the firmware runs another calibration, 4 firmware silent (no heartbeat, or a step's command missing\n"
-            "past the timeout), 6 stopped by TOOL_SimControl before the duration (4 and 6:\n"
-            "--json is still written, with \"complete\": false; the trace stays FILE.part),\n"
-            "130 SIGINT, 143 SIGTERM.\n");
+            "exit status (docs/exit-status.md): 0 ran (see the summary for falls), 2 bad\n"
+            "arguments or scenario, 3 CAN error (no SocketCAN, no such interface, transmit\n"
+            "queue stuck) or I/O error (trace, JSON), 4 a peer silent (no firmware\n"
+            "heartbeat within --wait-fw, a step's command missing past --timeout, with\n"
+            "--sync-inject no injector within --wait-inject or a set-point missing past\n"
+            "--timeout), 5 the firmware runs another calibration, 6 stopped by\n"
+            "TOOL_SimControl before the duration (4 to 6: --json is still written; 4 and\n"
+            "6: with \"complete\": false, the trace stays FILE.part), 130 SIGINT, 143\n"
+            "SIGTERM.\n");
 }
 
 static int send_all(const can_port_t *p, int fd, const can_frame_t *f, unsigned n)
@@ -123,15 +131,16 @@ int main(int argc, char **argv)
         {"sync-inject", no_argument, NULL, 'I'}, {"step-timeout", required_argument, NULL, 'T'},
         {"calib", required_argument, NULL, 'c'}, {"calib-dir", required_argument, NULL, 'C'},
         {"allow-calibration-mismatch", no_argument, NULL, 'M'},
+        {"wait-inject", required_argument, NULL, 'W'},
         {"allow-long", no_argument, NULL, 'L'},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
     const char *iface = "vcan0", *trace_path = NULL, *json_path = NULL;
     static run_args_t ra;
     run_args_init(&ra);
     int realtime = 0, quiet = 0, sync_inject = 0, allow_mismatch = 0, allow_long = 0, c;
-    long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0;
+    long timeout_ms = 1000, wait_ms = 10000, step_timeout_ms = 0, wait_inject_ms = 30000;
     char *end;
-    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:MLqh", lo, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:m:o:j:s:d:S:c:C:t:w:D:IT:W:MLqh", lo, NULL)) != -1) {
         switch (c) {
         case 'i': iface = optarg; break;
         case 'm':
@@ -160,14 +169,17 @@ int main(int argc, char **argv)
         case 'C': ra.calib_dir = optarg; break;
         case 't':
         case 'T':
+        case 'W':
         case 'w': {
             const long v = strtol(optarg, &end, 10);
             if (*end != '\0' || v < 1) {
                 fprintf(stderr, "iwip-sim: --%s: expected milliseconds > 0\n",
-                        c == 't' ? "timeout" : c == 'T' ? "step-timeout" : "wait-fw");
+                        c == 't' ? "timeout" : c == 'T' ? "step-timeout"
+                                   : c == 'W' ? "wait-inject" : "wait-fw");
                 return 2;
             }
-            *(c == 't' ? &timeout_ms : c == 'T' ? &step_timeout_ms : &wait_ms) = v;
+            *(c == 't' ? &timeout_ms : c == 'T' ? &step_timeout_ms
+                       : c == 'W' ? &wait_inject_ms : &wait_ms) = v;
             break;
         }
         case 'D': ra.dir = optarg; break;
@@ -233,11 +245,14 @@ int main(int argc, char **argv)
     int rc = 0;
     can_frame_t f, out[SIMNODE_MAX_OUT];
 
-    /* wait for the firmware to be on the bus */
+    /* wait for the firmware to be on the bus and, with --sync-inject, for the
+     * injector's first frame (iwip-inject sends one at start-up, the set-point
+     * for step 0): once SYNC 0 is out the firmware's schedule watchdog allows
+     * no long wait for a step */
     {
         const uint64_t t0 = rt_now_ns();
         int seen = 0;
-        while (!seen && !g_stop) {
+        while (!(seen && (!sim.sync_inject || sim.n.disturbance > 0u)) && !g_stop) {
             struct pollfd p = {sock.fd, POLLIN, 0};
             (void)poll(&p, 1, 50);
             while (can_port_recv(&port, &f) == 0) {
@@ -247,6 +262,14 @@ int main(int argc, char **argv)
             if (!seen && rt_now_ns() - t0 > (uint64_t)wait_ms * 1000000ull) {
                 fprintf(stderr, "iwip-sim: no heartbeat from the firmware (id 0x701) on %s within "
                         "%ld ms: is iwip-fw running? (status 4)\n", iface, wait_ms);
+                rc = 4;
+                break;
+            }
+            if (sim.sync_inject && sim.n.disturbance == 0u &&
+                rt_now_ns() - t0 > (uint64_t)wait_inject_ms * 1000000ull) {
+                fprintf(stderr, "iwip-sim: --sync-inject: no frame from the injector "
+                        "(TOOL_Disturbance 0x200) on %s within %ld ms (--wait-inject): is "
+                        "'iwip-inject --sync' running? (status 4)\n", iface, wait_inject_ms);
                 rc = 4;
                 break;
             }

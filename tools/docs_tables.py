@@ -52,7 +52,10 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                epilog="exit status (docs/exit-status.md): 0 written or current, "
+                                       "1 --check: a table is stale, 2 usage error or a file that "
+                                       "cannot be read or written.")
     p.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"))
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--write", action="store_true")

@@ -340,6 +340,46 @@ def test_sync_presend_step0():
     assert (st.first_k, st.last_k) == (700, 704)
 
 
+@pytest.mark.parametrize("kw", [dict(presend=False), dict(presend=True, origin="first")],
+                         ids=["no-presend", "origin-first"])
+def test_sync_announces_itself_without_a_presend(kw):
+    """'iwip-sim --sync-inject' waits for the injector's first frame before SYNC 0
+    (issue 14: it gave up after 1 s while the injector was still starting).
+    Without the start-up set-point, the command line's injector sends one
+    DistMode Off (apply now, C1 = 0) at once instead; then SYNCs as usual."""
+    inj = Injector(inject.run_sync, PROFILE, idle=10.0, announce=True, **kw)
+    first = inj.recv()
+    assert first is not None
+    d = _dec(first)
+    assert (d["DistApplyAt"], d["DistMode"], d["DistC1"]) == (0xFFFF, 1, 0.0)
+    for c in range(3):
+        inj.peer.send(_sync(c))
+    time.sleep(0.3)
+    st, rest = inj.finish()
+    assert [_dec(m)["DistApplyAt"] for m in rest] == [0, 1, 2, 0xFFFF]
+    assert st.setpoints == 3 and st.presend == 0
+
+
+def test_sync_startup_frame_repeats_until_the_first_sync():
+    """A simulator started after the injector must see its start-up frame too
+    ('iwip-sim --sync-inject' waits for it before SYNC 0): it goes out every
+    0.2 s until the first SYNC, then never again."""
+    inj = Injector(inject.run_sync, PROFILE, idle=10.0, presend=True, announce=True)
+    time.sleep(0.75)
+    early = []
+    while (m := inj.peer.recv(timeout=0.05)) is not None:
+        early.append(m)
+    assert 3 <= len(early) <= 6, len(early)
+    assert all((_dec(m)["DistApplyAt"], _dec(m)["DistMode"]) == (0, 0) for m in early)
+    for c in range(3):
+        inj.peer.send(_sync(c))
+    time.sleep(0.6)
+    st, rest = inj.finish()
+    at = [_dec(m)["DistApplyAt"] for m in rest]
+    # (a repeat may cross the first SYNC on a loaded machine: more zeros first)
+    assert at[-4:] == [0, 1, 2, 0xFFFF] and set(at[:-4]) <= {0}, at
+
+
 def test_sync_stop_after_and_time_origin_first():
     inj = Injector(inject.run_sync, Sum([Ramp(1.0)]), idle=10.0, stop_after=0.05,
                    origin="first")
@@ -549,8 +589,8 @@ def cli(*args, timeout=30):
                           env=ENV, capture_output=True, text=True, timeout=timeout)
 
 
-def one_error(r):
-    assert r.returncode == 2, (r.returncode, r.stderr)
+def one_error(r, status=2):
+    assert r.returncode == status, (r.returncode, r.stderr)
     lines = r.stderr.splitlines()
     assert len(lines) == 1, r.stderr
     assert lines[0].startswith("iwip-inject: ") and "Traceback" not in r.stderr
@@ -581,7 +621,9 @@ def test_cli_unknown_interface():
 
 
 def test_cli_missing_channel():
-    line = one_error(cli("-i", "socketcan", "-c", "vcan9", "constant", "--offset", "0.001"))
+    """A bus that cannot be opened is exit 3 (bus unavailable), as for every
+    tool (docs/exit-status.md); 2 is for usage errors (an unknown -i)."""
+    line = one_error(cli("-i", "socketcan", "-c", "vcan9", "constant", "--offset", "0.001"), 3)
     assert "vcan9" in line
     if not _kernel_has_socketcan():
         assert "SocketCAN" in line
@@ -659,3 +701,126 @@ def test_a_profile_out_of_range_is_refused_before_any_frame():
     # within the range: accepted (a ramp that ends, a sine that stays inside)
     assert Sum([Ramp(slope=1.0, duration=20.0)]).check_range() is None
     assert Sum([Sine(amplitude=21.0, freq=1.0)]).check_range() is None
+
+
+# ------------------------------------------------------------------ a bus that fails
+
+class _DownBus:
+    """Like a SocketCAN bus on a downed interface: bus.send raises ENETDOWN
+    (after `ok` frames), the broadcast manager takes its task without a word
+    (its frames vanish in the kernel), recv (after `rx_ok` calls) raises once."""
+
+    channel_info = "downed test bus"
+
+    def __init__(self, ok=0, rx_ok=None):
+        self.ok, self.rx_ok = ok, rx_ok
+        self.sent, self.periodic = [], []
+
+    def send(self, msg, timeout=None):
+        if self.ok <= 0:
+            raise can.CanOperationError("Failed to transmit: [Errno 100] Network is down", 100)
+        self.ok -= 1
+        self.sent.append(msg)
+
+    def send_periodic(self, msg, period):
+        bus = self
+
+        class Task:
+            def stop(self):
+                bus.periodic.append("stopped")
+
+        self.periodic.append(msg)
+        return Task()
+
+    def recv(self, timeout=None):
+        if self.rx_ok is not None:
+            if self.rx_ok <= 0:
+                self.rx_ok = None
+                raise can.CanOperationError("Error receiving: [Errno 100] Network is down", 100)
+            self.rx_ok -= 1
+        time.sleep(min(timeout or 0.0, 0.01))
+        return None
+
+    def shutdown(self):
+        pass
+
+
+def _main_on(bus, monkeypatch, capsys, *args):
+    monkeypatch.setattr(inject, "open_bus", lambda ns, **kw: bus)
+    rc = inject.main(list(args))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_free_constant_on_a_downed_interface_is_exit_3_not_a_summary(monkeypatch, capsys):
+    """Issue 14: 'iwip-inject --free' on a downed interface printed the send
+    error, then '~38 set-points sent' and exited 0 (the constant went to the
+    broadcast manager, which reports nothing; the final Off failed and was only
+    logged). Now the first frame goes out by bus.send, which fails: one line,
+    exit 3, no summary, no BCM task."""
+    bus = _DownBus()
+    rc, out, err = _main_on(bus, monkeypatch, capsys, "--free", "--stop-after", "0.2",
+                            "constant", "--offset", "0.002")
+    assert rc == 3, (out, err)
+    assert out == "" and "set-points" not in err
+    lines = err.splitlines()
+    assert lines[0] == "iwip-inject: ready on downed test bus"
+    assert len(lines) == 2 and lines[1].startswith(
+        "iwip-inject: cannot send 0x200 on the bus: Failed to transmit: [Errno 100] Network "
+        "is down"), err
+    assert bus.periodic == []
+
+
+def test_free_final_off_that_fails_is_exit_3(monkeypatch, capsys):
+    """The interface goes down while the broadcast manager sends (its frames
+    lost without an error): the final Off fails, and that is the run's result,
+    not a warning before a success summary."""
+    bus = _DownBus(ok=1)  # the first frame passes, the Off does not
+    rc, out, err = _main_on(bus, monkeypatch, capsys, "--free", "--stop-after", "0.05",
+                            "constant", "--offset", "0.002")
+    assert rc == 3 and out == "", (out, err)
+    lines = err.splitlines()
+    assert len(lines) == 2 and lines[1].startswith(
+        "iwip-inject: cannot send 0x200 on the bus: Failed to transmit: [Errno 100]"), err
+    assert len(bus.sent) == 1 and bus.periodic[-1] == "stopped"
+
+
+@pytest.mark.parametrize("mode", ["--free", "--sync"])
+def test_a_failed_send_mid_run_is_one_line_exit_3(mode, monkeypatch, capsys):
+    """A sampled profile: the 4th frame fails. One line (the clean-up frames
+    fail too and are not reported again), exit 3, no summary."""
+    bus = _DownBus(ok=3)
+    if mode == "--sync":
+        syncs = iter([_sync(c) for c in range(10)])
+        bus.recv = lambda timeout=None: next(syncs, None)
+    rc, out, err = _main_on(bus, monkeypatch, capsys, mode, "--stop-after", "1",
+                            "sine", "--amplitude", "0.001", "--freq", "1")
+    assert rc == 3 and out == "", (out, err)
+    lines = err.splitlines()
+    assert len(lines) == 2 and lines[1].startswith("iwip-inject: cannot send 0x200 on the bus"), err
+
+
+def test_sync_a_receive_error_is_exit_3(monkeypatch, capsys):
+    """bus.recv raising (the interface went down under us) was a traceback."""
+    bus = _DownBus(ok=100, rx_ok=3)
+    rc, out, err = _main_on(bus, monkeypatch, capsys, "constant", "--offset", "0.001")
+    assert rc == 3 and out == "", (out, err)
+    lines = err.splitlines()
+    assert len(lines) == 2 and lines[1].startswith(
+        "iwip-inject: cannot receive SYNC from the bus: Error receiving: [Errno 100]"), err
+
+
+def test_sync_waits_30_s_for_the_first_sync_by_default():
+    """Issue 14: with iwip-sim gone, iwip-inject waited for SYNC for ever. The
+    default --wait is 30 s (documented), then exit 4 with one line."""
+    a = inject._parser().parse_args(["constant", "--offset", "0"])
+    assert a.wait == 30.0
+    assert "default 30; 0 = wait for ever" in " ".join(cli("--help").stdout.split())
+    t0 = time.monotonic()
+    r = cli("-i", "virtual", "-c", "x", "--wait", "0.5", "constant", "--offset", "0")
+    assert r.returncode == 4 and time.monotonic() - t0 < 20, r.stderr
+    lines = r.stderr.splitlines()
+    assert lines[0].startswith("iwip-inject: ready on ")
+    assert lines[1:] == ["iwip-inject: no SYNC (0x080) on Virtual bus channel x within --wait "
+                         "0.5 s: is iwip-sim running? (status 4)"], r.stderr
+    assert r.stdout == ""

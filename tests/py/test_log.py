@@ -268,20 +268,76 @@ class _FailingBus:
         self.shut = True
 
 
-def test_bus_failure_closes_the_files_and_exits_1(tmp_path, monkeypatch, capsys):
+def test_bus_failure_closes_the_files_and_exits_3(tmp_path, monkeypatch, capsys):
+    """A receive error mid-recording (the interface went down): the files are
+    closed with what was recorded, one line says why, exit 3 (a bus failure, as
+    in every tool: it was 1, issue 14)."""
     frames = random_frames(n=120, seed=10)
     bus = _FailingBus(frames)
     monkeypatch.setattr(iwlog, "open_bus", lambda ns: bus)
     path = tmp_path / "fail.blf"
     rc = iwlog.run([str(path), "--decoded", str(tmp_path / "fail.csv")])
     cap = capsys.readouterr()
-    assert rc == 1 and bus.shut
+    assert rc == 3 and bus.shut
     assert "bus error: Error receiving: Network is down" in cap.err
     assert "120 frames" in cap.out
     lf = open_log(str(path), warn=None)
     same_frames(list(lf), frames, 2e-6)
     assert not lf.truncated  # BLF header written: the file was closed cleanly
     assert len(open(tmp_path / "fail.csv").readlines()) > 1
+
+
+class _FramesBus:
+    """Delivers some frames, then nothing (until the recording is stopped)."""
+    channel_info = "frames test bus"
+
+    def __init__(self, frames):
+        self.frames = list(frames)
+
+    def recv(self, timeout=None):
+        if self.frames:
+            return self.frames.pop(0)
+        time.sleep(min(timeout or 0.0, 0.01))
+        return None
+
+    def shutdown(self):
+        pass
+
+
+def test_a_full_disk_is_exit_3_with_the_count(tmp_path, monkeypatch, capsys):
+    """The disk refuses the log (here /dev/full: ENOSPC at the flush on close):
+    one line naming it, exit 3 (an I/O failure, like iwip-sim's and mil's); it
+    was 1, and a bus failure 1 too."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    path = tmp_path / "full.log"
+    os.symlink("/dev/full", path)
+    monkeypatch.setattr(iwlog, "open_bus", lambda ns: _FramesBus(random_frames(n=50, seed=3)))
+    rc = iwlog.run([str(path), "--duration", "0.3", "--quiet"])
+    cap = capsys.readouterr()
+    assert rc == 3, cap
+    line = [ln for ln in cap.err.splitlines() if "ready on" not in ln]
+    assert len(line) == 1 and "write error" in line[0] and "No space left" in line[0], cap.err
+
+
+def test_link_down_reads_the_interface_flags(tmp_path):
+    """open_bus refuses a SocketCAN interface that is down (binding works, a
+    send fails, nothing is received: a logger recorded nothing, exit 0)."""
+    from iwip_tools.common import link_down
+
+    SocketcanBus = type("SocketcanBus", (), {})
+    for name, flags in (("down0", "0x80"), ("up0", "0xc1")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "flags").write_text(flags + "\n")
+    bus = SocketcanBus()
+    bus.channel = "down0"
+    assert link_down(bus, sysfs=str(tmp_path))
+    bus.channel = "up0"
+    assert not link_down(bus, sysfs=str(tmp_path))
+    bus.channel = "nosuch0"  # unknown: let the send or receive say so
+    assert not link_down(bus, sysfs=str(tmp_path))
+    other = type("VirtualBus", (), {"channel": "down0"})()
+    assert not link_down(other, sysfs=str(tmp_path))
 
 
 def test_duration_ends_the_recording(tmp_path):
@@ -631,3 +687,35 @@ def test_replay_of_a_truncated_log_sends_its_complete_frames(tmp_path, capsys):
     rc, got, out, _ = replay_and_receive(str(path), "--fast")
     assert rc == 0 and len(got) == len(frames) - 1
     assert "truncated" in capsys.readouterr().err
+
+
+def test_replay_send_failure_is_exit_3_without_a_summary(tmp_path, monkeypatch, capsys):
+    """A send that fails (the interface went down: ENETDOWN) ends the replay with
+    one line giving the count sent, exit 3 (a bus failure, as in every tool; it
+    was 1), and no 'sent N frames' summary on stdout."""
+    path = tmp_path / "known.log"
+    _known_log(path)
+
+    class DownAfter:
+        channel_info = "downed test bus"
+
+        def __init__(self):
+            self.n = 0
+
+        def send(self, msg, timeout=None):
+            if self.n >= 3:
+                raise can.CanOperationError("Failed to transmit: [Errno 100] Network is down",
+                                            100)
+            self.n += 1
+
+        def shutdown(self):
+            pass
+
+    monkeypatch.setattr(iwreplay, "open_bus", lambda ns: DownAfter())
+    out = io.StringIO()
+    rc = iwreplay.run([str(path), "--fast", "--quiet"], out=out)
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 3 and out.getvalue() == "", (out.getvalue(), err)
+    assert err[0] == "iwip-replay: ready on downed test bus"
+    assert len(err) == 2 and err[1].startswith("iwip-replay: bus error: Failed to transmit") \
+        and err[1].endswith(f"(after 3 frames, in loop 1 of {path})"), err

@@ -43,17 +43,22 @@ def _run(module, *args):
 @pytest.mark.parametrize("module,extra", [("iwip_tools.log", ["out.log"]),
                                           ("iwip_tools.replay", []),
                                           ("iwip_tools.inject", ["constant", "--offset", "0"])])
-def test_bad_bus_arguments_one_line_exit_2(module, extra, tmp_path):
+def test_bad_bus_arguments_one_line(module, extra, tmp_path):
+    """An interface python-can does not know is a usage error (2); a bus that
+    cannot be opened is exit 3, as in every tool (docs/exit-status.md): before,
+    these three said 2 and iwip-gateway/-fw/-sim 3 (issue 14)."""
     if module == "iwip_tools.replay":
         log = tmp_path / "r.log"
         log.write_text("(1.000000) vcan0 110#0011223344556677\n")
         extra = [str(log)]
     if module == "iwip_tools.log":
         extra = [str(tmp_path / "out.log")]
-    for bus in (["-i", "nosuchiface"], ["-i", "socketcan", "-c", "vcan9"]):
+    for bus, status in ((["-i", "nosuchiface"], 2), (["-i", "socketcan", "-c", "vcan9"], 3)):
         r = _run(module, *bus, *extra)
-        assert r.returncode == 2, (module, bus, r.stdout, r.stderr)
+        assert r.returncode == status, (module, bus, r.stdout, r.stderr)
         lines = r.stderr.strip().splitlines()
+        if module == "iwip_tools.inject" and status == 3:
+            lines = [ln for ln in lines if ": ready on " not in ln]
         assert len(lines) == 1, (module, bus, r.stderr)
         assert ("nosuchiface" in lines[0]) if bus[1] == "nosuchiface" else ("vcan9" in lines[0])
 

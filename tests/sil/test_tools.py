@@ -245,3 +245,122 @@ def test_a_backgrounded_sil_answers_sigint(tmp_path):
         if argv and os.path.basename(argv[0]) in (b"iwip-fw", b"iwip-sim"):
             left.append(pid)
     assert left == [], left
+
+
+def test_a_late_injector_is_waited_for(tmp_path):
+    """Issue 14: 'iwip-sim --sync-inject' gave up after its 1 s --timeout while
+    iwip-inject was still importing python-can (5-13 s in the guest), and the
+    injector then waited for SYNC for ever.  Simulator and firmware start first
+    here; before SYNC 0 the simulator waits --wait-inject (default 30 s) for the
+    injector's first frame (its start-up set-point for step 0), and the
+    injection is the profile from step 0 on.  The firmware has its own
+    pre-start wait, --idle-timeout (default 2 s, from its start): raised here,
+    as it must be for a firmware started long before the run."""
+    import numpy as np
+
+    from conftest import start_fw, start_sim
+
+    trace = tmp_path / "late.csv"
+    sim = start_sim("ideal_nominal", "--sync-inject", "--trace", str(trace), "--duration", "2")
+    fw = start_fw("ideal_nominal", "--idle-timeout", "60000")
+    inj = subprocess.Popen([sys.executable, "-m", "iwip_tools.inject", "-i", "socketcan",
+                            "-c", IFACE, "constant", "--offset", "0.003"], cwd=ROOT,
+                           env=TOOLS_ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    _, err = sim.communicate(timeout=300)
+    fw.communicate(timeout=30)
+    out, ierr = inj.communicate(timeout=120)
+    assert sim.returncode == 0, err
+    assert inj.returncode == 0, ierr
+    assert "set-points sent" in out
+    d = trace_load(trace)
+    assert len(d) == 400 and np.allclose(d["c1"], 0.003, atol=1e-8), d["c1"][:5]
+
+
+def test_the_simulator_gives_up_on_a_missing_injector(tmp_path):
+    """No injector at all: --wait-inject, then status 4 with one line naming it."""
+    import time
+
+    from conftest import start_fw, start_sim
+
+    sim = start_sim("ideal_nominal", "--sync-inject", "--wait-inject", "2000",
+                    "--trace", str(tmp_path / "t.csv"))
+    fw = start_fw("ideal_nominal")
+    t0 = time.monotonic()
+    _, err = sim.communicate(timeout=120)
+    waited = time.monotonic() - t0
+    fw.communicate(timeout=30)
+    assert sim.returncode == 4, err
+    assert "no frame from the injector (TOOL_Disturbance 0x200) on" in err \
+        and "within 2000 ms (--wait-inject)" in err, err
+    assert waited >= 2.0, waited
+
+
+class _LinkDown:
+    """`ip link set IFACE down` for a test, and up again whatever happens."""
+
+    def __init__(self, iface):
+        self.iface = iface
+
+    def down(self):
+        subprocess.run(["ip", "link", "set", self.iface, "down"], check=True, timeout=30)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        subprocess.run(["ip", "link", "set", self.iface, "up"], check=True, timeout=30)
+
+
+DOWN_IFACE = "vcan1"  # the gateway tests' plant side: not used by the tests around
+
+
+def _tool_proc(mod, *args):
+    return subprocess.Popen([sys.executable, "-m", f"iwip_tools.{mod}", "-i", "socketcan",
+                             "-c", DOWN_IFACE, *args], cwd=ROOT, env=TOOLS_ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_tools_on_a_downed_interface_fail_with_3(tmp_path):
+    """Issue 14: 'iwip-inject --free' on a downed interface printed the send
+    error, then '~38 set-points sent', and exited 0.  On an interface that is
+    down every tool now says so in one line and exits 3, before anything is
+    sent or recorded."""
+    log = tmp_path / "r.log"
+    log.write_text("(1.000000) vcan1 110#0011223344556677\n")
+    with _LinkDown(DOWN_IFACE) as link:
+        link.down()
+        procs = {"inject": _tool_proc("inject", "--free", "--stop-after", "1", "constant",
+                                      "--offset", "0.002"),
+                 "log": _tool_proc("log", str(tmp_path / "x.log"), "--duration", "1"),
+                 "replay": _tool_proc("replay", str(log))}
+        for name, p in procs.items():
+            out, err = p.communicate(timeout=120)
+            assert p.returncode == 3, (name, p.returncode, out, err)
+            assert out == "" and err.splitlines() == [
+                f"iwip-{name}: cannot use socketcan channel {DOWN_IFACE}: the interface is down "
+                f"(ip link set {DOWN_IFACE} up)"], (name, err)
+
+
+def test_inject_and_log_when_the_link_goes_down_mid_run(tmp_path):
+    """The link goes down under a running iwip-inject --free (its constant in the
+    kernel's broadcast manager, whose frames then vanish without an error) and a
+    running iwip-log: the injector's final Off fails, the logger's receive
+    fails; each one line, exit 3, and no success summary from the injector."""
+    from conftest import wait_ready
+
+    with _LinkDown(DOWN_IFACE) as link:
+        inj = _tool_proc("inject", "--free", "--stop-after", "8", "constant", "--offset", "0.002")
+        logger = _tool_proc("log", str(tmp_path / "x.log"), "--quiet")
+        wait_ready(inj)
+        wait_ready(logger)
+        link.down()
+        out, err = inj.communicate(timeout=120)
+        lout, lerr = logger.communicate(timeout=120)
+    assert inj.returncode == 3, (out, err)
+    assert out == "" and "set-points" not in err, (out, err)
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("iwip-inject: cannot ") \
+        and "Network is down" in lines[0], err
+    assert logger.returncode == 3, (lout, lerr)
+    assert "bus error" in lerr and "Network is down" in lerr, lerr

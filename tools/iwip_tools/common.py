@@ -1,5 +1,7 @@
 """Shared plumbing of the CAN tools: python-can's standard bus arguments, the
-project's DBC, and one-line errors with exit status 2.
+project's DBC, and one-line errors: exit status 2 for a usage error or bad
+input (ToolError), 3 for a bus that is unavailable or fails (BusError: cannot
+open, send or receive). docs/exit-status.md has every tool's statuses.
 
 Every tool takes python-can's own bus options (`can.cli.add_bus_arguments`:
 -i/--interface, -c/--channel, -b/--bitrate, --bus-kwargs, filters). Where
@@ -23,11 +25,27 @@ DEFAULT_INTERFACE = "socketcan"
 DEFAULT_CHANNEL = "vcan0"
 TE = 0.005  # control period [s]; SYNC counter k <-> t = k * TE
 
-EXIT_USAGE = 2
+EXIT_USAGE = 2   # usage error, bad value or input file
+EXIT_BUS = 3     # the CAN bus: cannot be opened, a send or a receive failed
+EXIT_IO = 3      # an output file that cannot be written (the same status as the C tools')
 
 
 class ToolError(Exception):
-    """An error that ends a tool with one line on stderr and exit status 2."""
+    """An error that ends a tool with one line on stderr and exit status
+    `status` (2: a usage error or bad input)."""
+
+    status = EXIT_USAGE
+
+
+class BusError(ToolError):
+    """The bus is unavailable or failed (open, send, receive): one line, exit 3."""
+
+    status = EXIT_BUS
+
+
+def bus_error(what: str, e: BaseException) -> BusError:
+    """BusError('<what>: <python-can's message on one line>')."""
+    return BusError(f"{what}: {' '.join(str(e).split()) or type(e).__name__}")
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,14 +74,17 @@ def _config_has(key: str) -> bool:
 
 
 def open_bus(ns: argparse.Namespace, **kwargs) -> can.BusABC:
-    """Create the bus from the parsed standard arguments; raise ToolError with a
-    one-line explanation on failure (unknown interface, missing channel ...)."""
+    """Create the bus from the parsed standard arguments. A bus that cannot be
+    opened (no SocketCAN, no such channel, a driver that cannot be loaded)
+    raises BusError (exit 3); an interface name python-can does not know (from
+    a configuration file or CAN_INTERFACE: -i is checked by argparse) or a bad
+    value raises ToolError (exit 2). One line either way."""
     if not hasattr(ns, "interface") and not _config_has("interface"):
         ns.interface = DEFAULT_INTERFACE
     if not hasattr(ns, "channel") and not _config_has("channel"):
         ns.channel = DEFAULT_CHANNEL
     try:
-        return can.cli.create_bus_from_namespace(ns, **kwargs)
+        bus = can.cli.create_bus_from_namespace(ns, **kwargs)
     except (argparse.ArgumentError, can.CanError, OSError, ValueError, ImportError,
             NotImplementedError) as e:
         cause = e.__cause__ if isinstance(e, argparse.ArgumentError) and e.__cause__ else e
@@ -74,7 +95,30 @@ def open_bus(ns: argparse.Namespace, **kwargs) -> can.BusABC:
             text += " (this kernel has no SocketCAN: run the tool inside 'tools/vcan run -- ...')"
         elif isinstance(cause, OSError) and cause.errno == 19:
             text += " (no such interface: create it, e.g. 'tools/vcan up')"
-        raise ToolError(f"cannot open {iface} channel {chan!s}: {text}") from None
+        usage = isinstance(cause, (argparse.ArgumentError, ValueError)) or (
+            isinstance(cause, NotImplementedError) and not isinstance(cause, can.CanError))
+        err = ToolError if usage else BusError
+        raise err(f"cannot open {iface} channel {chan!s}: {text}") from None
+    if link_down(bus):
+        bus.shutdown()
+        raise BusError(f"cannot use {getattr(ns, 'interface', '?')} channel {bus.channel}: the "
+                       f"interface is down (ip link set {bus.channel} up)")
+    return bus
+
+
+def link_down(bus, sysfs: str = "/sys/class/net") -> bool:
+    """True for a SocketCAN bus whose interface is not up: binding to it works,
+    but a send fails and nothing is ever received (a logger would record
+    nothing and call it a success)."""
+    name = getattr(bus, "channel", None)
+    if type(bus).__name__ != "SocketcanBus" or not isinstance(name, str) or not name \
+            or "/" in name:
+        return False
+    try:
+        with open(os.path.join(sysfs, name, "flags"), encoding="ascii") as f:
+            return not int(f.read().strip(), 16) & 0x1  # IFF_UP
+    except (OSError, ValueError):
+        return False
 
 
 def announce_ready(prog: str, bus: can.BusABC) -> None:
@@ -95,7 +139,8 @@ def load_dbc():
 
 
 def run_main(prog: str, fn, argv=None) -> int:
-    """Run fn(argv) and turn ToolError / KeyboardInterrupt into exit codes.
+    """Run fn(argv) and turn ToolError (its status: 2, BusError 3) and
+    KeyboardInterrupt (130) into exit codes.
     python-can's own log records (a send that failed, a bus that would not open)
     are not printed: the same failure reaches us as an exception, and we print it
     once, in one line (issue 14: two lines per failure)."""
@@ -106,6 +151,6 @@ def run_main(prog: str, fn, argv=None) -> int:
     try:
         return fn(argv)
     except ToolError as e:
-        return fail(prog, str(e))
+        return fail(prog, str(e), e.status)
     except KeyboardInterrupt:
         return 130

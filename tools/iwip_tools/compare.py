@@ -101,7 +101,10 @@ def figure(rows: list[dict], path: str, scenario: str = "paper_constant") -> Non
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="iwip-compare", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="exit status (docs/exit-status.md): 0 done, 1 2 3 130 the "
+                                       "sweep's (iwip-sweep --help), 2 usage error, 3 its "
+                                       "summary.json unreadable or the outputs not written.")
     p.add_argument("--sweep", default=os.path.join(sw_mod.ROOT, "sweeps", "compare.toml"))
     p.add_argument("--out", default=None, help="default: BUILD/compare")
     p.add_argument("--from-results", action="store_true",

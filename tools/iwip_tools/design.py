@@ -41,7 +41,9 @@ def mil(build, scenario, *sets, seed=None, trace=None):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="iwip-design", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="iwip-design", description=__doc__.splitlines()[0],
+                                epilog="exit status (docs/exit-status.md): 0 drawn, 1 a MIL run "
+                                       "failed (a traceback), 2 usage error.")
     p.add_argument("--out", required=True)
     p.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"))
     a = p.parse_args(argv)

@@ -311,6 +311,8 @@ FIGURES = (fig_states, fig_phase, fig_control, fig_perturbation, fig_estimates,
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="iwip-figures",
+        epilog="exit status (docs/exit-status.md): 0 drawn, 2 usage error or a trace that "
+               "cannot be read (one line).",
         description="Draw the paper's figures (states, phase portrait, control, perturbation "
                     "with the noisy measurement, wheel speed, estimates) and the motor's "
                     "torque-speed plane from a MIL/SIL trace CSV.")

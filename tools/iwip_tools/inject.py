@@ -28,8 +28,8 @@ from typing import Callable, List, Optional, Sequence
 
 import can
 
-from .common import (TE, ToolError, add_bus_arguments, announce_ready, load_dbc, open_bus,
-                     run_main)
+from .common import (TE, BusError, ToolError, add_bus_arguments, announce_ready, bus_error,
+                     load_dbc, open_bus, run_main)
 from .gateway import e2e_protect  # the one Python E2E (CRC-8 SAE J1850, e2e.c's)
 
 PROG = "iwip-inject"
@@ -45,6 +45,8 @@ C1_MAX = 21.47483647          # DistC1 range [N.m] (int32 * 1e-8)
 FAULT_CODES = {"none": 0, "offset": 1, "stuck": 2, "dropout": 3}  # SensorFault
 EPS = 1e-9                    # [s] tolerance on window edges (t = k * TE is inexact)
 EXIT_NO_SYNC = 4              # --wait expired without a SYNC (like iwip-sim's peer timeouts)
+WAIT_DEFAULT = 30.0           # [s] --wait: iwip-sim waits 10 s for the firmware, then SYNC 0
+STARTUP_REPEAT = 0.2          # [s] the start-up frame again, until the first SYNC
 
 
 def c1_out_of_range(c1: float, t: Optional[float] = None) -> Optional[str]:
@@ -553,9 +555,8 @@ class Tx:
     def send(self, msg: can.Message) -> None:
         try:
             self.bus.send(msg, timeout=0.5)
-        except can.CanError as e:
-            raise ToolError(f"cannot send 0x{msg.arbitration_id:03X} on the bus: "
-                            f"{' '.join(str(e).split())}") from None
+        except (can.CanError, OSError) as e:
+            raise bus_error(f"cannot send 0x{msg.arbitration_id:03X} on the bus", e) from None
 
     def send_setpoint(self, c1: float, apply_at: int, k: int, t: float) -> None:
         self.send(self.disturbance(c1, apply_at, t=t))
@@ -584,7 +585,8 @@ class Tx:
 def run_sync(bus: can.BusABC, profile: Optional[Callable[[float], float]],
              faults: Sequence[SensorFault] = (), stop: Optional[threading.Event] = None,
              idle: float = 2.0, wait: Optional[float] = None, stop_after: Optional[float] = None,
-             origin: str = "sync", presend: bool = False, db=None) -> Stats:
+             origin: str = "sync", presend: bool = False, announce: bool = False,
+             db=None) -> Stats:
     """Synchronised injection: for every SYNC (counter c, unwrapped to k) send one
     TOOL_Disturbance with DistApplyAt = c and DistC1 = profile(k * TE) (origin
     "sync"; origin "first": t = 0 at the first SYNC seen). A sensor-fault change
@@ -597,9 +599,18 @@ def run_sync(bus: can.BusABC, profile: Optional[Callable[[float], float]],
     --sync-inject waits for it) still gets it; SYNC 0, if seen, is answered as
     usual (the same set-point again). Joining a run later, the simulator
     replaces that early frame with the next set-point.
+    announce (the command line's default): where no such set-point goes out
+    (--no-presend, --time-origin first), a DistMode Off (apply now: C1 = 0)
+    instead, so that 'iwip-sim --sync-inject', which waits for the injector's
+    first frame before SYNC 0, knows it is on the bus. Either start-up frame is
+    sent again every STARTUP_REPEAT s until the first SYNC: a simulator
+    started after the injector sees it too.
     Returns when stop is set, after `idle` s without SYNC once SYNCs were seen,
     once t >= stop_after, or (reason "no-sync") when no SYNC came within `wait`
-    s. Sends DistMode Off (and SensorFault None if a fault is on) before returning."""
+    s (None or 0: wait for ever). Sends DistMode Off (and SensorFault None if a
+    fault is on) before returning. A send or receive that fails raises BusError
+    (the clean-up frames are then tried, and their failure not reported again);
+    a clean-up frame that fails after a run that went well raises it too."""
     stop = stop if stop is not None else threading.Event()
     faults = check_faults(faults)
     st = Stats(mode="sync")
@@ -615,22 +626,35 @@ def run_sync(bus: can.BusABC, profile: Optional[Callable[[float], float]],
         if origin == "sync" and fault_at(faults, 0.0) is not None:
             cur_fault = fault_at(faults, 0.0)
             tx.send_fault(cur_fault, 0.0)
+        startup = None  # not an answer to a SYNC: counted apart
         if origin == "sync" and presend and profile is not None:
-            tx.send(tx.disturbance(profile(0.0), 0, t=0.0))  # not an answer to a SYNC:
-            st.presend = 1                                    # counted apart
+            startup = tx.disturbance(profile(0.0), 0, t=0.0)
+            st.presend = 1
             LOG.debug("start-up set-point DistApplyAt=0 C1=%.8f N.m", profile(0.0))
+        elif announce and profile is not None:
+            startup = tx.disturbance(0.0, APPLY_NOW, off=True)  # "on the bus": C1 = 0
+            LOG.debug("start-up DistMode Off (announce)")
+        if startup is not None:
+            tx.send(startup)
+        t_startup = time.monotonic()
         while True:
             if stop.is_set():
                 st.reason = st.reason or "stop requested"
                 break
-            msg = bus.recv(timeout=0.05)
+            try:
+                msg = bus.recv(timeout=0.05)
+            except (can.CanError, OSError) as e:  # the interface went down ...
+                raise bus_error("cannot receive SYNC from the bus", e) from None
             now = time.monotonic()
             if msg is None or msg.arbitration_id != SYNC_ID or msg.is_extended_id \
                     or msg.is_error_frame or msg.is_remote_frame or msg.dlc < 2:
                 if last_rx is None:
-                    if wait is not None and now - t_begin > wait:
+                    if wait and now - t_begin > wait:
                         st.reason = "no-sync"
                         break
+                    if startup is not None and now - t_startup >= STARTUP_REPEAT:
+                        tx.send(startup)
+                        t_startup = now
                 elif now - last_rx > idle:
                     st.reason = f"run ended (no SYNC for {idle:g} s)"
                     break
@@ -664,21 +688,27 @@ def run_sync(bus: can.BusABC, profile: Optional[Callable[[float], float]],
                 cur_fault = want
             if profile is not None:
                 tx.send_setpoint(profile(t), c, k, t)
-    finally:
-        _finish(tx, profile is not None, cur_fault, t_last)
+    except BaseException:
+        _finish(tx, profile is not None, cur_fault, t_last, quiet=True)
+        raise
+    _finish(tx, profile is not None, cur_fault, t_last)
     return st
 
 
-def _finish(tx: Tx, send_off: bool, cur_fault, t: float) -> None:
-    """Leave the simulator clean: fault None, disturbance Off. An error here must
-    not mask the one that got us here: it is only logged."""
+def _finish(tx: Tx, send_off: bool, cur_fault, t: float, quiet: bool = False) -> None:
+    """Leave the simulator clean: fault None, disturbance Off. After a run that
+    went well a failing frame raises BusError (the simulator may hold our last
+    set-point or fault: not a success). quiet: an error is already on its way
+    (the bus failed, Ctrl-C before the handlers): try, and report nothing more
+    (one line per failure)."""
     try:
         if cur_fault is not None:
             tx.send_fault(None, t)
         if send_off:
             tx.send_off()
-    except ToolError as e:
-        LOG.warning("%s", e)
+    except ToolError:
+        if not quiet:
+            raise
 
 
 def run_free(bus: can.BusABC, profile: Optional[Sum], faults: Sequence[SensorFault] = (),
@@ -693,7 +723,8 @@ def run_free(bus: can.BusABC, profile: Optional[Sum], faults: Sequence[SensorFau
     a late loop are skipped) and sent with DistApplyAt = 65535; outside its
     windows it sends 0. Faults switch on the same schedule. Returns at the end
     of the last window, once t >= stop_after, or when stop is set, after
-    DistMode Off (and SensorFault None if a fault is on)."""
+    DistMode Off (and SensorFault None if a fault is on). A failed send raises
+    BusError (as run_sync)."""
     stop = stop if stop is not None else threading.Event()
     faults = check_faults(faults)
     if not rate > 0:
@@ -715,9 +746,13 @@ def run_free(bus: can.BusABC, profile: Optional[Sum], faults: Sequence[SensorFau
 
     def stop_task():
         nonlocal task
-        task.stop()
-        st.setpoints += int((clock() - task_t0) / rate) + 1  # what the BCM was asked to send
-        task = None
+        t, task = task, None
+        # the first frame by bus.send, then what the BCM was asked to send
+        st.setpoints += 1 + int((clock() - task_t0) / rate) + 1
+        try:
+            t.stop()
+        except (can.CanError, OSError) as e:  # the BCM socket: ENETDOWN once the link went
+            raise bus_error("cannot stop the broadcast manager's task", e) from None
 
     n = 0
     t0 = clock()
@@ -741,31 +776,46 @@ def run_free(bus: can.BusABC, profile: Optional[Sum], faults: Sequence[SensorFau
                 on = start - EPS <= tick < w_end - EPS
                 if on and task is None:
                     msg = tx.disturbance(value, APPLY_NOW, t=tick)
+                    # the broadcast manager reports no failed send (on a downed
+                    # interface its frames vanish): the first frame goes out by
+                    # bus.send, which does, and the final Off too
+                    off_due = True
+                    tx.send(msg)
                     try:
                         task = bus.send_periodic(msg, rate)
-                    except can.CanError as e:
-                        raise ToolError(f"send_periodic failed: {' '.join(str(e).split())}") \
-                            from None
+                    except (can.CanError, OSError) as e:
+                        raise bus_error("send_periodic failed", e) from None
                     task_t0 = clock()
-                    st.bcm = off_due = True
+                    st.bcm = True
                     LOG.debug("t=%.4f s: send_periodic C1=%.8f N.m every %g s", tick, value, rate)
                 elif not on and task is not None:
                     stop_task()
                     tx.send_off()
                     off_due = False
             elif profile is not None:
-                tx.send_setpoint(profile(tick), APPLY_NOW, n, tick)
                 off_due = True
+                tx.send_setpoint(profile(tick), APPLY_NOW, n, tick)
             n += 1
             late = (clock() - t0) - n * rate
             if late > rate:  # asleep or overloaded: skip the missed ticks, keep the grid
                 skip = int(late / rate)
                 st.overruns += skip
                 n += skip
-    finally:
+    except BaseException:
         if task is not None:
+            try:
+                stop_task()
+            except BusError:
+                pass  # the error on its way is the one to report
+        _finish(tx, off_due, cur_fault, last_t, quiet=True)
+        raise
+    if task is not None:
+        try:
             stop_task()
-        _finish(tx, off_due, cur_fault, last_t)
+        except BusError:
+            _finish(tx, off_due, cur_fault, last_t, quiet=True)
+            raise
+    _finish(tx, off_due, cur_fault, last_t)
     return st
 
 
@@ -832,12 +882,24 @@ examples:
   iwip-inject constant --offset 0 + sensor-fault stuck --start 3 --duration 0.5
   iwip-inject --free -i socketcan -c vcan0 constant --offset 0.002   # via BCM
   iwip-inject --dry-run --stop-after 1 sine --amplitude 0.005 --freq 2   # print C1(t)
-  tools/vcan run -- sh -c 'build/iwip-fw paper_sine & build/iwip-sim paper_sine \\
-      --sync-inject -o run.csv & iwip-inject sine --amplitude 0.005 --freq 1; wait'
+  tools/vcan run -- sh -c 'build/iwip-fw paper_sine --idle-timeout 60000 & \\
+      build/iwip-sim paper_sine --sync-inject -o run.csv & \\
+      iwip-inject sine --amplitude 0.005 --freq 1; wait'   # no sleep: see start-up
 
-exit status: 0 done (also after Ctrl-C / SIGTERM), 2 usage error, bad value,
-  malformed CSV or bus that cannot be opened (one line on stderr), 4 no SYNC
-  within --wait s.
+start-up: once on the bus it prints 'iwip-inject: ready on CHANNEL' on stderr
+  (also with --quiet) and, --sync, sends its first frame at once, and again
+  every 0.2 s until the first SYNC: the set-point for step 0 (or, with
+  --no-presend or --time-origin first, a DistMode Off). 'iwip-sim
+  --sync-inject' waits --wait-inject (default 30 s) for that frame before its
+  SYNC 0, so either may start first; iwip-inject waits --wait s (default 30,
+  0 = for ever) for the first SYNC. A firmware started first waits its own
+  --idle-timeout (default 2 s) for SYNC: raise it, as in the example.
+
+exit status (docs/exit-status.md): 0 done (also after Ctrl-C / SIGTERM, with
+  the summary line), 2 usage error, bad value or malformed CSV, 3 the bus:
+  cannot be opened, or a send or receive failed (also the final Off: the
+  simulator may hold the last set-point), 4 no SYNC within --wait; 2 to 4: one
+  line on stderr and no summary.
 """
 
 
@@ -1026,8 +1088,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="--free: send period [ms] (default 5)")
     g.add_argument("--idle", type=_num, default=2.0, metavar="S",
                    help="--sync: the run has ended after S s without SYNC (default 2)")
-    g.add_argument("--wait", type=_num, default=None, metavar="S",
-                   help="--sync: give up (status 4) if no SYNC within S s (default: wait)")
+    g.add_argument("--wait", type=_num, default=WAIT_DEFAULT, metavar="S",
+                   help=f"--sync: give up (status 4) if no SYNC within S s of being on the "
+                        f"bus (default {WAIT_DEFAULT:g}; 0 = wait for ever)")
     g.add_argument("--no-presend", action="store_true",
                    help="--sync: no extra set-point for step 0 at start-up")
     g.add_argument("--stop-after", type=_num, default=None, metavar="S",
@@ -1074,7 +1137,7 @@ def _main(argv) -> int:
     for name, v, lo in (("--rate-ms", a.rate_ms, 0.1), ("--idle", a.idle, 0.01)):
         if v < lo:
             raise ToolError(f"{name} must be >= {lo:g}, got {v:g}")
-    if a.wait is not None and a.wait < 0:
+    if a.wait < 0:
         raise ToolError(f"--wait must be >= 0, got {a.wait:g}")
     if a.stop_after is not None and a.stop_after <= 0:
         raise ToolError(f"--stop-after must be > 0, got {a.stop_after:g}")
@@ -1105,6 +1168,7 @@ def _main(argv) -> int:
     try:
         filters = [{"can_id": SYNC_ID, "can_mask": 0x7FF, "extended": False}]
         bus = open_bus(a, can_filters=filters)
+        where = bus.channel_info
         announce_ready(PROG, bus)
         if a.free:
             st = run_free(bus, profile, faults, stop, rate=a.rate_ms / 1000.0,
@@ -1112,7 +1176,7 @@ def _main(argv) -> int:
         else:
             st = run_sync(bus, profile, faults, stop, idle=a.idle, wait=a.wait,
                           stop_after=a.stop_after, origin=a.time_origin,
-                          presend=not a.no_presend, db=db)
+                          presend=not a.no_presend, announce=True, db=db)
     except ProfileError as e:
         raise ToolError(str(e)) from None
     finally:
@@ -1123,8 +1187,8 @@ def _main(argv) -> int:
     if why:
         st.reason = f"{why[0]} received"
     if st.reason == "no-sync":
-        print(f"{PROG}: no SYNC (0x080) within {a.wait:g} s on the bus: is iwip-sim running? "
-              f"(status {EXIT_NO_SYNC})", file=sys.stderr)
+        print(f"{PROG}: no SYNC (0x080) on {where} within --wait {a.wait:g} s: is "
+              f"iwip-sim running? (status {EXIT_NO_SYNC})", file=sys.stderr)
         return EXIT_NO_SYNC
     if not a.quiet:
         print(f"{PROG}: {st.summary()}")

@@ -24,10 +24,18 @@ default 208 KiB a 70 000-90 000 frames/s burst lost 97 % of its frames, with
 256 MiB none) so that a lockstep SIL burst waits in the kernel instead of being dropped.
 Ctrl-C, SIGTERM, --duration or a failing bus stop the recording: every frame
 already queued is still written (a second Ctrl-C drops them), the file(s) are
-flushed and closed, the frame count per id is printed; exit 0, or 1 if the bus
-or the disk failed. .mf4 is written only at the stop (python-can/asammdf): a
-killed recording leaves no MF4 data; the other formats keep what was flushed.
-Put OUTFILE before --filter (that option takes several values).
+flushed and closed, the frame count per id is printed. .mf4 is written only at
+the stop (python-can/asammdf): a killed recording leaves no MF4 data; the other
+formats keep what was flushed. Put OUTFILE before --filter (that option takes
+several values). Once on the bus it prints 'iwip-log: ready on CHANNEL' on
+stderr (also with --quiet).
+
+exit status (docs/exit-status.md): 0 recorded (stopped by Ctrl-C, SIGTERM or
+--duration), 2 usage error or an output name python-can cannot write, 3 the
+bus (cannot be opened: no SocketCAN, no such interface, the interface down; or
+a receive failed mid-recording, e.g. the interface went down) or the disk
+(the log cannot be written or closed); 3: what was recorded is kept and
+counted, one line on stderr says why it stopped.
 """
 from __future__ import annotations
 
@@ -41,8 +49,8 @@ import sys
 import threading
 import time
 
-from .common import (Parser, ToolError, add_bus_arguments, announce_ready, load_dbc, open_bus,
-                     run_main)
+from .common import (EXIT_BUS, EXIT_IO, Parser, ToolError, add_bus_arguments, announce_ready,
+                     load_dbc, open_bus, run_main)
 from .logio import READ_FORMATS
 
 PROG = "iwip-log"
@@ -423,7 +431,7 @@ def _record(argv, stop: threading.Event, abort: threading.Event, ready, out) -> 
     if reason.startswith(("bus error", "write error")):
         print(f"{PROG}: {reason}; stopped after {rec.total} frames, the log is closed",
               file=sys.stderr)
-        return 1
+        return EXIT_BUS if reason.startswith("bus error") else EXIT_IO
     return 0
 
 

@@ -83,7 +83,10 @@ def section(gains: dict[str, float], w: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="iwip-lqg-design", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="exit status (docs/exit-status.md): 0 done (--check: the "
+                                       "gains are current), 1 --check: stale gains, 2 usage\n"
+                                       "error or a calibration file that cannot be read.")
     p.add_argument("calibration", help="a calibration file, e.g. firmware/config/cubli.ini")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--write", action="store_true", help="rewrite the file's [lqg] section")

@@ -25,7 +25,10 @@ PROG = "iwip-plot"
 
 def _main(argv) -> int:
     p = Parser(prog=PROG, description=__doc__.split("\n\n")[0],
-                                epilog="example: iwip-plot run.log --out figs/")
+                                epilog="example: iwip-plot run.log --out figs/. "
+                                       "exit status (docs/exit-status.md): 0 drawn, 2 usage "
+                                       "error or a log that cannot be read or holds no control "
+                                       "step (one line).")
     p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
     p.add_argument("--out", required=True, help="directory for the PNGs (created)")
     p.add_argument("--title", help="name in the figure titles (default: the log's name)")

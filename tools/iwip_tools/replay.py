@@ -9,6 +9,14 @@ timestamps, --gap between frames). --ids keeps only some frames, e.g.
 starts S seconds into the log (can.player's --skip, shortening long silences,
 is --max-gap here). Error frames are not sent unless --error-frames.
 Ctrl-C or SIGTERM stops the replay; the frames sent so far are counted.
+Once on the bus it prints 'iwip-replay: ready on CHANNEL' on stderr (also with
+--quiet).
+
+exit status (docs/exit-status.md): 0 done (also stopped by Ctrl-C / SIGTERM),
+2 usage error or a log that cannot be read (also one damaged mid-way, after
+the count of what was sent), 3 the bus: cannot be opened (no SocketCAN, no such
+interface, the interface down) or a send failed (one line on stderr with the
+count sent, no summary).
 """
 from __future__ import annotations
 
@@ -20,7 +28,8 @@ import sys
 import threading
 import time
 
-from .common import ToolError, add_bus_arguments, load_dbc, open_bus, run_main, Parser
+from .common import (EXIT_BUS, Parser, ToolError, add_bus_arguments, announce_ready,
+                     load_dbc, open_bus, run_main)
 
 PROG = "iwip-replay"
 
@@ -87,7 +96,8 @@ def _send(bus, msg, retry_s: float = 1.0) -> None:
 def _parser() -> argparse.ArgumentParser:
     p = Parser(prog=PROG, description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog=__doc__.split("\n\n")[1] + "\n\nexample: iwip-replay "
+                                epilog="\n\n".join(__doc__.split("\n\n")[1:]).rstrip() +
+                                "\n\nexample: iwip-replay "
                                 "run.blf -i socketcan -c vcan0 --ids 0x110 --loop 3")
     p.add_argument("logfile", help="CAN log (.log .asc .blf .csv .trc .db .mf4, or .gz)")
     p.add_argument("--fast", action="store_true",
@@ -152,6 +162,7 @@ def run(argv=None, *, stop: threading.Event | None = None, out=None) -> int:
                 print(f"{PROG}: replaying {a.logfile} onto {bus.channel_info}"
                       f"{' as fast as possible' if a.fast else ''}; Ctrl-C to stop",
                       file=sys.stderr, flush=True)
+            announce_ready(PROG, bus)
             log = first
             while not stop.is_set() and (a.loop == 0 or loops < a.loop):
                 if log is None:
@@ -179,8 +190,8 @@ def run(argv=None, *, stop: threading.Event | None = None, out=None) -> int:
                     break  # nothing to send: do not spin forever
         except _Stop:
             pass
-        except can.CanError as e:
-            reason = f"bus error: {' '.join(str(e).split())}"
+        except (can.CanError, OSError) as e:
+            reason = f"bus error: {' '.join(str(e).split()) or type(e).__name__}"
         except ToolError as e:  # the log turned out damaged mid-way: still report the count
             reason = f"error: {e}"
         finally:
@@ -197,6 +208,13 @@ def run(argv=None, *, stop: threading.Event | None = None, out=None) -> int:
     if stop.is_set() and reason == "done":
         reason = "stopped"
     total = sum(counts.values())
+    for w in warnings[:1]:
+        print(f"{PROG}: warning: {w}", file=sys.stderr)
+    if reason.startswith("bus error"):
+        # not a summary: what was sent, and why it stopped, in one line
+        print(f"{PROG}: {reason} (after {total} frames, in loop {loops + 1} of {a.logfile})",
+              file=sys.stderr)
+        return EXIT_BUS
     if reason == "stopped":
         how = f"stopped in loop {loops + 1} of {a.logfile}"
     else:
@@ -206,11 +224,6 @@ def run(argv=None, *, stop: threading.Event | None = None, out=None) -> int:
         for line in format_counts(counts, dbc):
             print(line, file=out)
     out.flush()
-    for w in warnings[:1]:
-        print(f"{PROG}: warning: {w}", file=sys.stderr)
-    if reason.startswith("bus error"):
-        print(f"{PROG}: {reason}", file=sys.stderr)
-        return 1
     if reason.startswith("error: "):
         raise ToolError(reason[len("error: "):])
     return 0

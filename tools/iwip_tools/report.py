@@ -136,7 +136,9 @@ def print_table(m: dict, f=sys.stdout) -> None:
 def _main(argv) -> int:
     p = Parser(
         prog=PROG, description=__doc__.split("\n\n")[0],
-        epilog="example: iwip-report build/traces/paper_sine.log --json r.json")
+        epilog="example: iwip-report build/traces/paper_sine.log --json r.json\n\n"
+               "exit status (docs/exit-status.md): 0 the summary, 2 usage error or a log that "
+               "cannot be read or holds no control step (one line).")
     p.add_argument("log", help="CAN log (.log .asc .blf .csv .mf4, or .gz of them)")
     p.add_argument("--amplitude-deg", type=float,
                    help="reference amplitude for the %% figures (default: the firmware's, from "

@@ -166,7 +166,9 @@ def _print_table(pending, scaled, head, ens) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="iwip-seeds", description=__doc__.splitlines()[0],
-                                epilog="columns: T%lim worst max|motor torque| in %% of the "
+                                epilog="exit status (docs/exit-status.md): 0 the table, 1 a MIL "
+                                       "run failed (its message), 2 usage error. "
+                                       "columns: T%lim worst max|motor torque| in %% of the "
                                        "drive's torque limit, w%%lim worst max|wheel speed| in "
                                        "%% of its no-load speed, sat%% worst time at the current "
                                        "or voltage limit in %% of the run, |w|end worst |wheel "

@@ -23,6 +23,12 @@ with status 4, so with a gateway iwip-sim gets --step-timeout (default 500 ms; 0
 such a step advances without its command (the drive holds the last one and its
 watchdog zeroes the torque after 20 ms) and is counted (lockstep_step_timeouts
 in the simulator's JSON).
+
+exit status (docs/exit-status.md): 0 the run ended well, 2 usage error (or
+build/iwip-fw, build/iwip-sim not built), 3 the bus: the logger or the gateway
+cannot open it or failed (also the logger's disk); else the simulator's status
+when not 0 (2 to 7: iwip-sim --help), else the firmware's (2 to 5: iwip-fw
+--help); 130, 143 stopped by SIGINT, SIGTERM (both children stopped).
 """
 from __future__ import annotations
 

@@ -817,7 +817,11 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="iwip-sweep",
         description="Parameter sweeps and Monte Carlo over MIL runs on dask.distributed "
-                    "(sweep file format: python -m iwip_tools.sweep --help-format).")
+                    "(sweep file format: python -m iwip_tools.sweep --help-format).",
+        epilog="exit status (docs/exit-status.md): 0 done, 1 a run failed (its error is "
+               "printed; the finished runs are kept), 2 a bad sweep file or a key the simulator "
+               "refuses, 3 an I/O error or a --scheduler that cannot be reached, 130 "
+               "interrupted (SIGINT or SIGTERM; every finished batch kept, --resume goes on).")
     p.add_argument("sweep", nargs="?", help="the sweep file (TOML), e.g. sweeps/smoke.toml")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run on this existing dask cluster (default: a LocalCluster of one "

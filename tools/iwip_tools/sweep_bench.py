@@ -29,7 +29,9 @@ def bare_loop(mil: str, scenario: str, seeds: int) -> tuple[float, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="iwip-sweep-bench", description=__doc__)
+    p = argparse.ArgumentParser(prog="iwip-sweep-bench", description=__doc__,
+                                epilog="exit status (docs/exit-status.md): 0 the figures, 1 "
+                                       "iwip-sweep failed or gave no timing line, 2 usage error.")
     p.add_argument("--scenario", default="paper_noise")
     p.add_argument("--bare-runs", type=int, default=150)
     p.add_argument("--sweep-runs", type=int, default=2800)
