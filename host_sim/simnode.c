@@ -171,7 +171,8 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
         s->cmd_rejected = 1u;
         return;
     }
-    switch (e2e_check(&s->cmd_e2e, f->data, IWIP_FW_MOTOR_CMD_FRAME_ID)) {
+    const enum e2e_status verdict = e2e_check(&s->cmd_e2e, f->data, IWIP_FW_MOTOR_CMD_FRAME_ID);
+    switch (verdict) {
     case E2E_WRONG_CRC: s->n.bad_crc++; s->cmd_rejected = 1u; return;
     case E2E_REPEATED: s->n.repeated++; s->cmd_rejected = 1u; return;
     case E2E_WRONG_SEQ: s->n.wrong_seq++; s->cmd_rejected = 1u; return;
@@ -192,8 +193,11 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
         s->cmd_rejected = 1u;
         return;
     }
-    if (s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync) {
-        /* a second valid command for a step already answered: two commanders */
+    if (s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync && verdict != E2E_OK) {
+        /* a second command for a step already answered, from another counter
+         * sequence: two commanders. The same firmware may answer one SYNC
+         * twice in real time (two ticks between two SYNCs), and then its
+         * counter is the next one (E2E_OK): that is its latest command */
         s->n.cmd_conflict++;
         s->cmd_rejected = 1u;
         if (!s->drive_fault) {

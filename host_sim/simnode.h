@@ -29,8 +29,8 @@
  * counter, e2e.c) and its DLC; a rejected command is counted and ignored (it
  * neither sets the torque nor feeds the watchdog). A command answering
  * neither this step nor the one before or after (CmdSync, mod 4096) is
- * refused too (stale_cmd); one answering a step already answered is a
- * second commander: drive fault.
+ * refused too (stale_cmd); one answering a step already answered, with
+ * its alive counter not the next one, is a second commander: drive fault.
  * TOOL_SimControl is E2E protected (data id 0x201): a bad CRC or a repeated
  * alive counter is refused (ctl_refused), any new counter accepted.
  *
@@ -49,8 +49,10 @@
  *                              current, or the duty was clipped to +-1
  *   bit4 SIM_BIT_DRIVE_FAULT   drive fault, latched for the rest of the run,
  *                              the motor off: two valid commands answered the
- *                              same SYNC (CmdSync), i.e. a second commander
- *                              on the bus (cmd_conflict)
+ *                              same SYNC (CmdSync) with alive counters out of
+ *                              sequence, i.e. a second commander on the bus
+ *                              (cmd_conflict; one firmware answering a SYNC
+ *                              twice in real time counts on by one)
  *   bit5 SIM_BIT_CMD_REJECTED  at least one FW_MotorCmd of this period was
  *                              rejected (E2E: bad CRC, repeated or wrong
  *                              sequence counter; a wrong DLC; another mode)

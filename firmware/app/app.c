@@ -6,18 +6,19 @@
 #include "../core/iwip_err.h"
 #include "../protocol/iwip_msg.h"
 
-/* Every id of the DBC, to tell "not for me" from "unknown". */
+/* Every id of the DBC that app_rx does not handle itself, to tell "not for
+ * me" from "unknown". */
 static int known_id(uint32_t id)
 {
     switch (id) {
     case IWIP_SYNC_FRAME_ID: case IWIP_FW_EMCY_FRAME_ID: case IWIP_SIM_ENCODER_FRAME_ID:
-    case IWIP_SIM_MOTOR_STATUS_FRAME_ID: case IWIP_FW_MOTOR_CMD_FRAME_ID:
+    case IWIP_SIM_MOTOR_STATUS_FRAME_ID:
     case IWIP_TOOL_DISTURBANCE_FRAME_ID: case IWIP_TOOL_SIM_CONTROL_FRAME_ID:
     case IWIP_TOOL_FW_CONTROL_FRAME_ID: case IWIP_FW_TLM_REF_FRAME_ID:
     case IWIP_FW_TLM_Z01_FRAME_ID: case IWIP_FW_TLM_Z2_U_FRAME_ID:
     case IWIP_FW_TLM_SIGMA_FRAME_ID: case IWIP_FW_TLM_SIGMA2_FRAME_ID:
     case IWIP_FW_TLM_STATE_FRAME_ID: case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID:
-    case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
+    case IWIP_SIM_HEARTBEAT_FRAME_ID:
     case IWIP_FW_CALIB_INFO_FRAME_ID: case IWIP_SIM_PLANT_INFO_FRAME_ID:
     case IWIP_FW_TLM_WHEEL_FRAME_ID: case IWIP_SIM_TRUTH3_FRAME_ID:
         return 1;
@@ -221,11 +222,23 @@ enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
         return APP_RX_CONTROL;
     }
     case IWIP_FW_MOTOR_CMD_FRAME_ID:
-    case IWIP_FW_HEARTBEAT_FRAME_ID:
-        /* the firmware does not receive its own frames: another node sends them */
+    case IWIP_FW_HEARTBEAT_FRAME_ID: {
+        /* the firmware does not receive its own frames: a well-formed one (its
+         * DLC; a command's E2E CRC) is another firmware; a malformed one is
+         * counted as such */
+        const uint8_t is_cmd = (f->id == IWIP_FW_MOTOR_CMD_FRAME_ID) ? 1u : 0u;
+        if (f->dlc != ((is_cmd != 0u) ? IWIP_FW_MOTOR_CMD_LENGTH : 1u)) {
+            a->n.bad_dlc++;
+            return APP_RX_BAD;
+        }
+        if ((is_cmd != 0u) && (e2e_crc_ok(f->data, IWIP_FW_MOTOR_CMD_FRAME_ID) == 0)) {
+            a->n.bad_crc++;
+            return APP_RX_BAD;
+        }
         a->n.id_clash++;
         a->clash = 1u;
         return APP_RX_OTHER;
+    }
     default:
         if (known_id(f->id) != 0) {
             a->n.other++;

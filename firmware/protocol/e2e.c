@@ -20,6 +20,11 @@ static uint8_t frame_crc(const uint8_t frame[8], uint16_t data_id)
     return e2e_crc8_j1850(frame, 7u, e2e_crc8_j1850(id, 2u, 0x00u));
 }
 
+int e2e_crc_ok(const uint8_t frame[8], uint16_t data_id)
+{
+    return (frame[E2E_CRC_BYTE] == frame_crc(frame, data_id)) ? 1 : 0;
+}
+
 void e2e_protect(uint8_t frame[8], uint16_t data_id, uint8_t *counter)
 {
     frame[E2E_ALIVE_BYTE] = (uint8_t)((frame[E2E_ALIVE_BYTE] & 0x0Fu) | ((*counter & 0x0Fu) << 4));
@@ -42,7 +47,7 @@ void e2e_rx_resync(e2e_rx_t *rx, const uint8_t frame[8])
 
 enum e2e_status e2e_check(e2e_rx_t *rx, const uint8_t frame[8], uint16_t data_id)
 {
-    if (frame[E2E_CRC_BYTE] != frame_crc(frame, data_id)) {
+    if (e2e_crc_ok(frame, data_id) == 0) {
         return E2E_WRONG_CRC;
     }
     const uint8_t c = (uint8_t)(frame[E2E_ALIVE_BYTE] >> 4);

@@ -38,6 +38,8 @@ uint8_t e2e_crc8_j1850(const uint8_t *data, size_t len, uint8_t crc_in);
 void e2e_protect(uint8_t frame[8], uint16_t data_id, uint8_t *counter);
 
 void e2e_rx_init(e2e_rx_t *rx, uint8_t max_delta);
+/* 1 if byte 7 is the CRC of the data id and bytes 0..6 (no counter state). */
+int e2e_crc_ok(const uint8_t frame[8], uint16_t data_id);
 
 /* Check an 8-byte frame. Updates the counter state only for accepted frames
  * (E2E_OK, E2E_INITIAL, E2E_OK_SOME_LOST). Returns the verdict. */

@@ -387,7 +387,8 @@ END_TEST
  * clear), the initial wheel speed; rejected frames of a wrong DLC count
  * too. */
 /* Issue 14: two firmwares on one bus. A second valid command answering a
- * SYNC already answered is a second commander: the drive latches a fault
+ * SYNC already answered, from another counter sequence, is a second
+ * commander: the drive latches a fault
  * (status bit 4), turns the motor off for the rest of the run and counts it;
  * a command answering a step more than one off is refused (stale). */
 START_TEST(test_second_commander_is_a_drive_fault)
@@ -412,8 +413,16 @@ START_TEST(test_second_commander_is_a_drive_fault)
     ck_assert_uint_eq(g_sn.n.stale_cmd, stale + 1u);
     ck_assert_double_eq(g_sn.cmd.value, 1.0);
     ck_assert_uint_eq(g_sn.n.cmd_conflict, 0u);
-    /* two valid commands answering the same step */
+    /* one firmware answering a SYNC twice (real time: two ticks between two
+     * SYNCs) counts on by one: its latest command, no conflict */
+    can_frame_t again[2] = {cmd_frame(2u, 1000000), cmd_frame(2u, 1500000)};
+    p = step(again, 2u);
+    ck_assert_uint_eq(g_sn.n.cmd_conflict, 0u);
+    ck_assert_double_eq(g_sn.cmd.value, 1.5);
+    /* a second commander answering the same step, its counter its own */
     can_frame_t two[2] = {cmd_frame(2u, 1000000), cmd_frame(2u, -2000000)};
+    g_alive = (uint8_t)((g_alive + 5u) & 0x0Fu);
+    two[1] = cmd_frame(2u, -2000000);
     p = step(two, 2u);
     ck_assert_uint_eq(g_sn.n.cmd_conflict, 1u);
     ck_assert_int_eq(g_sn.n.drive_fault_first, (int32_t)g_sn.k - 1);

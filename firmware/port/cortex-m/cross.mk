@@ -112,8 +112,10 @@ $(CROSS_DIR)/m4f/fw_f32.elf: $(FW_F32_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_f32.c
 	cd $(dir $@)fw && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M4F_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
 
+# (mem_small.c: byte-loop memcpy/memset in place of newlib-nano's, for the budget)
 $(CROSS_DIR)/m0/fw_q31.elf: $(FW_Q31_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_q31.c $(CM_PORT)/startup_m0.c \
-                            $(CM_PORT)/board_microbit.c $(CROSS_HDRS) $(CM_PORT)/microbit.ld
+                            $(CM_PORT)/board_microbit.c $(CM_PORT)/mem_small.c $(CROSS_HDRS) \
+                            $(CM_PORT)/microbit.ld
 	@mkdir -p $(dir $@)fw
 	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) $(FW_M0_BUDGET) -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
