@@ -96,9 +96,11 @@ static void usage(FILE *f)
             "heartbeat within --wait-fw, a step's command missing past --timeout, with\n"
             "--sync-inject no injector within --wait-inject or a set-point missing past\n"
             "--timeout), 5 the firmware runs another calibration, 6 stopped by\n"
-            "TOOL_SimControl before the duration (4 to 6: --json is still written; 4 and\n"
-            "6: with \"complete\": false, the trace stays FILE.part), 130 SIGINT, 143\n"
-            "SIGTERM.\n");
+            "TOOL_SimControl before the duration,\n"
+            "7 drive fault: a second commander on the bus (the run's data is not one\n"
+            "firmware's; --json has drive_fault_step) (4 to 7: --json is still written;\n"
+            "4 and 6: with \"complete\": false, the trace stays FILE.part), 130 SIGINT,\n"
+            "143 SIGTERM.\n");
 }
 
 static int send_all(const can_port_t *p, int fd, const can_frame_t *f, unsigned n)
@@ -447,12 +449,20 @@ int main(int argc, char **argv)
             rc = 5;
         }
     }
+    if (sim.drive_fault) {
+        fprintf(stderr, "iwip-sim: drive fault at step %d: %u valid commands answered a SYNC "
+                "already answered (a second commander on the bus); the motor was off from "
+                "there; status 7\n", (int)sim.n.drive_fault_first, sim.n.cmd_conflict);
+        if (rc == 0) {
+            rc = 7;
+        }
+    }
     metrics_summary_t s;
     metrics_summary(&sim.m, (double)sim.k * sc.te, &s);
     if (!quiet && rc == 0) {
         metrics_print(stdout, path, (unsigned long long)sc.seed, &s);
     }
-    if (json_path != NULL && (rc == 0 || rc == 4 || rc == 5 || rc == 6) && sim.k > 0) {
+    if (json_path != NULL && (rc == 0 || rc == 4 || rc == 5 || rc == 6 || rc == 7) && sim.k > 0) {
         outfile_t o;
         if (outfile_open(&o, json_path) != 0) {
             fprintf(stderr, "iwip-sim: %s: %s\n", json_path, strerror(errno));
@@ -462,7 +472,7 @@ int main(int argc, char **argv)
             simnode_record_json(&sim, o.f, "  ");
             metrics_json_members(o.f, &s, "  ", 0);
             fprintf(o.f, "  \"complete\": %s,\n",
-                    ((rc == 0 || rc == 5) && !g_stop) ? "true" : "false");
+                    ((rc == 0 || rc == 5 || rc == 7) && !g_stop) ? "true" : "false");
             simnode_drive_json(&sim, o.f, "  ");
             fputs("\n}\n", o.f);
             if (outfile_close(&o, OUTFILE_COMMIT) != 0) {
