@@ -23,7 +23,7 @@ def test_a_second_firmware_is_detected_by_both_ends(tmp_path):
     """Issue 14: with a second firmware joining mid-run the pendulum fell and the
     run said complete, exit 0.  Now the running firmware sees the other's
     heartbeat and commands (its own ids from another node): ID_CLASH, EMCY
-    0x8150, drive off; the newcomer never engages; the drive sees two commands
+    0x8150, drive off; the newcomer never commands torque; the drive sees two commands
     for one SYNC and latches a fault (status bit 4); iwip-sim exits 7."""
     trace, js, fw1j, fw2j = (tmp_path / n for n in ("t.csv", "t.json", "fw1.json", "fw2.json"))
     fw1 = start_fw("paper_sine", "--json", str(fw1j))
@@ -41,7 +41,12 @@ def test_a_second_firmware_is_detected_by_both_ends(tmp_path):
     f1, f2 = load_json(fw1j), load_json(fw2j)
     assert f1["state"] == 3 and f1["fault_cause"] == 0x200, (f1, e1)
     assert f1["id_clash"] >= 1
-    assert f2["state"] in (0, 3) and f2["id_clash"] >= 1, (f2, e2)  # never ran the law
+    # the newcomer: INIT, or FAULT (ID_CLASH) after at most one warm-up step, whose
+    # command is zero torque (t <= t0): its first step can come before it has
+    # heard the running firmware's command of that period
+    assert f2["id_clash"] >= 1, (f2, e2)
+    assert f2["state"] == 0 or (f2["state"] == 3 and f2["fault_cause"] == 0x200
+                                and 0 <= f2["safe_state_step"] <= 1), (f2, e2)
     # the drive's fault came with or after the newcomer's first command, and the
     # running firmware's safe state within a heartbeat period (20 steps) of it
     assert abs(f1["safe_state_step"] - j["drive_fault_step"]) <= 20, (f1, j)

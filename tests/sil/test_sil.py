@@ -313,6 +313,9 @@ def test_a_sync_storm_does_not_starve_the_realtime_step(tmp_path):
     # period has its step (the emulated guest's own jitter is some ms)
     assert j["steps"] >= 0.8 * 8 / 0.005, (j["steps"], ferr)
     assert j["jitter_max_us"] < 100e3, (j["jitter_max_us"], ferr)
+    # and the storm is named (docs/safety.md): its SYNCs (counter 0) are out of
+    # sequence, refused, and that is the SCHEDULE fault (0x100, EMCY 0x8200)
+    assert j["sync_bad"] > 0 and j["fault_cause"] == 0x100, (j, ferr)
 
 
 def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):

@@ -361,12 +361,18 @@ def control_targets(by):
     r = ok_row("secondfw")
     if r:
         fw2 = r.get("fw2") or {}
+        # the newcomer hears the running firmware from its second step at the
+        # latest: INIT, or FAULT after at most one warm-up step (t <= t0: C2 = 0)
         ok = (r["fault_cause"] == 0x200 and r["rc"] == 7 and r["sim_drive_fault_step"] is not None
-              and r["sim_drive_fault_step"] >= 0 and fw2.get("state") in (0, 3))
+              and r["sim_drive_fault_step"] >= 0 and (fw2.get("state") == 0 or (
+                  fw2.get("state") == 3 and fw2.get("fault_cause") == 0x200
+                  and 0 <= fw2.get("safe_state_step", -1) <= 1)))
         out.append((ok, f"secondfw: running firmware fault_cause 0x{r['fault_cause'] or 0:x} "
                         f"(want ID_CLASH 0x200, EMCY 0x8150), drive fault at step "
                         f"{r['sim_drive_fault_step']}, iwip-sil status {r['rc']} (want 7), the "
-                        f"second firmware in state {fw2.get('state')} (never ran the law)"))
+                        f"second firmware in state {fw2.get('state')} (INIT, or FAULT after at "
+                        f"most one warm-up step at zero torque: safe_state_step "
+                        f"{fw2.get('safe_state_step')})"))
     r = ok_row("simkill")
     if r:
         ok = r["fault_cause"] == 0x100 and r["fw_state"] == 3
