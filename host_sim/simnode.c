@@ -172,8 +172,29 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
         return;
     }
     const enum e2e_status verdict = e2e_check(&s->cmd_e2e, f->data, IWIP_FW_MOTOR_CMD_FRAME_ID);
+    if (verdict == E2E_WRONG_CRC) {
+        s->n.bad_crc++;
+        s->cmd_rejected = 1u;
+        return;
+    }
+    /* a second commander, seen on any frame with a valid CRC: another frame
+     * with the counter of the last one taken (two firmwares whose counters
+     * run together), or one answering the step already answered whose counter
+     * is not the next one (a firmware answering one SYNC twice in real time,
+     * two ticks between two SYNCs, counts on by one: its latest command). A
+     * byte-identical copy of the last frame is a duplicate, not a commander */
+    const int differs = s->have_cmd_sync && memcmp(f->data, s->last_cmd_data, 8u) != 0;
+    const int same_step = s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync;
+    if (differs && (verdict == E2E_REPEATED || (same_step && verdict != E2E_OK))) {
+        s->n.cmd_conflict++;
+        s->cmd_rejected = 1u;
+        if (!s->drive_fault) {
+            s->drive_fault = 1u;
+            s->n.drive_fault_first = (int32_t)s->k;
+        }
+        return;
+    }
     switch (verdict) {
-    case E2E_WRONG_CRC: s->n.bad_crc++; s->cmd_rejected = 1u; return;
     case E2E_REPEATED: s->n.repeated++; s->cmd_rejected = 1u; return;
     case E2E_WRONG_SEQ: s->n.wrong_seq++; s->cmd_rejected = 1u; return;
     case E2E_OK_SOME_LOST: s->n.lost++; break;
@@ -185,28 +206,15 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
         s->cmd_rejected = 1u;
         return;
     }
-    /* the step it answers: this one, or one off (real time: late by a step;
-     * the firmware's last command on exit answers the next) */
+    /* the step it answers: this one, or one off (real time: late by a step) */
     const uint16_t off = (uint16_t)((m.cmd_sync - s->k) & 0x0FFFu);
     if ((off != 0u) && (off != 1u) && (off != 0x0FFFu)) {
         s->n.stale_cmd++;
         s->cmd_rejected = 1u;
         return;
     }
-    if (s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync && verdict != E2E_OK) {
-        /* a second command for a step already answered, from another counter
-         * sequence: two commanders. The same firmware may answer one SYNC
-         * twice in real time (two ticks between two SYNCs), and then its
-         * counter is the next one (E2E_OK): that is its latest command */
-        s->n.cmd_conflict++;
-        s->cmd_rejected = 1u;
-        if (!s->drive_fault) {
-            s->drive_fault = 1u;
-            s->n.drive_fault_first = (int32_t)s->k;
-        }
-        return;
-    }
     s->last_cmd_sync = m.cmd_sync;
+    memcpy(s->last_cmd_data, f->data, 8u);
     s->have_cmd_sync = 1u;
     if (off != 0u) {
         s->n.stale_cmd++; /* late (or the next step's): still the drive's latest command */

@@ -30,7 +30,8 @@
  * neither sets the torque nor feeds the watchdog). A command answering
  * neither this step nor the one before or after (CmdSync, mod 4096) is
  * refused too (stale_cmd); one answering a step already answered, with
- * its alive counter not the next one, is a second commander: drive fault.
+ * its alive counter not the next one, or a different frame repeating the
+ * last counter, is a second commander: drive fault.
  * TOOL_SimControl is E2E protected (data id 0x201): a bad CRC or a repeated
  * alive counter is refused (ctl_refused), any new counter accepted.
  *
@@ -49,10 +50,12 @@
  *                              current, or the duty was clipped to +-1
  *   bit4 SIM_BIT_DRIVE_FAULT   drive fault, latched for the rest of the run,
  *                              the motor off: two valid commands answered the
- *                              same SYNC (CmdSync) with alive counters out of
- *                              sequence, i.e. a second commander on the bus
- *                              (cmd_conflict; one firmware answering a SYNC
- *                              twice in real time counts on by one)
+ *                              same SYNC (CmdSync) with a counter that is not
+ *                              the next one, or a different frame with the
+ *                              counter of the last one taken: a second
+ *                              commander on the bus (cmd_conflict; one
+ *                              firmware answering a SYNC twice in real time
+ *                              counts on by one, a copy is a duplicate)
  *   bit5 SIM_BIT_CMD_REJECTED  at least one FW_MotorCmd of this period was
  *                              rejected (E2E: bad CRC, repeated or wrong
  *                              sequence counter; a wrong DLC; another mode)
@@ -119,6 +122,7 @@ typedef struct {
     feasible_t need;            /* the scenario's demand and the drive's limits */
     uint8_t cmd_rejected;       /* a command was rejected during the current period */
     uint16_t last_cmd_sync;     /* CmdSync of the last command applied */
+    uint8_t last_cmd_data[8];   /* and its bytes */
     uint8_t have_cmd_sync;
     uint8_t drive_fault;        /* latched: a second commander (SIM_BIT_DRIVE_FAULT) */
     e2e_rx_t ctl_e2e;           /* TOOL_SimControl */

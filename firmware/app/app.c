@@ -128,125 +128,168 @@ static int encoder_plausible(app_t *a, int32_t th, uint8_t status)
     return 1;
 }
 
+/* SYNC */
+static enum app_rx_kind rx_sync(app_t *a, const can_frame_t *f)
+{
+    uint16_t c;
+    if (msg_sync_unpack(f, &c) != (int)IWIP_OK) {
+        a->n.bad_dlc++;
+        return APP_RX_BAD;
+    }
+    a->n.sync++;
+    /* 1..APP_SYNC_MAX_GAP ahead of the last accepted one, else not a step;
+     * but a refused SYNC followed by its successor is a new sequence (a
+     * restarted SYNC producer, a gap after a stall): it is adopted, so
+     * the loop can be reset again, the refusal still a SCHEDULE fault */
+    const uint16_t d = (uint16_t)(c - a->sync_rx);
+    if ((a->have_sync != 0u) && ((d == 0u) || (d > APP_SYNC_MAX_GAP))) {
+        a->n.sync_bad++;
+        a->sync_refused = 1u;
+        const uint8_t follows = ((a->sync_cand_ok != 0u) &&
+                                 ((uint16_t)(c - a->sync_cand) == 1u)) ? 1u : 0u;
+        a->sync_cand = c;
+        a->sync_cand_ok = 1u;
+        if (follows == 0u) {
+            return APP_RX_BAD;
+        }
+    }
+    a->sync = c;
+    a->sync_rx = c;
+    a->have_sync = 1u;
+    a->sync_fresh = 1u;
+    return APP_RX_SYNC;
+}
+
+/* SIM_Encoder */
+static enum app_rx_kind rx_encoder(app_t *a, const can_frame_t *f)
+{
+    int32_t th;
+    uint16_t s;
+    uint8_t st;
+    if (msg_encoder_unpack(f, &th, &s, &st) != (int)IWIP_OK) {
+        a->n.bad_dlc++;
+        return APP_RX_BAD;
+    }
+    if (!e2e_verdict(a, &a->enc_e2e, f->data, IWIP_SIM_ENCODER_FRAME_ID)) {
+        return APP_RX_BAD;
+    }
+    a->n.encoder++;
+    if (!encoder_plausible(a, th, st)) {
+        a->enc_bad_content = 1u;
+        return APP_RX_ENCODER;
+    }
+    /* latched for the next step; the jump reference moves only when a step
+     * uses a sample (app_step), so several frames in one period are each
+     * held to one period's bound and a sample refused for its EncSync does
+     * not move it */
+    a->enc_theta = th;
+    a->enc_sync = s;
+    a->enc_fresh = 1u;
+    return APP_RX_ENCODER;
+}
+
+/* SIM_MotorStatus */
+static enum app_rx_kind rx_motor(app_t *a, const can_frame_t *f)
+{
+    msg_motor_t m;
+    if (msg_motor_unpack(f, &m) != (int)IWIP_OK) {
+        a->n.bad_dlc++;
+        return APP_RX_BAD;
+    }
+    if (!e2e_verdict(a, &a->mot_e2e, f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID)) {
+        return APP_RX_BAD;
+    }
+    a->wheel_speed = m.wheel_speed;
+    a->current = m.current;
+    a->motor_bits = m.bits;
+    a->drive_mode = m.drive_mode;
+    a->have_motor = 1u;
+    if (m.drive_mode != a->cfg.cmd_mode) {
+        a->n.mode_mismatch++;
+    }
+    a->mot_fresh = 1u;
+    a->n.motor++;
+    return APP_RX_MOTOR;
+}
+
+/* TOOL_FwControl */
+static enum app_rx_kind rx_fw_control(app_t *a, const can_frame_t *f)
+{
+    uint8_t cmd;
+    uint16_t fs;
+    if (msg_fwctl_unpack(f, &cmd, &fs) != (int)IWIP_OK) {
+        a->n.bad_dlc++;
+        return APP_RX_BAD;
+    }
+    /* fresh: the sender's SYNC at most APP_FWCTL_MAX_AGE behind, or one
+     * ahead (a SYNC it saw before this step took it) */
+    const uint16_t age = (uint16_t)(a->sync - fs);
+    if ((e2e_check(&a->ctl_e2e, f->data, IWIP_TOOL_FW_CONTROL_FRAME_ID) >= E2E_REPEATED) ||
+        ((age > APP_FWCTL_MAX_AGE) && (age != 0xFFFFu))) {
+        a->n.fwctl_refused++;
+        return APP_RX_BAD;
+    }
+    if (cmd == 1u) {
+        a->reset_request = 1u;
+    }
+    a->n.control++;
+    return APP_RX_CONTROL;
+}
+
+/* FW_MotorCmd or FW_Heartbeat from another node */
+static enum app_rx_kind rx_own_id(app_t *a, const can_frame_t *f)
+{
+    /* the firmware does not receive its own frames: a well-formed one (its
+     * DLC; a command's E2E CRC) is another firmware; a malformed one is
+     * counted as such */
+    const uint8_t is_cmd = (f->id == IWIP_FW_MOTOR_CMD_FRAME_ID) ? 1u : 0u;
+    if (f->dlc != ((is_cmd != 0u) ? IWIP_FW_MOTOR_CMD_LENGTH : 1u)) {
+        a->n.bad_dlc++;
+        return APP_RX_BAD;
+    }
+    if ((is_cmd != 0u) && (e2e_crc_ok(f->data, IWIP_FW_MOTOR_CMD_FRAME_ID) == 0)) {
+        a->n.bad_crc++;
+        return APP_RX_BAD;
+    }
+    a->n.id_clash++;
+    a->clash = 1u;
+    return APP_RX_OTHER;
+}
+
 enum app_rx_kind app_rx(app_t *a, const can_frame_t *f)
 {
     if (a->rx_period < UINT32_MAX) {
         a->rx_period++;
     }
+    enum app_rx_kind k;
     switch (f->id) {
-    case IWIP_SYNC_FRAME_ID: {
-        uint16_t c;
-        if (msg_sync_unpack(f, &c) != (int)IWIP_OK) {
-            a->n.bad_dlc++;
-            return APP_RX_BAD;
-        }
-        a->n.sync++;
-        /* 1..APP_SYNC_MAX_GAP ahead of the last accepted one, else not a step */
-        const uint16_t d = (uint16_t)(c - a->sync_rx);
-        if ((a->have_sync != 0u) && ((d == 0u) || (d > APP_SYNC_MAX_GAP))) {
-            a->n.sync_bad++;
-            a->sync_refused = 1u;
-            return APP_RX_BAD;
-        }
-        a->sync = c;
-        a->sync_rx = c;
-        a->have_sync = 1u;
-        a->sync_fresh = 1u;
-        return APP_RX_SYNC;
-    }
-    case IWIP_SIM_ENCODER_FRAME_ID: {
-        int32_t th;
-        uint16_t s;
-        uint8_t st;
-        if (msg_encoder_unpack(f, &th, &s, &st) != (int)IWIP_OK) {
-            a->n.bad_dlc++;
-            return APP_RX_BAD;
-        }
-        if (!e2e_verdict(a, &a->enc_e2e, f->data, IWIP_SIM_ENCODER_FRAME_ID)) {
-            return APP_RX_BAD;
-        }
-        a->n.encoder++;
-        if (!encoder_plausible(a, th, st)) {
-            a->enc_bad_content = 1u;
-            return APP_RX_ENCODER;
-        }
-        /* latched for the next step; the jump reference moves only when a step
-         * uses a sample (app_step), so several frames in one period are each
-         * held to one period's bound and a sample refused for its EncSync does
-         * not move it */
-        a->enc_theta = th;
-        a->enc_sync = s;
-        a->enc_fresh = 1u;
-        return APP_RX_ENCODER;
-    }
-    case IWIP_SIM_MOTOR_STATUS_FRAME_ID: {
-        msg_motor_t m;
-        if (msg_motor_unpack(f, &m) != (int)IWIP_OK) {
-            a->n.bad_dlc++;
-            return APP_RX_BAD;
-        }
-        if (!e2e_verdict(a, &a->mot_e2e, f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID)) {
-            return APP_RX_BAD;
-        }
-        a->wheel_speed = m.wheel_speed;
-        a->current = m.current;
-        a->motor_bits = m.bits;
-        a->drive_mode = m.drive_mode;
-        a->have_motor = 1u;
-        if (m.drive_mode != a->cfg.cmd_mode) {
-            a->n.mode_mismatch++;
-        }
-        a->mot_fresh = 1u;
-        a->n.motor++;
-        return APP_RX_MOTOR;
-    }
-    case IWIP_TOOL_FW_CONTROL_FRAME_ID: {
-        uint8_t cmd;
-        uint16_t fs;
-        if (msg_fwctl_unpack(f, &cmd, &fs) != (int)IWIP_OK) {
-            a->n.bad_dlc++;
-            return APP_RX_BAD;
-        }
-        /* fresh: the sender's SYNC at most APP_FWCTL_MAX_AGE behind, or one
-         * ahead (a SYNC it saw before this step took it) */
-        const uint16_t age = (uint16_t)(a->sync - fs);
-        if ((e2e_check(&a->ctl_e2e, f->data, IWIP_TOOL_FW_CONTROL_FRAME_ID) >= E2E_REPEATED) ||
-            ((age > APP_FWCTL_MAX_AGE) && (age != 0xFFFFu))) {
-            a->n.fwctl_refused++;
-            return APP_RX_BAD;
-        }
-        if (cmd == 1u) {
-            a->reset_request = 1u;
-        }
-        a->n.control++;
-        return APP_RX_CONTROL;
-    }
+    case IWIP_SYNC_FRAME_ID:
+        k = rx_sync(a, f);
+        break;
+    case IWIP_SIM_ENCODER_FRAME_ID:
+        k = rx_encoder(a, f);
+        break;
+    case IWIP_SIM_MOTOR_STATUS_FRAME_ID:
+        k = rx_motor(a, f);
+        break;
+    case IWIP_TOOL_FW_CONTROL_FRAME_ID:
+        k = rx_fw_control(a, f);
+        break;
     case IWIP_FW_MOTOR_CMD_FRAME_ID:
-    case IWIP_FW_HEARTBEAT_FRAME_ID: {
-        /* the firmware does not receive its own frames: a well-formed one (its
-         * DLC; a command's E2E CRC) is another firmware; a malformed one is
-         * counted as such */
-        const uint8_t is_cmd = (f->id == IWIP_FW_MOTOR_CMD_FRAME_ID) ? 1u : 0u;
-        if (f->dlc != ((is_cmd != 0u) ? IWIP_FW_MOTOR_CMD_LENGTH : 1u)) {
-            a->n.bad_dlc++;
-            return APP_RX_BAD;
-        }
-        if ((is_cmd != 0u) && (e2e_crc_ok(f->data, IWIP_FW_MOTOR_CMD_FRAME_ID) == 0)) {
-            a->n.bad_crc++;
-            return APP_RX_BAD;
-        }
-        a->n.id_clash++;
-        a->clash = 1u;
-        return APP_RX_OTHER;
-    }
+    case IWIP_FW_HEARTBEAT_FRAME_ID:
+        k = rx_own_id(a, f);
+        break;
     default:
         if (known_id(f->id) != 0) {
             a->n.other++;
-            return APP_RX_OTHER;
+            k = APP_RX_OTHER;
+        } else {
+            a->n.unknown++;
+            k = APP_RX_UNKNOWN;
         }
-        a->n.unknown++;
-        return APP_RX_UNKNOWN;
+        break;
     }
+    return k;
 }
 
 unsigned app_poll(app_t *a)

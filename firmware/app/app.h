@@ -30,7 +30,9 @@
  *   SYNC: the counter must advance by 1..APP_SYNC_MAX_GAP on the last one
  *     accepted; any other (repeated, backwards, far ahead: a second SYNC
  *     source, a replay) is refused, is not a step, and in WARMUP/RUN is a
- *     SCHEDULE fault at the next step. A step without a SYNC since the last
+ *     SCHEDULE fault at the next step. A refused SYNC followed by its
+ *     successor starts a new sequence, which is adopted (a restarted SYNC
+ *     producer; the refusal was still a fault). A step without a SYNC since the last
  *     one (real time) advances the step's counter by itself (sync_missing);
  *     more than enc_timeout such steps in a row is a SCHEDULE fault.
  *   Own ids: FW_MotorCmd or FW_Heartbeat received means another node sends
@@ -218,6 +220,8 @@ typedef struct {
     uint16_t sync;             /* the step's SYNC counter: the last SYNC, advanced by the
                                 * steps without one (own step count before any SYNC) */
     uint16_t sync_rx;          /* the last SYNC accepted */
+    uint16_t sync_cand;        /* the last SYNC refused (a new sequence if its successor follows) */
+    uint8_t sync_cand_ok;
     uint8_t sync_fresh;        /* a SYNC was accepted since the last step */
     uint8_t sync_refused;      /* a SYNC was refused since the last step */
     uint16_t sync_age;         /* steps since the last SYNC */

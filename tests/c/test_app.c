@@ -1582,6 +1582,7 @@ START_TEST(test_random_counters_fault)
         at = (st == APP_FAULT) ? i : -1;
     }
     ck_assert_msg(at >= 0, "no fault in 200 periods of random counters (%d used)", used);
+    printf("app random counters: fault after %d periods, %d of them used\n", at + 1, used);
     ck_assert_uint_eq(g.app.faults & APP_FAULT_ENC_STALE, APP_FAULT_ENC_STALE);
 }
 END_TEST
@@ -1646,6 +1647,45 @@ START_TEST(test_watchdog_is_a_schedule_fault)
 }
 END_TEST
 
+/* Issue 14 (review): the SYNC gap's bounds, and a new sequence. A counter 16
+ * ahead (15 SYNCs lost) is a step; 17 ahead is refused; the SYNC after it,
+ * its successor, starts a new sequence that is adopted (a restarted SYNC
+ * producer: the loop is not stuck until the counter wraps), the refusal
+ * still a SCHEDULE fault; then a reset (FwCtlSync one ahead: fresh) works. */
+START_TEST(test_sync_gap_bounds_and_a_new_sequence)
+{
+    rig_init();
+    run_to_run(0.03f);
+    uint8_t st = 0;
+    g.k = (uint16_t)(g.k + 15u); /* this SYNC is 16 ahead of the last */
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_RUN);
+    ck_assert_uint_eq(g.app.n.sync_bad, 0u);
+    g.k = (uint16_t)(g.k + 16u); /* 17 ahead */
+    const can_frame_t e = encoder_frame(0.03f);
+    send(&e);
+    sync_frame();
+    ck_assert_uint_eq(app_poll(&g.app), 0u); /* refused: not a step */
+    ck_assert_uint_eq(g.app.n.sync_bad, 1u);
+    g.k++;
+    const can_frame_t e2 = encoder_frame(0.03f);
+    send(&e2);
+    const obs_t o = step_now(); /* its successor: adopted, a step */
+    assert_safe(&o, APP_FAULT_SCHEDULE, 0x8200u);
+    ck_assert_uint_eq(g.app.n.sync_bad, 2u);
+    for (int i = 0; i < 3; i++) {
+        (void)period(1, 0.03f, &st);
+        ck_assert_uint_eq(st, APP_FAULT);
+    }
+    ck_assert_uint_eq(g.app.n.sync_bad, 2u); /* the new sequence runs on */
+    can_frame_t r;
+    msg_fwctl_pack(&r, 1u, g.k, &g.ctl_alive); /* one ahead of the last step's SYNC */
+    send(&r);
+    (void)period(1, 0.03f, &st);
+    ck_assert_uint_eq(st, APP_WARMUP);
+}
+END_TEST
+
 Suite *app_suite(void)
 {
     Suite *s = suite_create("app");
@@ -1662,6 +1702,7 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_bus_flood_is_a_fault);
     tcase_add_loop_test(tc, test_sync_out_of_sequence_is_a_schedule_fault, 0, 3);
     tcase_add_test(tc, test_sync_missing_is_named);
+    tcase_add_test(tc, test_sync_gap_bounds_and_a_new_sequence);
     tcase_add_test(tc, test_second_firmware_is_an_id_clash);
     tcase_add_test(tc, test_random_counters_fault);
     tcase_add_test(tc, test_fw_control_protected);

@@ -383,9 +383,6 @@ START_TEST(test_wheel_counts_from_a_turning_wheel)
 }
 END_TEST
 
-/* The status of step 0 describes the drive before any command: off (bit 0
- * clear), the initial wheel speed; rejected frames of a wrong DLC count
- * too. */
 /* Issue 14: two firmwares on one bus. A second valid command answering a
  * SYNC already answered, from another counter sequence, is a second
  * commander: the drive latches a fault
@@ -479,6 +476,64 @@ START_TEST(test_sim_control_protected)
 }
 END_TEST
 
+/* Issue 14 (review): two firmwares answer every SYNC, their alive counters
+ * D apart, in either order. For every D of 0..15 the drive latches its fault
+ * within two steps (with D = 0 the second frame repeats the first's counter,
+ * with D = 1 the second counts on by one and the first then repeats it, with
+ * D = 15 the second is one behind); one firmware answering one SYNC twice
+ * with its next counter, and a byte-identical copy of a frame, are not a
+ * conflict; a command one step off is taken, two off refused. */
+START_TEST(test_second_commander_every_counter_offset)
+{
+    for (unsigned d = 0; d < 16u; d++) {
+        for (int order = 0; order < 2; order++) {
+            node("current", "", "");
+            uint8_t a_alive = 0u, b_alive = (uint8_t)d;
+            int caught = -1;
+            for (int k = 0; k < 6 && caught < 0; k++) {
+                g_alive = a_alive;
+                const can_frame_t fa = cmd_frame(2u, 1000000);
+                a_alive = g_alive;
+                g_alive = b_alive;
+                const can_frame_t fb = cmd_frame(2u, -2000000);
+                b_alive = g_alive;
+                can_frame_t two[2] = {order ? fb : fa, order ? fa : fb};
+                (void)step(two, 2u);
+                caught = g_sn.drive_fault ? k : -1;
+            }
+            ck_assert_msg(caught >= 0 && caught <= 1, "D %u order %d: caught at %d", d, order,
+                          caught);
+        }
+    }
+    node("current", "", "");
+    can_frame_t again[2] = {cmd_frame(2u, 1000000), cmd_frame(2u, 1200000)};
+    (void)step(again, 2u);
+    can_frame_t copy[2] = {cmd_frame(2u, 1000000), {0}};
+    copy[1] = copy[0];
+    (void)step(copy, 2u);
+    ck_assert_uint_eq(g_sn.n.cmd_conflict, 0u);
+    ck_assert_uint_eq(g_sn.n.repeated, 1u);
+    for (int off = -2; off <= 2; off++) {
+        can_frame_t f = cmd_frame(2u, 1000000 + off);
+        struct iwip_fw_motor_cmd_t m;
+        ck_assert_int_eq(iwip_fw_motor_cmd_unpack(&m, f.data, 8u), 0);
+        m.cmd_sync = (uint16_t)((g_sn.k + (uint32_t)(off + 4096)) & 0x0FFFu);
+        (void)iwip_fw_motor_cmd_pack(f.data, &m, 8u);
+        g_alive = (uint8_t)((g_alive - 1u) & 0x0Fu);
+        e2e_protect(f.data, IWIP_FW_MOTOR_CMD_FRAME_ID, &g_alive);
+        const uint32_t stale = g_sn.n.stale_cmd, ok = g_sn.n.cmd;
+        (void)step1(f);
+        const int taken = (g_sn.n.cmd == ok + 1u);
+        ck_assert_msg(taken == (off >= -1 && off <= 1), "offset %d taken %d", off, taken);
+        ck_assert_uint_eq(g_sn.n.stale_cmd, stale + (off != 0 ? 1u : 0u));
+    }
+    ck_assert_uint_eq(g_sn.n.cmd_conflict, 0u);
+}
+END_TEST
+
+/* The status of step 0 describes the drive before any command: off (bit 0
+ * clear), the initial wheel speed; rejected frames of a wrong DLC count
+ * too. */
 START_TEST(test_initial_status_and_bad_dlc)
 {
     node("voltage", "wheel_speed_0_rad_s = -40\n", "");
@@ -512,6 +567,7 @@ Suite *simnode_suite(void)
     tcase_add_test(tc, test_wheel_counts_from_a_turning_wheel);
     tcase_add_test(tc, test_initial_status_and_bad_dlc);
     tcase_add_test(tc, test_second_commander_is_a_drive_fault);
+    tcase_add_test(tc, test_second_commander_every_counter_offset);
     tcase_add_test(tc, test_sim_control_protected);
     suite_add_tcase(s, tc);
     return s;

@@ -92,8 +92,15 @@ def test_a_dead_simulator_in_lockstep_is_a_schedule_fault(tmp_path):
     assert j["state"] == 3 and j["fault_cause"] == 0x100, j
     emcy = [f for f in frames if f[1] == 0x081]
     assert len(emcy) == 1 and struct.unpack("<H", emcy[0][2][:2])[0] == 0x8200, emcy
-    after = [f for f in frames if f[1] == 0x120 and f[0] >= emcy[0][0]]
-    assert after and all(c[2][4] == 0 and c[2][:4] == b"\0\0\0\0" for c in after)
+    # the watchdog step's command is sent just before its EMCY: drive off; the
+    # command of the step before it still had a mode (the loop was running)
+    i = frames.index(emcy[0])
+    cmds = [f for f in frames[:i] if f[1] == 0x120]
+    assert len(cmds) >= 2, frames[max(0, i - 5):i + 1]
+    assert cmds[-1][2][4] == 0 and cmds[-1][2][:4] == b"\0\0\0\0", cmds[-1]
+    assert cmds[-2][2][4] != 0, cmds[-2]
+    after = [f for f in frames[i:] if f[1] == 0x120]
+    assert all(c[2][4] == 0 and c[2][:4] == b"\0\0\0\0" for c in after)
 
 
 def test_forged_control_frames_are_refused(tmp_path):

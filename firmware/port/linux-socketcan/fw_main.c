@@ -76,9 +76,11 @@ static void usage(FILE *f)
             "  -q, --quiet             no summary on stderr\n"
             "  -h, --help\n"
             "\n"
-            "exit status: 0 done (simulator stopped, step limit, or SIGTERM), 2 bad arguments\n"
-            "or calibration, 3 CAN error (no SocketCAN, no such interface), 4 simulator silent,\n"
-            "5 the schedule watchdog tripped (the run is not to be trusted), 130 SIGINT.\n");
+            "exit status (docs/exit-status.md): 0 done (simulator stopped, step limit, or\n"
+            "SIGTERM), 2 bad arguments or calibration, 3 CAN error (no SocketCAN, no such\n"
+            "interface) or the --json file not written, 4 simulator silent, 5 the schedule\n"
+            "watchdog tripped (the run is not to be trusted; 4 wins when the simulator also\n"
+            "fell silent), 130 SIGINT.\n");
 }
 
 typedef struct {
@@ -351,22 +353,29 @@ typedef struct {
     uint64_t last_pass;   /* start of the loop's last pass */
     uint64_t last_sync;   /* the last SYNC accepted */
     int armed;            /* a SYNC since the last trip: the no-SYNC check is on */
+    int started;          /* the simulator has been heard: the stall check is on */
 } watchdog_t;
 
-/* The schedule watchdog, at the start of each pass of the loop (before its
- * frames) and once after it: a pass takes at most its 100 ms poll, so a
- * longer gap is this process stalled (SIGSTOP, starved); in lockstep (with
- * check_sync), no SYNC for the timeout once running is a dead or stuck
- * simulator. Either way the step schedule broke: a SCHEDULE fault (drive off,
- * EMCY), and iwip-fw exits 5. @retval 1 it tripped */
-static int schedule_watchdog(app_t *app, const opts_t *o, watchdog_t *w, bool check_sync)
+/* The schedule watchdog. With check_stall, at the start of each pass of the
+ * loop (before its frames) and once after it: a pass takes at most its
+ * 100 ms poll, so a longer gap, once the simulator has been heard, is this
+ * process stalled (SIGSTOP, starved). With check_sync, after a pass has
+ * drained its frames, in lockstep: no SYNC for the timeout once running is
+ * a dead or stuck simulator. Either way the step schedule broke: a SCHEDULE
+ * fault (drive off, EMCY), and iwip-fw exits 5 (unless a more specific
+ * status, 4, ends it). @retval 1 it tripped */
+static int schedule_watchdog(app_t *app, const opts_t *o, watchdog_t *w, bool check_stall,
+                             bool check_sync)
 {
     const uint64_t sync_ns = (uint64_t)o->sync_ms * 1000000ULL;
     const uint64_t now = rt_now_ns();
-    const bool stalled = (sync_ns > 0u) && ((now - w->last_pass) > sync_ns);
+    const bool stalled = check_stall && (sync_ns > 0u) && (w->started != 0) &&
+                         ((now - w->last_pass) > sync_ns);
     const bool no_sync = check_sync && (sync_ns > 0u) && (o->realtime == 0) && (w->armed != 0) &&
                          ((now - w->last_sync) > sync_ns);
-    w->last_pass = now;
+    if (check_stall) {
+        w->last_pass = now;
+    }
     if (!stalled && !no_sync) {
         return 0;
     }
@@ -448,7 +457,7 @@ int main(int argc, char **argv)
         rt_stats_init(&rt, te);
     }
     uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
-    watchdog_t wd = {rt_now_ns(), 0u, 0};
+    watchdog_t wd = {rt_now_ns(), 0u, 0, 0};
     int started = 0, done = 0, rearmed = 0, tripped = 0;
     while (!g_stop && !done) {
         struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
@@ -458,7 +467,7 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
-        if (schedule_watchdog(&app, &o, &wd, true) != 0) {
+        if (schedule_watchdog(&app, &o, &wd, true, false) != 0) {
             tripped = 1;
         }
         can_frame_t f;
@@ -494,6 +503,7 @@ int main(int argc, char **argv)
                     rearmed = 1;
                 }
                 started = 1;
+                wd.started = 1;
             }
             if (!o.realtime && k == APP_RX_SYNC) {
                 app_step(&app);
@@ -502,6 +512,11 @@ int main(int argc, char **argv)
                     break;
                 }
             }
+        }
+        /* no SYNC for the timeout, counted after the queue is drained (a SYNC
+         * already waiting is not a silence) */
+        if (!done && (schedule_watchdog(&app, &o, &wd, false, true) != 0)) {
+            tripped = 1;
         }
         if (o.realtime && (p[1].revents & POLLIN)) {
             uint64_t exp = 0;
@@ -532,15 +547,15 @@ int main(int argc, char **argv)
     }
     /* a stall inside the last pass (stopped while draining, then the
      * simulator's Stopped heartbeat in the queue) is a stall all the same */
-    if (schedule_watchdog(&app, &o, &wd, false) != 0) {
+    if (schedule_watchdog(&app, &o, &wd, true, false) != 0) {
         tripped = 1;
     }
-    /* leave the drive with a zero command, as the command of the next step
-     * (CmdSync + 1): a second command answering the step already answered
-     * is what the drive takes for a second commander */
+    /* leave the drive with a zero command: it answers the last step again,
+     * with the next alive counter, which the drive takes as the firmware's
+     * latest command (as a second answer in real time) */
     {
         can_frame_t f;
-        msg_cmd_pack(&f, 0, 0u, (uint16_t)(app.sync + 1u), &app.cmd_alive);
+        msg_cmd_pack(&f, 0, 0u, app.sync, &app.cmd_alive);
         (void)can_port_send(&port, &f);
         msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_STOPPED);
         (void)can_port_send(&port, &f);

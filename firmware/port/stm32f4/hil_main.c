@@ -117,19 +117,46 @@ static void on_rx(const can_frame_t *f)
     }
 }
 
+/* the schedule watchdog (as iwip-fw's --sync-timeout): SysTick ticks since
+ * the last SYNC once one has been seen; at 200 (1 s at 5 ms) PendSV runs
+ * app_watchdog, the SCHEDULE fault, once per silence */
+static volatile uint32_t g_sync_age;
+static volatile uint8_t g_wd_request;
+
+/* PendSV, the lowest priority: the frames and the steps. At most
+ * APP_RX_MAX_PER_PERIOD + 1 frames per call, then PendSV is pended again, so
+ * that a flood cannot hold it for ever (the app counts it: BUS_FLOOD) */
 void PendSV_Handler(void)
 {
     can_frame_t f;
-    while (can_port_recv(&g_app.port, &f) == IWIP_OK) {
+    unsigned budget = APP_RX_MAX_PER_PERIOD + 1u;
+    if (g_wd_request != 0u) {
+        g_wd_request = 0u;
+        app_watchdog(&g_app);
+    }
+    while ((budget > 0u) && (can_port_recv(&g_app.port, &f) == IWIP_OK)) {
+        budget--;
         if (app_rx(&g_app, &f) == APP_RX_SYNC) {
+            g_sync_age = 0u;
             app_step(&g_app);
         }
+    }
+    if (budget == 0u) {
+        SCB_ICSR = SCB_ICSR_PENDSVSET;
     }
 }
 
 void SysTick_Handler(void)
 {
+    const uint32_t sync_ticks = 200u;
     g_ticks++;
+    if ((g_app.have_sync != 0u) && (g_sync_age < UINT32_MAX)) {
+        g_sync_age++;
+        if (g_sync_age == sync_ticks) {
+            g_wd_request = 1u;
+            SCB_ICSR = SCB_ICSR_PENDSVSET;
+        }
+    }
     if (!g_app.have_sync && g_ticks % 20u == 0u) {
         /* waiting for the simulator: announce ourselves, as fw_main does */
         can_frame_t f;
@@ -143,10 +170,15 @@ void SysTick_Handler(void)
 
 /* RX0 ISR context (priority above the step): a SYNC re-phases the period so
  * the next step runs Te/2 after it; SysTick_Handler restores the full period.
- * A tick already pending is dropped: one step per SYNC. */
+ * A tick already pending is dropped: one step per SYNC. Only the first SYNC
+ * of a period, and only one at least Te/2 after the last step, re-phases:
+ * SYNCs faster than that (a storm) cannot keep pushing the step away (issue
+ * 14: as iwip-fw's real-time loop). */
 static void on_rx(const can_frame_t *f)
 {
-    if (f->id == IWIP_SYNC_FRAME_ID && f->dlc == IWIP_SYNC_LENGTH) {
+    const uint32_t since_step = (TE_TICKS - 1u) - SYST_CVR; /* in a full period */
+    if ((f->id == IWIP_SYNC_FRAME_ID) && (f->dlc == IWIP_SYNC_LENGTH) && (g_rephased == 0u) &&
+        (SYST_RVR == (TE_TICKS - 1u)) && (since_step >= (TE_TICKS / 2u))) {
         SYST_RVR = TE_TICKS / 2u - 1u;
         SYST_CVR = 0u; /* reload from RVR on the next clock */
         SCB_ICSR = SCB_ICSR_PENDSTCLR;

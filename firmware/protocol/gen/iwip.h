@@ -402,7 +402,7 @@ struct iwip_sim_motor_status_t {
     int16_t motor_current;
 
     /**
-     * bit0 the motor on (a valid command in the drive's mode, no watchdog), bit1 command watchdog tripped (motor off), bit2 current limit (current mode: the command was clamped; voltage mode: over-current), bit3 voltage limit (the supply could not hold the current, or the duty was clipped), bit4 drive fault (latched: two commands answering the same SYNC, a second commander on the bus; the motor stays off), bit5 a command was rejected (E2E, DLC or wrong mode) in the period
+     * bit0 the motor on (a valid command in the drive's mode, no watchdog), bit1 command watchdog tripped (motor off), bit2 current limit (current mode: the command was clamped; voltage mode: over-current), bit3 voltage limit (the supply could not hold the current, or the duty was clipped), bit4 drive fault (latched: a second commander on the bus, i.e. a command for the SYNC already answered whose alive counter is not the next one, or another frame repeating the last counter; the motor stays off), bit5 a command was rejected (E2E, DLC or wrong mode) in the period
      *
      * Range: 0..255 (0..255 -)
      * Scale: 1
