@@ -33,12 +33,18 @@ def test_a_second_firmware_is_detected_by_both_ends(tmp_path):
     _, err = sim.communicate(timeout=300)
     _, e1 = fw1.communicate(timeout=30)
     _, e2 = fw2.communicate(timeout=30)
+    j = load_json(js)
+    f1, f2 = load_json(fw1j), load_json(fw2j)
+    if sim.returncode == 0 and f2["state"] == 0:
+        # the newcomer heard the other before its first step and never engaged:
+        # both firmwares command "off"; with their counters in step their
+        # frames are identical (a duplicate to the drive), the motor off anyway
+        assert j["drive_cmd_conflicts"] == 0 and f1["fault_cause"] == 0x200, (j, f1, f2)
+        return
     assert sim.returncode == 7, err
     assert "second commander" in err
-    j = load_json(js)
     assert j["drive_cmd_conflicts"] >= 1 and j["drive_fault_step"] > 0, j
     assert j["complete"] is True  # it ran its duration, on a drive that had stopped
-    f1, f2 = load_json(fw1j), load_json(fw2j)
     assert f1["state"] == 3 and f1["fault_cause"] == 0x200, (f1, e1)
     assert f1["id_clash"] >= 1
     # the newcomer: INIT, or FAULT (ID_CLASH) after at most one warm-up step, whose

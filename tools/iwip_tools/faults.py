@@ -209,6 +209,14 @@ def run_case(case, a, pair, outdir):
         cmd += ["--seed", str(seed)]
     for r in rules:
         cmd += ["--gateway", r]
+    # a former run's files would be taken for this one's (the action cases
+    # wait for the trace to grow)
+    for ext in (".csv", ".csv.part", ".json", ".fw.json", ".fw2.json", ".faults.json",
+                ".faults.csv"):
+        try:
+            os.unlink(base + ext)
+        except FileNotFoundError:
+            pass
     t0 = time.monotonic()
     fw2 = None
     with open(base + ".out", "w") as out:
@@ -362,14 +370,20 @@ def control_targets(by):
     if r:
         fw2 = r.get("fw2") or {}
         # the newcomer hears the running firmware from its second step at the
-        # latest: INIT, or FAULT after at most one warm-up step (t <= t0: C2 = 0)
-        ok = (r["fault_cause"] == 0x200 and r["rc"] == 7 and r["sim_drive_fault_step"] is not None
-              and r["sim_drive_fault_step"] >= 0 and (fw2.get("state") == 0 or (
-                  fw2.get("state") == 3 and fw2.get("fault_cause") == 0x200
-                  and 0 <= fw2.get("safe_state_step", -1) <= 1)))
+        # latest: INIT, or FAULT after at most one warm-up step (t <= t0: C2 = 0).
+        # The drive latches its fault (status 7) when the two firmwares' frames
+        # differ; when both are off with their counters in step their frames
+        # are identical, a duplicate to the drive, and the motor is off anyway
+        newcomer_ok = fw2.get("state") == 0 or (
+            fw2.get("state") == 3 and fw2.get("fault_cause") == 0x200
+            and 0 <= fw2.get("safe_state_step", -1) <= 1)
+        drive_ok = (r["rc"] == 7 and (r["sim_drive_fault_step"] or -1) >= 0) or (
+            r["rc"] == 0 and fw2.get("state") == 0)
+        ok = r["fault_cause"] == 0x200 and newcomer_ok and drive_ok
         out.append((ok, f"secondfw: running firmware fault_cause 0x{r['fault_cause'] or 0:x} "
                         f"(want ID_CLASH 0x200, EMCY 0x8150), drive fault at step "
-                        f"{r['sim_drive_fault_step']}, iwip-sil status {r['rc']} (want 7), the "
+                        f"{r['sim_drive_fault_step']}, iwip-sil status {r['rc']} (want 7; or 0 when both "
+                        f"command off with identical frames), the "
                         f"second firmware in state {fw2.get('state')} (INIT, or FAULT after at "
                         f"most one warm-up step at zero torque: safe_state_step "
                         f"{fw2.get('safe_state_step')})"))
