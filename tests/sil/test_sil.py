@@ -283,15 +283,26 @@ def test_an_encoder_flood_is_a_fault_not_a_livelock(mode, tmp_path):
     sim = start_sim("paper_sine", "--duration", "60" if mode == "lockstep" else "8",
                     "--timeout", "3000", mode=mode)
     time.sleep(1.0)
-    flood = subprocess.run(["cangen", IFACE, "-I", "110", "-L", "8", "-D", "r", "-g", "0",
-                            "-n", "30000"], capture_output=True, text=True, timeout=120)
+    # the babbling node at the lowest CPU priority: on a real bus it is another
+    # box; in the guest's two vCPUs at full speed it would also starve the plant
+    flood = subprocess.run(["nice", "-n", "19", "cangen", IFACE, "-I", "110", "-L", "8", "-D",
+                            "r", "-g", "0", "-n", "30000"], capture_output=True, text=True,
+                           timeout=120)
     assert flood.returncode == 0, flood.stderr
     _, err = sim.communicate(timeout=300)
     _, ferr = fw.communicate(timeout=60)
     j = load_json(fwj)
     assert j["rx_flood"] >= 1, ferr
-    assert j["fault_cause"] == 0x80, (j["fault_cause"], ferr)
-    assert j["safe_state_step"] >= 0
+    assert j["safe_state_step"] >= 0, ferr
+    if j["fault_cause"] == 0x01:
+        # real time only: the flood overflowed the firmware's socket buffer and
+        # the plant's own frames were among those dropped, so the encoder went
+        # stale before two flooded periods in a row were counted (seen once in
+        # a clean CI run: 662 dropped, cause 0x1): that stale sample is then the
+        # true first cause. Without dropped frames it must be the flood.
+        assert mode == "realtime" and j["port_rx_dropped"] > 0, (j, ferr)
+    else:
+        assert j["fault_cause"] == 0x80, (j["fault_cause"], ferr)
 
 
 def test_a_sync_storm_does_not_starve_the_realtime_step(tmp_path):
