@@ -353,7 +353,8 @@ typedef struct {
     uint64_t last_pass;   /* start of the loop's last pass */
     uint64_t last_sync;   /* the last SYNC accepted */
     int armed;            /* a SYNC since the last trip: the no-SYNC check is on */
-    int started;          /* the simulator has been heard: the stall check is on */
+    int started;          /* the simulator has been heard: the stall check is on, the
+                           * pre-operational heartbeat off */
 } watchdog_t;
 
 /* The schedule watchdog. With check_stall, at the start of each pass of the
@@ -458,7 +459,7 @@ int main(int argc, char **argv)
     }
     uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
     watchdog_t wd = {rt_now_ns(), 0u, 0, 0};
-    int started = 0, done = 0, rearmed = 0, tripped = 0;
+    int done = 0, rearmed = 0, tripped = 0;
     while (!g_stop && !done) {
         struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
         const int np = poll(p, o.realtime ? 2 : 1, 100);
@@ -502,7 +503,6 @@ int main(int argc, char **argv)
                     timerfd_settime(tfd, 0, &its, NULL);
                     rearmed = 1;
                 }
-                started = 1;
                 wd.started = 1;
             }
             if (!o.realtime && k == APP_RX_SYNC) {
@@ -531,7 +531,7 @@ int main(int argc, char **argv)
             }
         }
         const uint64_t now = rt_now_ns();
-        if (!started && now - last_hb > 100000000ull) {
+        if ((wd.started == 0) && (now - last_hb > 100000000ull)) {
             /* waiting for the simulator: announce ourselves (pre-operational) */
             msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_PREOPERATIONAL);
             (void)can_port_send(&port, &f);
