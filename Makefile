@@ -162,6 +162,7 @@ cross: hil-fw
 include tools/faults.mk
 include tests/fuzz/fuzz.mk
 include tools/lint/lint.mk
+include tools/results.mk
 
 # --- tests ------------------------------------------------------------------
 test: deps

@@ -1,0 +1,14 @@
+# tools/results.mk - make results: docs/results.md's deterministic tables,
+# written by the commands that produce them (tools/results.py). Included by the
+# top Makefile after the cross and PIL makefiles (it needs PIL_HOST).
+#
+#   make results         regenerate every generated block of docs/results.md
+#                        (MIL float and fixed, PIL instruction counts, footprint)
+#   make results-check   exit 1 if a committed block is stale (tests/py/test_docs.py does the same)
+
+.PHONY: results results-check
+results: $(BUILD)/mil cross $(PIL_HOST)
+	$(PYTHON) tools/results.py --build $(BUILD) --write
+
+results-check: $(BUILD)/mil cross $(PIL_HOST)
+	$(PYTHON) tools/results.py --build $(BUILD) --check
