@@ -71,7 +71,8 @@ def mil_table(build: str, arithmetic: str) -> str:
         "Plant: each row's own (`set` = parameter set, `drive`: `current` = the maxon EC 45 flat on a",
         "current-mode drive with encoders, `ideal` = the paper's torque source); calibration: the",
         "scenario's. RMS and max error for t >= 3 s in % of the 5 deg amplitude; `fell` = the time of",
-        "the fall, `-` none (a fallen run's errors are `-`: they measure the fall); wheel in rad/s, torque in N m, TV(u) in rad/s² per second.",
+        "the fall, `-` none (a fallen run's errors are `-`: they measure the fall); wheel in rad/s,",
+        "torque in N m, TV(u) in rad/s² per second.",
         "",
         "| scenario | set | drive | calibration | steps | fell (s) | RMS % | max % | max wheel "
         "| final wheel | max torque | TV(u)/s |",
@@ -133,7 +134,7 @@ def pil_icount(build: str) -> str:
 def stack(elf: str, root: str, prefix: str) -> int:
     out = run([sys.executable, "tools/stack_usage.py", elf, root, "--indirect",
                f"{prefix}_step,{prefix}_reset,{prefix}_telemetry,lb_send,lb_recv"])
-    m = re.search(r"^%s: (\d+) bytes" % re.escape(root), out, re.M)
+    m = re.search(rf"^{re.escape(root)}: (\d+) bytes", out, re.M)
     if m is None:
         raise Failed(f"stack_usage.py {elf} {root}: no figure")
     return int(m.group(1))
@@ -181,8 +182,8 @@ BLOCKS: dict[str, Callable[[str], str]] = {
 
 
 def block_re(name: str) -> re.Pattern[str]:
-    return re.compile(r"(<!-- BEGIN generated: %s -->\n)(.*?)(<!-- END generated: %s -->)"
-                      % (re.escape(name), re.escape(name)), re.S)
+    n = re.escape(name)
+    return re.compile(rf"(<!-- BEGIN generated: {n} -->\n)(.*?)(<!-- END generated: {n} -->)", re.S)
 
 
 def committed(name: str, text: str | None = None) -> str:
@@ -195,12 +196,12 @@ def committed(name: str, text: str | None = None) -> str:
     return m.group(2)
 
 
-def read_doc() -> str:
+def read_doc(doc: str = DOC) -> str:
     try:
-        with open(os.path.join(ROOT, DOC), encoding="utf-8") as f:
+        with open(os.path.join(ROOT, doc), encoding="utf-8") as f:
             return f.read()
     except OSError as e:
-        raise Failed(f"{DOC}: {e.strerror}") from None
+        raise Failed(f"{doc}: {e.strerror}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -218,6 +219,7 @@ def _main(argv: list[str] | None) -> int:
                                        "1 --check: a block is stale, 2 usage error, a command or a "
                                        "file that failed.")
     p.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"))
+    p.add_argument("--doc", default=DOC, help=f"the Markdown file (default: {DOC})")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--write", action="store_true")
     g.add_argument("--check", action="store_true")
@@ -233,28 +235,29 @@ def _main(argv: list[str] | None) -> int:
         for n in names:
             sys.stdout.write(BLOCKS[n](build))
         return 0
-    text = read_doc()
+    doc_path = a.doc
+    text = read_doc(doc_path)
     stale = []
     for n in names:
         m = block_re(n).search(text)
         if m is None:
-            raise Failed(f"{DOC}: no block '{n}'")
+            raise Failed(f"{doc_path}: no block '{n}'")
         want = BLOCKS[n](build)
         if m.group(2) != want:
             stale.append(n)
             text = text[:m.start(2)] + want + text[m.end(2):]
     if a.check:
         if stale:
-            print(f"results: stale in {DOC}: {', '.join(stale)} (make results)", file=sys.stderr)
+            print(f"results: stale in {doc_path}: {', '.join(stale)} (make results)", file=sys.stderr)
             return 1
         return 0
     if stale:
         try:
-            with open(os.path.join(ROOT, DOC), "w", encoding="utf-8") as f:
+            with open(os.path.join(ROOT, doc_path), "w", encoding="utf-8") as f:
                 f.write(text)
         except OSError as e:
-            raise Failed(f"{DOC}: {e.strerror}") from None
-    print("results: " + (f"rewrote {', '.join(stale)} in {DOC}" if stale else f"{DOC} current"))
+            raise Failed(f"{doc_path}: {e.strerror}") from None
+    print("results: " + (f"rewrote {', '.join(stale)} in {doc_path}" if stale else f"{doc_path} current"))
     return 0
 
 
