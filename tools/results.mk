@@ -12,3 +12,8 @@ results: $(BUILD)/mil cross $(PIL_HOST)
 
 results-check: $(BUILD)/mil cross $(PIL_HOST)
 	$(PYTHON) tools/results.py --build $(BUILD) --check
+
+# make test-pil (part of make test) also fails when the generated tables are
+# stale: the cross images exist only from here on in a clean-clone make test,
+# so tests/py/test_docs.py skips the cross blocks when it runs before them.
+test-pil: results-check
