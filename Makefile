@@ -19,7 +19,7 @@
 #                                 parameter sweep / Monte Carlo on dask (build/sweep/NAME/)
 #   make design-figures           why the observer form and the discretisation (PNGs)
 #   make docs-tables              rewrite the key tables of docs/calibration.md, scenarios/README.md
-#   make results                  rewrite docs/results.md's generated tables (MIL, PIL instruction counts, footprint)
+#   make results                  rewrite docs/results.md's generated tables (MIL, PIL and host instruction counts, footprint)
 # Every target that needs packages first runs tools/install-deps.sh, which
 # installs only what is missing (apt-get as root, pip for Python packages).
 

@@ -3,7 +3,7 @@
 # top Makefile after the cross and PIL makefiles (it needs PIL_HOST).
 #
 #   make results         regenerate every generated block of docs/results.md
-#                        (MIL float and fixed, PIL instruction counts, footprint)
+#                        (MIL float and fixed, PIL and host instruction counts, footprint)
 #   make results-check   exit 1 if a committed block is stale (tests/py/test_docs.py does the same)
 
 .PHONY: results results-check

@@ -14,7 +14,8 @@ rest of the file (the recorded, non-deterministic figures) is left alone.
 Blocks: mil-float, mil-fixed (one build/mil run per scenario, seed 1: cheap),
 pil-icount (tests/pil/run_pil.sh: QEMU instruction counts, needs make cross
 and make pil's host references; a few seconds), footprint (arm-none-eabi-size,
-tools/stack_usage.py on the make cross images).
+tools/stack_usage.py on the make cross images), host-icount (callgrind's
+instruction counts of the law steps on the host: a few seconds).
 
 Exit status: 0 current / written, 1 stale, 2 a command or file failed.
 """
@@ -26,6 +27,7 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -173,11 +175,49 @@ def footprint(build: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def callgrind_ir(cmd: list[str], fn: str, tmp: str) -> tuple[int, str]:
+    """Instructions executed inside FN (callgrind, collection toggled on in FN only), and CMD's stdout."""
+    out = os.path.join(tmp, "cg.out")
+    stdout = run(["valgrind", "--tool=callgrind", f"--toggle-collect={fn}", f"--callgrind-out-file={out}",
+                  *cmd])
+    m = re.search(r"^\s*([\d,]+) .*PROGRAM TOTALS", run(["callgrind_annotate", out]), re.M)
+    if m is None:
+        raise Failed(f"callgrind_annotate {out}: no PROGRAM TOTALS")
+    return int(m.group(1).replace(",", "")), stdout
+
+
+def host_icount(build: str) -> str:
+    mil = os.path.join(build, "mil")
+    host = os.path.join(build, "cross", "host", "pil_f32")
+    lines = [
+        "Command: `valgrind --tool=callgrind --toggle-collect=FN` (the count inside FN only), host",
+        "x86-64, `-O2`: the firmware's float law step (`f32_step`: the conversion from the bus unit",
+        "+ the core) over paper_sine's PIL vector replayed by `build/cross/host/pil_f32`, and each",
+        "law's core step inside a MIL run of paper_sine (`build/mil paper_sine -q --set",
+        "calib.law=LAW`; the yardsticks run on the host only, so they have no QEMU figure). Realistic",
+        "plant (set B, current drive, encoders), calibration `cubli`. (`make bench` prints the same.)",
+        "",
+        "| what | function | steps | instructions per step |",
+        "|---|---|---|---|",
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        vec = os.path.join(tmp, "v.vec")
+        steps = json.loads(run([mil, "paper_sine", "-j", "-", "--pil-vec", vec]))["steps"]
+        ir, _ = callgrind_ir([host, vec, os.path.join(tmp, "r.out")], "f32_step", tmp)
+        lines.append(f"| firmware law step, float | `f32_step` | {steps} | {ir / steps:.0f} |")
+        for law, fn in (("hosm", "ctrl_f32_step"), ("lqg", "lqg_f32_step"), ("sta", "sta_f32_step")):
+            ir, js = callgrind_ir([mil, "paper_sine", "-j", "-", "--set", f"calib.law={law}"], fn, tmp)
+            n = json.loads(js)["steps"]
+            lines.append(f"| control core step, law {law} | `{fn}` | {n} | {ir / n:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: dict[str, Callable[[str], str]] = {
     "mil-float": lambda b: mil_table(b, "float"),
     "mil-fixed": lambda b: mil_table(b, "fixed"),
     "pil-icount": pil_icount,
     "footprint": footprint,
+    "host-icount": host_icount,
 }
 
 

@@ -6,6 +6,7 @@ a change that moves a figure without `make results` fails here)."""
 import importlib.util
 import os
 import re
+import shutil
 import subprocess
 import sys
 
@@ -143,6 +144,16 @@ def test_the_committed_cross_results_are_current():
     if missing:
         pytest.skip(f"needs make cross pil (missing: {', '.join(missing)})")
     r = results_check("pil-icount", "footprint")
+    assert r.returncode == 0, r.stderr
+
+
+def test_the_committed_host_instruction_counts_are_current():
+    """callgrind's counts of the law steps in docs/results.md are the build's own."""
+    if shutil.which("valgrind") is None:
+        pytest.skip("needs valgrind (tools/install-deps.sh installs it)")
+    if not os.path.exists(os.path.join(BUILD, "cross", "host", "pil_f32")):
+        pytest.skip("needs make pil's host reference build/cross/host/pil_f32")
+    r = results_check("host-icount")
     assert r.returncode == 0, r.stderr
 
 
