@@ -11,7 +11,7 @@ rest of the file (the recorded, non-deterministic figures) is left alone.
     tools/results.py [--build DIR] --check [BLOCK ...]   exit 1 (and say which) if a block is stale
     tools/results.py [--build DIR] --print BLOCK         print one block to stdout
 
-Blocks: mil-float, mil-fixed (one build/mil run per scenario, seed 1: cheap),
+Blocks: mil-float, mil-fixed (one build/mil run per scenario file, with its seed: cheap),
 pil-icount (tests/pil/run_pil.sh: QEMU instruction counts, needs make cross
 and make pil's host references; a few seconds), footprint (arm-none-eabi-size,
 tools/stack_usage.py on the make cross images), host-icount (callgrind's
@@ -32,11 +32,15 @@ from collections.abc import Callable
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 DOC = "docs/results.md"
-# every scenario file in scenarios/, in this order (the paper ones first)
-SCENARIOS = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine", "paper_constant_60s",
+# the scenario files in this order (the paper ones first); any other file of scenarios/ follows
+ORDER = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine", "paper_constant_60s",
              "paper_tolerance", "ideal_nominal", "ideal_noise", "ideal_constant", "ideal_sine",
              "ideal_tolerance", "paper_literal"]
-PIL_SCENARIOS = ["paper_nominal", "paper_noise", "paper_constant", "paper_sine"]
+
+
+def scenarios() -> list[str]:
+    files = {f[:-4] for f in os.listdir(os.path.join(ROOT, "scenarios")) if f.endswith(".ini")}
+    return [s for s in ORDER if s in files] + sorted(files - set(ORDER))
 
 
 class Failed(Exception):
@@ -69,24 +73,24 @@ def mil_table(build: str, arithmetic: str) -> str:
     extra = ["--set", f"calib.arithmetic={arithmetic}"]
     cmd = "build/mil SCENARIO -q -j -" + ("" if arithmetic == "float" else f" {' '.join(extra)}")
     lines = [
-        f"Command: `{cmd}` for each scenario, seed 1 (the scenario's own), the {arithmetic} core.",
+        f"Command: `{cmd}` for each scenario, with its own seed, the {arithmetic} core.",
         "Plant: each row's own (`set` = parameter set, `drive`: `current` = the maxon EC 45 flat on a",
         "current-mode drive with encoders, `ideal` = the paper's torque source); calibration: the",
         "scenario's. RMS and max error for t >= 3 s in % of the 5 deg amplitude; `fell` = the time of",
         "the fall, `-` none (a fallen run's errors are `-`: they measure the fall); wheel in rad/s,",
         "torque in N m, TV(u) in rad/s² per second.",
         "",
-        "| scenario | set | drive | calibration | steps | fell (s) | RMS % | max % | max wheel "
+        "| scenario | set | drive | calibration | seed | steps | fell (s) | RMS % | max % | max wheel "
         "| final wheel | max torque | TV(u)/s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for s in SCENARIOS:
+    for s in scenarios():
         d = mil_summary(build, s, extra)
         cal = os.path.splitext(os.path.basename(d["calibration"]["path"]))[0]
         fell = d["fall_time_s"] if d["fell"] else None
         rms, mx = (None, None) if d["fell"] else (d["rms_err_pct"], d["max_err_pct"])
         lines.append(
-            f"| {s} | {d['plant']['params']} | {d['actuator']} | {cal} | {d['steps']} "
+            f"| {s} | {d['plant']['params']} | {d['actuator']} | {cal} | {d['seed']} | {d['steps']} "
             f"| {fmt(fell, '.3f')} | {fmt(rms, '.3f')} | {fmt(mx, '.2f')} "
             f"| {fmt(d['max_abs_wheel_speed_rad_s'], '.1f')} | {fmt(d['final_wheel_speed_rad_s'], '.1f')} "
             f"| {fmt(d['max_abs_torque_nm'], '.4f')} | {fmt(d['u_tv_per_s'], '.0f')} |")
