@@ -8,6 +8,13 @@ Every tool takes python-can's own bus options (`can.cli.add_bus_arguments`:
 none is given, python-can's configuration (~/.canrc, can.ini, CAN_INTERFACE /
 CAN_CHANNEL / CAN_BITRATE environment variables) decides, and where that is
 silent too the default is socketcan on vcan0.
+
+The DBC (firmware/protocol/iwip.dbc, the one source of the protocol's ids,
+periods and scales): --dbc FILE on every tool that reads it, else $IWIP_DBC,
+else the copy installed with the package (iwip_tools/data/iwip.dbc, put
+there by tools/setup.py when the wheel is built), else the repository's own
+(in-tree or editable use). TE, the control period, is the SYNC message's
+cycle time in that DBC.
 """
 from __future__ import annotations
 
@@ -15,15 +22,44 @@ import argparse
 import logging
 import os
 import sys
+from typing import Any, Optional
 
 import can
 import can.cli
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-DBC_PATH = os.path.join(ROOT, "firmware", "protocol", "iwip.dbc")
+REPO_DBC = os.path.join(ROOT, "firmware", "protocol", "iwip.dbc")
 DEFAULT_INTERFACE = "socketcan"
 DEFAULT_CHANNEL = "vcan0"
-TE = 0.005  # control period [s]; SYNC counter k <-> t = k * TE
+
+
+def packaged_dbc() -> Optional[str]:
+    """The DBC installed with the package (a wheel's iwip_tools/data/iwip.dbc), or None."""
+    from importlib import resources
+
+    try:
+        res = resources.files("iwip_tools").joinpath("data", "iwip.dbc")
+    except (ImportError, TypeError):
+        return None
+    return str(res) if res.is_file() else None
+
+
+def default_dbc() -> str:
+    """$IWIP_DBC, else the packaged DBC, else the repository's."""
+    return os.environ.get("IWIP_DBC") or packaged_dbc() or REPO_DBC
+
+
+DBC_PATH = default_dbc()
+TE: float  # control period [s] (SYNC's cycle time in the DBC); SYNC counter k <-> t = k * TE
+
+
+def __getattr__(name: str) -> Any:
+    # TE is read from the DBC on first use (cantools takes seconds to import in the guest)
+    if name == "TE":
+        from . import protocol
+
+        return protocol.period_s(protocol.SYNC)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 EXIT_USAGE = 2   # usage error, bad value or input file
 EXIT_BUS = 3     # the CAN bus: cannot be opened, a send or a receive failed
@@ -129,13 +165,31 @@ def announce_ready(prog: str, bus: can.BusABC) -> None:
     print(f"{prog}: ready on {bus.channel_info}", file=sys.stderr, flush=True)
 
 
-def load_dbc():
+def add_dbc_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--dbc", metavar="FILE",
+                        help="the protocol's DBC (default: $IWIP_DBC, else the one installed "
+                             "with the tools, else the repository's firmware/protocol/iwip.dbc)")
+
+
+def use_dbc(path: Optional[str]) -> None:
+    """Make PATH (from --dbc; None: keep the default) the DBC that load_dbc()
+    reads, in this process and in the tools it starts ($IWIP_DBC)."""
+    global DBC_PATH
+    if path:
+        DBC_PATH = os.path.abspath(path)
+        os.environ["IWIP_DBC"] = DBC_PATH
+
+
+def load_dbc(path: Optional[str] = None) -> Any:
+    """The DBC as a cantools database (PATH, else the one use_dbc/default_dbc chose):
+    a file that is missing or does not parse is a ToolError (exit 2)."""
     import cantools
 
+    path = path or DBC_PATH
     try:
-        return cantools.database.load_file(DBC_PATH)
+        return cantools.database.load_file(path)
     except Exception as e:  # noqa: BLE001
-        raise ToolError(f"{DBC_PATH}: cannot load the DBC: {e}") from None
+        raise ToolError(f"{path}: cannot load the DBC: {e}") from None
 
 
 def run_main(prog: str, fn, argv=None) -> int:
