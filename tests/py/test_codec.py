@@ -18,6 +18,9 @@ import sys
 
 import cantools
 import pytest
+from crccheck.crc import Crc8SaeJ1850
+
+from iwip_tools import e2e as py_e2e
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DBC = os.path.join(ROOT, "firmware", "protocol", "iwip.dbc")
@@ -322,18 +325,26 @@ def test_unpack_arbitrary_bytes_matches_cantools(db, prog):
 
 # --- E2E CRC ---------------------------------------------------------------
 
-def crc8_j1850(data, crc=0xFF):
-    """CRC-8 SAE J1850: poly 0x1D, init 0xFF, no reflection, xorout 0xFF."""
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+def crc8_j1850(data):
+    """CRC-8 SAE J1850 (poly 0x1D, init 0xFF, no reflection, xorout 0xFF) from
+    crccheck: an implementation independent of ours (e2e.c, iwip_tools/e2e.py)."""
+    return Crc8SaeJ1850.calc(bytes(data))
 
 
 def test_crc_reference_check_value():
     assert crc8_j1850(b"123456789") == 0x4B
     assert crc8_j1850(b"") == 0x00
+    assert py_e2e.crc8_j1850(b"123456789") == 0x4B and py_e2e.crc8_j1850(b"") == 0x00
+
+
+def test_crc_python_matches_reference():
+    """iwip_tools.e2e (the tools' one CRC) against crccheck, whole and chained."""
+    rng = random.Random(SEED)
+    for _ in range(2000):
+        d = bytes(rng.randrange(256) for _ in range(rng.randint(0, 64)))
+        assert py_e2e.crc8_j1850(d) == crc8_j1850(d), d.hex()
+        cut = rng.randint(0, len(d))
+        assert py_e2e.crc8_j1850(d[cut:], py_e2e.crc8_j1850(d[:cut])) == crc8_j1850(d)
 
 
 def test_crc_c_matches_reference(prog):

@@ -21,6 +21,7 @@ import time
 import can
 import cantools
 import pytest
+from crccheck.crc import Crc8SaeJ1850
 
 from conftest import ROOT
 
@@ -445,6 +446,12 @@ def test_python_crc_matches_the_c_e2e_code(c_e2e):
         dec = DB.decode_message(name, py, scaling=False)
         assert dec[alive] == cnt and dec[crc] == gwm.e2e_crc(py, cid) and gwm.e2e_valid(py, cid)
     assert gwm.crc8_j1850(b"123456789") == 0x4B
+    # both against crccheck's Crc8SaeJ1850 (independent of e2e.c and iwip_tools.e2e):
+    # byte 7 of the C-protected frame is the CRC of the data id (LE) and bytes 0..6
+    for (cid, _, raw, cnt), c_hex in zip(frames, c_out):
+        c_frame = bytes.fromhex(c_hex)
+        assert c_frame[7] == Crc8SaeJ1850.calc(bytes([cid & 0xFF, cid >> 8]) + c_frame[:7])
+        assert c_frame[6] >> 4 == cnt
     # C accepts them (E2E_INITIAL = 1); a frame copied to another id fails (E2E_WRONG_CRC = 5)
     assert set(c_e2e([f"c {cid:x} {gwm.e2e_protect(raw, cid, c).hex()} 0"
                       for cid, _, raw, c in frames])) == {"1"}

@@ -11,6 +11,7 @@ import uuid
 
 import can
 import pytest
+from crccheck.crc import Crc8SaeJ1850
 
 from iwip_tools import inject
 from iwip_tools.common import TE, load_dbc
@@ -431,14 +432,9 @@ def test_sync_fault_only_sends_no_disturbance_and_cleans_up():
 
 
 def _crc8_j1850(data):
-    """CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF), written out here so
-    that the test does not take the sender's own function on trust."""
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+    """CRC-8 SAE J1850 from crccheck, so that the test does not take the
+    sender's own function (iwip_tools.e2e) on trust."""
+    return Crc8SaeJ1850.calc(bytes(data))
 
 
 def _simctl_crc(data):
@@ -746,7 +742,7 @@ class _DownBus:
 
 
 def _main_on(bus, monkeypatch, capsys, *args):
-    monkeypatch.setattr(inject, "open_bus", lambda ns, **kw: bus)
+    monkeypatch.setattr(inject.cli, "open_bus", lambda ns, **kw: bus)
     rc = inject.main(list(args))
     out, err = capsys.readouterr()
     return rc, out, err
