@@ -86,9 +86,21 @@ def bus_error(what: str, e: BaseException) -> BusError:
 
 class Parser(argparse.ArgumentParser):
     """argparse with one-line errors: a usage error raises ToolError (exit 2 via
-    run_main) instead of printing the whole usage block."""
+    run_main) instead of printing the whole usage block. Every tool built on it
+    reads the DBC and so takes --dbc FILE (dbc=False: no such option), applied
+    (use_dbc) as the arguments are parsed."""
 
-    def error(self, message):
+    def __init__(self, *args: Any, dbc: bool = True, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if dbc:
+            add_dbc_argument(self)
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        ns, rest = super().parse_known_args(args, namespace)
+        use_dbc(getattr(ns, "dbc", None))
+        return ns, rest
+
+    def error(self, message: str) -> Any:
         raise ToolError(f"{' '.join(message.split())} (see '{self.prog} --help')")
 
 

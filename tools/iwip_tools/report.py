@@ -143,7 +143,7 @@ def _main(argv) -> int:
     p.add_argument("--amplitude-deg", type=float,
                    help="reference amplitude for the %% figures (default: the firmware's, from "
                         "FW_CalibInfo in the log; else the reference's swing)")
-    p.add_argument("--te", type=float, default=TE, help="control period [s] (default 0.005)")
+    p.add_argument("--te", type=float, default=TE, help=f"control period [s] (default: SYNC's cycle time in the DBC, {TE:g})")
     p.add_argument("--json", help="also write the summary as JSON ('-' = stdout only JSON)")
     a = p.parse_args(argv)
     m = summarise(a.log, amplitude_of(a), a.te)

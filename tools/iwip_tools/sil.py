@@ -24,6 +24,13 @@ such a step advances without its command (the drive holds the last one and its
 watchdog zeroes the torque after 20 ms) and is counted (lockstep_step_timeouts
 in the simulator's JSON).
 
+where things are (any working directory): --build DIR (default $IWIP_BUILD,
+else the build/ of the repository these tools are in, else ./build) holds
+iwip-fw and iwip-sim; scenario names are looked up in --scenario-dir (default
+$IWIP_SCENARIO_DIR, else the repository's scenarios/), calibration names in
+--calib-dir (default $IWIP_CALIB_DIR, else the repository's firmware/config);
+a scenario given as a path is taken as it is.
+
 exit status (docs/exit-status.md): 0 the run ended well, 2 usage error (or
 build/iwip-fw, build/iwip-sim not built), 3 the bus: the logger or the gateway
 cannot open it or failed (also the logger's disk); else the simulator's status
@@ -39,7 +46,29 @@ import subprocess
 import sys
 import threading
 
-BUILD = os.environ.get("IWIP_BUILD", "build")
+# the repository these tools sit in (in-tree or editable install); None when installed
+_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+REPO = _ROOT if os.path.isfile(os.path.join(_ROOT, "firmware", "protocol", "iwip.dbc")) else None
+
+
+def _repo_path(*parts: str) -> str | None:
+    return os.path.join(REPO, *parts) if REPO else None
+
+
+def default_build() -> str:
+    """$IWIP_BUILD, else the repository's build/ (where make puts iwip-fw), else ./build."""
+    return os.environ.get("IWIP_BUILD") or _repo_path("build") or "build"
+
+
+def default_scenario_dir() -> str:
+    return os.environ.get("IWIP_SCENARIO_DIR") or _repo_path("scenarios") or "scenarios"
+
+
+def default_calib_dir() -> str:
+    return os.environ.get("IWIP_CALIB_DIR") or _repo_path("firmware", "config") or "firmware/config"
+
+
+BUILD = default_build()
 
 
 class BusRecorder:
@@ -143,6 +172,21 @@ class GatewayProc:
         return rc
 
 
+def _where_args(a: argparse.Namespace) -> list:
+    """--scenario-dir/--calib-dir for iwip-fw and iwip-sim, only where they would
+    not find the same directory by themselves (their defaults are relative to
+    the working directory; the paths they record stay as before in the repository)."""
+    out = []
+    for opt, given, env, default, own in (
+            ("--scenario-dir", a.scenario_dir, "IWIP_SCENARIO_DIR", default_scenario_dir(),
+             "scenarios"),
+            ("--calib-dir", a.calib_dir, "IWIP_CALIB_DIR", default_calib_dir(), "firmware/config")):
+        d = given or os.environ.get(env) or default
+        if given or os.path.realpath(d) != os.path.realpath(os.environ.get(env) or own):
+            out += [opt, d]
+    return out
+
+
 def _stem(path: str) -> str:
     return path[:-4] if path.lower().endswith(".csv") else os.path.splitext(path)[0]
 
@@ -168,6 +212,13 @@ def main(argv=None) -> int:
     p.add_argument("--calib", metavar="NAME|PATH",
                    help="the firmware's calibration instead of the scenario's [firmware] one")
     p.add_argument("--fifo", type=int, help="realtime: SCHED_FIFO priority for the firmware")
+    w = p.add_argument_group("where")
+    w.add_argument("--build", metavar="DIR", default=None,
+                   help=f"where iwip-fw and iwip-sim are (default {default_build()})")
+    w.add_argument("--scenario-dir", metavar="DIR", default=None,
+                   help=f"where scenario names are looked up (default {default_scenario_dir()})")
+    w.add_argument("--calib-dir", metavar="DIR", default=None,
+                   help=f"where calibration names are looked up (default {default_calib_dir()})")
     g = p.add_argument_group("fault gateway")
     g.add_argument("--gateway", action="append", default=[], metavar="RULE",
                    help="run through the fault gateway with this rule (repeatable), e.g. "
@@ -186,6 +237,8 @@ def main(argv=None) -> int:
     g.add_argument("--sim-timeout", type=int, metavar="MS",
                    help="iwip-sim --timeout (default its own, 1000)")
     a = p.parse_args(argv)
+    build = a.build or default_build()
+    where = _where_args(a)
     use_gw = bool(a.gateway or a.gateway_faults)
     if use_gw:
         stem = _stem(a.trace or a.log or a.json or "iwip-sil")
@@ -200,8 +253,9 @@ def main(argv=None) -> int:
         step_timeout = 500
 
     for exe in ("iwip-fw", "iwip-sim"):
-        if not os.access(os.path.join(BUILD, exe), os.X_OK):
-            print(f"iwip-sil: {BUILD}/{exe} is not built (make all)", file=sys.stderr)
+        if not os.access(os.path.join(build, exe), os.X_OK):
+            print(f"iwip-sil: {os.path.join(build, exe)} is not built (make all, or --build DIR)",
+                  file=sys.stderr)
             return 2
     for path in (a.trace, a.log, a.json, a.fw_json, a.gateway_log, a.gateway_json):
         if path:
@@ -233,7 +287,7 @@ def main(argv=None) -> int:
             except Exception as e:  # noqa: BLE001 - ToolError or python-can's own
                 print(f"iwip-sil: cannot log {a.channel}: {e}", file=sys.stderr)
                 return 3
-        fw_cmd = [os.path.join(BUILD, "iwip-fw"), a.scenario, "--iface", a.channel,
+        fw_cmd = [os.path.join(build, "iwip-fw"), a.scenario, *where, "--iface", a.channel,
                   "--mode", a.mode, "--quiet"]
         if a.fw_json:
             fw_cmd += ["--json", a.fw_json]
@@ -245,7 +299,7 @@ def main(argv=None) -> int:
             # the firmware's part: its calibration and the scenario's choice of it
             if s.startswith(("calib.", "firmware.calibration=")):
                 fw_cmd += ["--set", s]
-        sim_cmd = [os.path.join(BUILD, "iwip-sim"), a.scenario,
+        sim_cmd = [os.path.join(build, "iwip-sim"), a.scenario, *where,
                    "--iface", a.plant_channel if use_gw else a.channel, "--mode", a.mode]
         if step_timeout:
             sim_cmd += ["--step-timeout", str(step_timeout)]

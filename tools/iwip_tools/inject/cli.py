@@ -11,10 +11,12 @@ from ..common import (
     TE,
     ToolError,
     add_bus_arguments,
+    add_dbc_argument,
     announce_ready,
     load_dbc,
     open_bus,
     run_main,
+    use_dbc,
 )
 from .dbc import C1_SCALE, SYNC_ID
 from .profiles import (
@@ -323,6 +325,7 @@ def _parser() -> argparse.ArgumentParser:
                         "as CSV and exit; no bus")
     g.add_argument("-v", "--verbose", action="store_true", help="log every frame sent (debug)")
     g.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+    add_dbc_argument(g)
     add_bus_arguments(p)
     p.add_argument("profile", nargs=argparse.REMAINDER, metavar="PROFILE ...",
                    help="profile terms joined by '+' (see below)")
@@ -348,6 +351,7 @@ def _dry_run(profile, faults, stop_after) -> int:
 
 def _main(argv) -> int:
     a = _parser().parse_args(argv)
+    use_dbc(a.dbc)
     if not LOG.handlers:  # our logger only: python-can's own debug stays quiet
         h = logging.StreamHandler(sys.stderr)
         h.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
