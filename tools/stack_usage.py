@@ -14,7 +14,6 @@ Recursion is reported as an error. Prints, per root, the depth in bytes and
 the deepest path; exit 1 if a root is missing or the graph has a cycle."""
 import argparse
 import glob
-import os
 import re
 import subprocess
 import sys

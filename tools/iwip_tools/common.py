@@ -22,7 +22,7 @@ import argparse
 import logging
 import os
 import sys
-from typing import Any, Optional
+from typing import Any
 
 import can
 import can.cli
@@ -33,7 +33,7 @@ DEFAULT_INTERFACE = "socketcan"
 DEFAULT_CHANNEL = "vcan0"
 
 
-def packaged_dbc() -> Optional[str]:
+def packaged_dbc() -> str | None:
     """The DBC installed with the package (a wheel's iwip_tools/data/iwip.dbc), or None."""
     from importlib import resources
 
@@ -149,8 +149,9 @@ def open_bus(ns: argparse.Namespace, **kwargs) -> can.BusABC:
         raise err(f"cannot open {iface} channel {chan!s}: {text}") from None
     if link_down(bus):
         bus.shutdown()
-        raise BusError(f"cannot use {getattr(ns, 'interface', '?')} channel {bus.channel}: the "
-                       f"interface is down (ip link set {bus.channel} up)")
+        name = getattr(bus, "channel", "?")
+        raise BusError(f"cannot use {getattr(ns, 'interface', '?')} channel {name}: the "
+                       f"interface is down (ip link set {name} up)")
     return bus
 
 
@@ -177,13 +178,13 @@ def announce_ready(prog: str, bus: can.BusABC) -> None:
     print(f"{prog}: ready on {bus.channel_info}", file=sys.stderr, flush=True)
 
 
-def add_dbc_argument(parser: argparse.ArgumentParser) -> None:
+def add_dbc_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument("--dbc", metavar="FILE",
                         help="the protocol's DBC (default: $IWIP_DBC, else the one installed "
                              "with the tools, else the repository's firmware/protocol/iwip.dbc)")
 
 
-def use_dbc(path: Optional[str]) -> None:
+def use_dbc(path: str | None) -> None:
     """Make PATH (from --dbc; None: keep the default) the DBC that load_dbc()
     reads, in this process and in the tools it starts ($IWIP_DBC)."""
     global DBC_PATH
@@ -192,7 +193,7 @@ def use_dbc(path: Optional[str]) -> None:
         os.environ["IWIP_DBC"] = DBC_PATH
 
 
-def load_dbc(path: Optional[str] = None) -> Any:
+def load_dbc(path: str | None = None) -> Any:
     """The DBC as a cantools database (PATH, else the one use_dbc/default_dbc chose):
     a file that is missing or does not parse is a ToolError (exit 2)."""
     import cantools

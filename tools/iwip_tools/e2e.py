@@ -34,7 +34,7 @@ def crc8_j1850(data: bytes, crc_in: int = 0x00) -> int:
     return crc ^ 0xFF
 
 
-def e2e_crc(frame: bytes, data_id: int) -> int:
+def e2e_crc(frame: bytes | bytearray, data_id: int) -> int:
     """The CRC e2e_protect writes into byte 7: over the data id (LE) and bytes 0..6."""
     return crc8_j1850(bytes(frame[:CRC_BYTE]), crc8_j1850(bytes([data_id & 0xFF, data_id >> 8])))
 

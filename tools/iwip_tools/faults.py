@@ -42,13 +42,13 @@ trace of a direct run), and the onset and the safe state are exact SYNC steps.
 Every fault here acts on 0x110 only, so SYNC and FW_MotorCmd always pass and
 the lockstep cannot stall; the runner turns iwip-sim's --step-timeout off
 (sil.py's default with a gateway is 500 ms, for rules that drop SYNC or
-commands) so that a slow step on a loaded host is waited for, not skipped. Real time through the Python gateway is not usable in the TCG
-guest (the gateway forwards a few hundred frames/s there; real time needs
-~3 200). In lockstep a delay is measured against the step, not the wall clock:
-SYNC is not delayed, so an encoder frame delayed by 1 or 4 ms misses its own
-step and is used one period late (a lockstep step through the gateway takes
-~30 ms of wall time in the guest, so both delays give the same one-sample
-transport delay).
+commands) so that a slow step on a loaded host is waited for, not skipped.
+Real time through the Python gateway is not usable in the TCG guest (the
+gateway forwards a few hundred frames/s there; real time needs ~3 200). In
+lockstep a delay is measured against the step, not the wall clock: SYNC is not
+delayed, so an encoder frame delayed by 1 or 4 ms misses its own step and is
+used one period late (a lockstep step through the gateway takes ~30 ms of wall
+time in the guest, so both delays give the same one-sample transport delay).
 """
 from __future__ import annotations
 
@@ -75,7 +75,7 @@ def cases(repeat: int, onset_sync: int):
     """(name, rules, kind, seed override or None)."""
     e = f"id=0x{ENC:03X},dir=p2f"
     at = f"at_sync={onset_sync}"
-    out = [("clean", ["none"], None, None)]
+    out: list[tuple[str, list[str], str | None, int | None]] = [("clean", ["none"], None, None)]
     for p in (1, 5, 20):
         out.append((f"loss{p}", [f"{e},kind=drop,rate={p / 100:g},seed=1"], "drop", None))
     for b in (2, 5, 50):

@@ -48,9 +48,20 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
+from typing import Any
 
-from .common import (EXIT_BUS, EXIT_IO, Parser, ToolError, add_bus_arguments, announce_ready,
-                     load_dbc, open_bus, run_main)
+from .common import (
+    EXIT_BUS,
+    EXIT_IO,
+    Parser,
+    ToolError,
+    add_bus_arguments,
+    announce_ready,
+    load_dbc,
+    open_bus,
+    run_main,
+)
 from .logio import READ_FORMATS
 
 PROG = "iwip-log"
@@ -200,13 +211,13 @@ class Recorder:
         self.rotated: list[str] = []
         self.decoder = None
         self.close_error: str | None = None
-        self.on_drain_note = None  # called once if draining takes more than 1 s
+        self.on_drain_note: Callable[[], None] | None = None  # called once if draining takes more than 1 s
         d = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(d):
             raise ToolError(f"{path}: directory {d} does not exist")
         try:
             if max_bytes > 0:
-                self.writer = can.SizedRotatingLogger(path, max_bytes=max_bytes)
+                self.writer: Any = can.SizedRotatingLogger(path, max_bytes=max_bytes)
                 self.writer.rotator = self._rotate
             else:
                 self.writer = can.Logger(path)
@@ -221,10 +232,10 @@ class Recorder:
                 raise
         self._closed = False
 
-    def _rotate(self, source: str, dest: str) -> None:
+    def _rotate(self, source: str | os.PathLike[str], dest: str | os.PathLike[str]) -> None:
         if os.path.exists(source):
             os.rename(source, dest)
-            self.rotated.append(dest)
+            self.rotated.append(os.fspath(dest))
 
     @property
     def files(self) -> list[str]:

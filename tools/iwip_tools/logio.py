@@ -59,6 +59,7 @@ import sqlite3
 import struct
 import sys
 import zlib
+from typing import Any
 
 from .common import ToolError
 
@@ -108,7 +109,7 @@ class _TextFeed:
     over it): hands them only complete lines, counts lines and bytes, and turns
     the end of a cut file into the LogFile's truncation."""
 
-    def __init__(self, text_file, log: "LogFile"):
+    def __init__(self, text_file, log: LogFile):
         self._text = text_file
         self._raw = text_file.buffer  # BufferedReader, or GzipFile for .gz
         self._enc = text_file.encoding or "utf-8"
@@ -211,7 +212,7 @@ class _ByteFeed:
     """Stands in for the binary file of python-can's BLFReader: counts bytes and
     turns a short read (the end of a cut file) into the LogFile's truncation."""
 
-    def __init__(self, f, log: "LogFile", offset: int):
+    def __init__(self, f, log: LogFile, offset: int):
         self._f = f
         self._log = log
         self.offset = offset
@@ -283,12 +284,12 @@ class LogFile:
         self.path = path
         self.format = fmt
         self.compressed = compressed
-        self.reader = None
+        self.reader: Any = None
         self.count = 0
         self.truncated = False
         self.truncation: str | None = None
         self._warn = warn
-        self._feed = None
+        self._feed: Any = None
         self._iterated = False
         self._blf_header_size = None
 
@@ -451,7 +452,7 @@ def open_log(path: str, *, warn=_stderr_warning, **reader_kwargs) -> LogFile:
             raise ToolError(f"{path}: not a gzip file (it does not start with the gzip "
                             f"signature)")
     try:
-        reader = can.LogReader(path, **reader_kwargs)
+        reader: Any = can.LogReader(path, **reader_kwargs)
     except struct.error:
         # BLFReader reads its file header in __init__: the file is shorter than it
         head = _read_head(path, 4, compressed)

@@ -98,7 +98,7 @@ def _record_entry(record: dict, sig: dict) -> None:
         elif name in RECORD_SIGNALS:
             obj, key, scale = RECORD_SIGNALS[name]
             # the bus carries 1e-12 units: round to 12 significant digits
-            v = float(f"{float(value) * scale:.12g}")
+            v: float | None = float(f"{float(value) * scale:.12g}")
             if key in ZERO_IS_NONE and v == 0.0:
                 v = None  # the ideal drive: no limit
             (record if obj is None else record.setdefault(obj, {}))[key] = v
@@ -109,7 +109,7 @@ class _Unwrap:
 
     def __init__(self, modulus: int):
         self.mod = modulus
-        self.last = None
+        self.last: int | None = None
 
     def __call__(self, c: int) -> int:
         if self.last is None:
@@ -239,7 +239,7 @@ def with_gaps(d: np.ndarray, te: float = TE) -> np.ndarray:
         g = gap.copy()
         g["t"] = (k[b] + 1) * te
         parts.append(g)
-        start = b + 1
+        start = int(b) + 1
     parts.append(d[start:])
     return np.concatenate(parts)
 

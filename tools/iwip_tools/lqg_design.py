@@ -38,7 +38,8 @@ HEAD = "# LQG yardstick gains: written by tools/iwip_tools/lqg_design.py from [m
 
 
 def read_ini(path: str) -> dict[tuple[str, str], str]:
-    vals, sec = {}, None
+    vals: dict[tuple[str, str], str] = {}
+    sec = ""  # keys before the first section (none in a calibration)
     for line in open(path, encoding="utf-8"):
         s = line.strip()
         if not s or s[0] in "#;":
@@ -117,10 +118,11 @@ def main(argv: list[str] | None = None) -> int:
         m = re.search(r"^# weights: (.*)$", text, re.M)
         if m:
             for item in m.group(1).split(","):
-                k, _, v = item.strip().partition(" ")
+                k, _, val = item.strip().partition(" ")
                 if k in w:
-                    w[k] = float(v)
-    gains = design(*model, te, w)
+                    w[k] = float(val)
+    inertia, i2, mlg = model
+    gains = design(inertia, i2, mlg, te, w)
     if a.check:
         bad = []
         for k in KEYS:

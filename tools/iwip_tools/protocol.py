@@ -13,7 +13,7 @@ DISTURBANCE = "TOOL_Disturbance"
 SIM_CONTROL = "TOOL_SimControl"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _db(path: str) -> Any:
     return load_dbc(path)
 

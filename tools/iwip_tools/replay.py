@@ -27,9 +27,18 @@ import signal
 import sys
 import threading
 import time
+from typing import Any
 
-from .common import (EXIT_BUS, Parser, ToolError, add_bus_arguments, announce_ready,
-                     load_dbc, open_bus, run_main)
+from .common import (
+    EXIT_BUS,
+    Parser,
+    ToolError,
+    add_bus_arguments,
+    announce_ready,
+    load_dbc,
+    open_bus,
+    run_main,
+)
 
 PROG = "iwip-replay"
 
@@ -163,7 +172,7 @@ def run(argv=None, *, stop: threading.Event | None = None, out=None) -> int:
                       f"{' as fast as possible' if a.fast else ''}; Ctrl-C to stop",
                       file=sys.stderr, flush=True)
             announce_ready(PROG, bus)
-            log = first
+            log: Any = first
             while not stop.is_set() and (a.loop == 0 or loops < a.loop):
                 if log is None:
                     log = open_log(a.logfile, warn=None)

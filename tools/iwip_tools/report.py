@@ -117,7 +117,7 @@ def print_table(m: dict, f=sys.stdout) -> None:
         ("steps", f"{m['steps']} ({m['duration_s']:.3f} s)"),
         ("rms error t>=3s", f"{m['rms_err_rad']:.6g} rad ({pct(m['rms_err_pct'])} of amplitude)"),
         ("max error t>=3s", f"{m['max_err_rad']:.6g} rad ({pct(m['max_err_pct'])} of amplitude)"),
-        ("fell", "YES at t = %.3f s" % m["fall_time_s"] if m["fell"] else "no"),
+        ("fell", "YES at t = {:.3f} s".format(m["fall_time_s"]) if m["fell"] else "no"),
         ("max |wheel speed|", f"{m['max_abs_wheel_speed_rad_s']:.6g} rad/s "
                               f"(last step {m['final_wheel_speed_rad_s']:.6g})"),
         ("max |torque|", _num(m["max_abs_torque_nm"], "N m") + " (at the periods' ends)"),
@@ -143,7 +143,8 @@ def _main(argv) -> int:
     p.add_argument("--amplitude-deg", type=float,
                    help="reference amplitude for the %% figures (default: the firmware's, from "
                         "FW_CalibInfo in the log; else the reference's swing)")
-    p.add_argument("--te", type=float, default=TE, help=f"control period [s] (default: SYNC's cycle time in the DBC, {TE:g})")
+    p.add_argument("--te", type=float, default=TE,
+                   help=f"control period [s] (default: SYNC's cycle time in the DBC, {TE:g})")
     p.add_argument("--json", help="also write the summary as JSON ('-' = stdout only JSON)")
     a = p.parse_args(argv)
     m = summarise(a.log, amplitude_of(a), a.te)

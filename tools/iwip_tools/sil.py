@@ -316,7 +316,7 @@ def main(argv=None) -> int:
         sim = subprocess.Popen(sim_cmd)
         sim_rc = sim.wait()
         try:
-            fw_rc = fw.wait(5.0)
+            fw_rc: int | None = fw.wait(5.0)
         except subprocess.TimeoutExpired:
             print("iwip-sil: firmware did not exit 5 s after the simulator; stopping it",
                   file=sys.stderr)

@@ -55,14 +55,14 @@ import math
 import os
 import random
 import re
-import shutil
 import signal
 import statistics
 import subprocess
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
+
+import tomllib
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_METRICS = ["fell", "fall_time_s", "rms_err_pct", "max_err_pct", "max_abs_wheel_speed_rad_s",
@@ -592,13 +592,13 @@ def summarise(sw: Sweep, rows: list[dict]) -> list[dict]:
                "rms_pct_max": max(up) if up else None,
                "max_abs_wheel_speed_rad_s": _worst(rs, "max_abs_wheel_speed_rad_s")}
         # the other kept metrics that make compare reports, where the sweep keeps them
-        for name, key, value in (("max_err_pct", "max_err_pct", lambda: _worst(stayed, name)),
-                                 ("u_tv_per_s", "tv_u_per_s",
-                                  lambda: statistics.fmean(r[name] for r in rs)),
-                                 ("max_abs_torque_nm", "max_abs_torque_nm", lambda: _worst(rs, name)),
-                                 ("saturated_s", "saturated_s", lambda: _worst(rs, name))):
+        # (metric, column, over which runs, mean (else the worst))
+        for name, key, pool, mean in (("max_err_pct", "max_err_pct", stayed, False),
+                                      ("u_tv_per_s", "tv_u_per_s", rs, True),
+                                      ("max_abs_torque_nm", "max_abs_torque_nm", rs, False),
+                                      ("saturated_s", "saturated_s", rs, False)):
             if name in sw.metrics:
-                row[key] = value()
+                row[key] = statistics.fmean(r[name] for r in pool) if mean else _worst(pool, name)
         out.append(row)
     return out
 
@@ -668,6 +668,7 @@ def summary_md(sw: Sweep, summary: list[dict], runs: int, total: int) -> str:
 def matrices_md(sw: Sweep, summary: list[dict]) -> list[str]:
     """The heat maps as text: per combination of the other grid keys, y down and x
     across, each cell 'falls/seeds worst-RMS %' ('-' where every run fell)."""
+    assert sw.plot is not None  # the callers check it
     x, y = sw.plot
     xs = next(v for k, v in sw.grid if k == x)
     ys = next(v for k, v in sw.grid if k == y)
@@ -686,9 +687,9 @@ def matrices_md(sw: Sweep, summary: list[dict]) -> list[str]:
         for yv in ys:
             row = [_fmt(yv)]
             for xv in xs:
-                p = cells.get((_fmt(yv), _fmt(xv)))
-                row.append("" if p is None else
-                           f"{p['falls']}/{p['seeds']} {_num(p['rms_pct_max'], '.1f')}")
+                cell = cells.get((_fmt(yv), _fmt(xv)))
+                row.append("" if cell is None else
+                           f"{cell['falls']}/{cell['seeds']} {_num(cell['rms_pct_max'], '.1f')}")
             out.append("| " + " | ".join(row) + " |")
     return out
 
@@ -700,6 +701,7 @@ def heat_maps(sw: Sweep, outdir: str, summary: list[dict]) -> list[str]:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    assert sw.plot is not None  # the callers check it
     x, y = sw.plot
     xs = next(v for k, v in sw.grid if k == x)
     ys = next(v for k, v in sw.grid if k == y)

@@ -89,7 +89,8 @@ def load(path: str) -> np.ndarray:
         text = text[:cut]
     try:
         data = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float,
-                             invalid_raise=True, skip_header=skip, comments=None)
+                             invalid_raise=True, skip_header=skip,
+                             comments=None)  # type: ignore[call-overload]  # numpy's stubs
     except (ValueError, IndexError) as e:
         raise TraceError(f"{path}: malformed or empty trace: {e}") from None
     if data.dtype.names is None or data.size == 0:

@@ -5,7 +5,10 @@
 #                        per-rule table; FAILS on any finding not in the baseline
 #   make lint-baseline   accept the current findings (rewrites tools/lint/baseline.txt)
 #   make lint-list       every remaining (non-deviated) finding with its line
-# Needs: cppcheck (with addons/misra.py, as Debian ships it), clang-tidy, python3.
+#   make lint-py         ruff and mypy over tools/ (settings in tools/pyproject.toml);
+#                        part of make lint, FAILS on any finding
+# Needs: cppcheck (with addons/misra.py, as Debian ships it), clang-tidy, python3
+# with ruff and mypy (tools/requirements.txt).
 # The cppcheck cache lives in $(BUILD)/lint/cppcheck (incremental re-runs).
 
 LINT_SAVED_DEFAULT_GOAL := $(.DEFAULT_GOAL)
@@ -18,10 +21,20 @@ LINT_ARGS    ?=
 LINT         := $(LINT_PYTHON) tools/lint/lint.py --build $(BUILD) --jobs $(LINT_JOBS) \
                 --tools $(LINT_TOOLS) $(LINT_ARGS)
 
-.PHONY: lint lint-baseline lint-list
+LINT_CACHE   := $(abspath $(BUILD))/lint
 
-lint:
+.PHONY: lint lint-baseline lint-list lint-py
+
+lint: lint-py
 	@$(LINT)
+
+# the Python tools: no baseline, every finding fails (caches under $(BUILD)/lint)
+lint-py:
+	@cd tools && $(LINT_PYTHON) -m ruff check --quiet --cache-dir $(LINT_CACHE)/ruff . \
+	  || { echo "lint-py: ruff found the findings above (tools/pyproject.toml)" >&2; exit 1; }
+	@cd tools && $(LINT_PYTHON) -m mypy --cache-dir $(LINT_CACHE)/mypy --no-error-summary \
+	  || { echo "lint-py: mypy found the errors above (tools/pyproject.toml)" >&2; exit 1; }
+	@echo "lint-py: ruff and mypy clean over tools/"
 
 lint-baseline:
 	@$(LINT) --update-baseline

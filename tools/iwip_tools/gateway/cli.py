@@ -9,7 +9,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Dict, List, Optional, Sequence
+from collections.abc import Sequence
 
 import can
 
@@ -112,7 +112,7 @@ def _side_label(a, prefix) -> str:
     return f"{iface}:{getattr(a, f'{prefix}_channel', DEFAULT_CHANNELS[prefix])}"
 
 
-def collect_rules(a) -> List[Rule]:
+def collect_rules(a) -> list[Rule]:
     names = _dbc_names()
     rules = []
     try:
@@ -125,7 +125,7 @@ def collect_rules(a) -> List[Rule]:
     return rules
 
 
-def rule_lines(rules: Sequence[Rule]) -> List[str]:
+def rule_lines(rules: Sequence[Rule]) -> list[str]:
     out = []
     for i, r in enumerate(rules, 1):
         seeded = "" if "seed=" in r.text else f" (seed={r.seed})"
@@ -133,8 +133,8 @@ def rule_lines(rules: Sequence[Rule]) -> List[str]:
     return out
 
 
-def run(argv=None, *, stop: Optional[threading.Event] = None,
-        ready: Optional[threading.Event] = None, out=None, gateway_hook=None) -> int:
+def run(argv=None, *, stop: threading.Event | None = None,
+        ready: threading.Event | None = None, out=None, gateway_hook=None) -> int:
     """The tool without run_main (raises ToolError). `stop` ends it like SIGTERM;
     `ready` is set once the buses and the log are open; gateway_hook(gw) is
     called with the Gateway before it starts (tests)."""
@@ -173,7 +173,7 @@ def run(argv=None, *, stop: Optional[threading.Event] = None,
         pass
 
     stop = stop or threading.Event()
-    holder: Dict[str, Gateway] = {}
+    holder: dict[str, Gateway] = {}
     old = {}
     if threading.current_thread() is threading.main_thread():
         def on_signal(signum, _frame):
@@ -212,7 +212,11 @@ def run(argv=None, *, stop: Optional[threading.Event] = None,
                 print(f"{PROG}: {line}", file=sys.stderr)
         if stop.is_set():
             gw.stop.set()
-        relay = threading.Thread(target=lambda: (stop.wait(), gw.stop.set()), daemon=True)
+        def relay_stop() -> None:
+            stop.wait()
+            gw.stop.set()
+
+        relay = threading.Thread(target=relay_stop, daemon=True)
         relay.start()
         t0 = time.monotonic()
         if ready is not None:
@@ -298,7 +302,7 @@ def _quantile(xs: Sequence[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, int(math.ceil(q * len(s))) - 1))]
 
 
-def bench_latency(n: int, rules: Sequence[Rule] = (), period: float = 0.0005) -> List[str]:
+def bench_latency(n: int, rules: Sequence[Rule] = (), period: float = 0.0005) -> list[str]:
     """Send n frames (id 0x110, one every `period` s) through a gateway on
     in-process virtual buses, and the same n frames over a direct virtual bus;
     return report lines with median and p99 one-way latency of both and the
@@ -316,7 +320,7 @@ def bench_latency(n: int, rules: Sequence[Rule] = (), period: float = 0.0005) ->
             gw = Gateway(gfw, gpl, FaultEngine(rules), clock=time.perf_counter)
             gw.start()
         t_sent = [0.0] * n
-        t_recv = [None] * n
+        t_recv: list[float | None] = [None] * n
 
         def receiver():
             got = 0
@@ -357,7 +361,7 @@ def bench_latency(n: int, rules: Sequence[Rule] = (), period: float = 0.0005) ->
             gpl.shutdown()
         tx.shutdown()
         rx.shutdown()
-        lat = [(r - s) * 1e6 for s, r in zip(t_sent, t_recv) if r is not None]
+        lat = [(r - s) * 1e6 for s, r in zip(t_sent, t_recv) if r is not None]  # noqa: B023
         return lat
 
     direct = one_way(False)

@@ -5,7 +5,8 @@ import collections
 import dataclasses
 import math
 import random
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from collections.abc import Sequence
+from typing import Callable
 
 import can
 
@@ -22,17 +23,17 @@ class Event:
     """One injected fault (a fault-log record)."""
 
     now: float                  # the engine clock passed to process()
-    t: Optional[float]          # seconds since the time origin (None before it)
+    t: float | None          # seconds since the time origin (None before it)
     direction: str
-    can_id: Optional[int]
+    can_id: int | None
     kind: str
     rule: int                   # 1-based rule number (0: the gateway itself, e.g. overflow)
     details: str
-    before: Optional[bytes]     # data as received (None: no frame)
-    after: Optional[bytes]      # data as sent (None: not sent)
+    before: bytes | None     # data as received (None: no frame)
+    after: bytes | None      # data as sent (None: not sent)
 
 
-def _copy(msg: can.Message, data: Optional[bytes] = None) -> can.Message:
+def _copy(msg: can.Message, data: bytes | bytearray | None = None) -> can.Message:
     d = bytes(msg.data) if data is None else bytes(data)
     return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
                        is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
@@ -53,10 +54,10 @@ class _State:
         self.rule = rule
         self.number = number
         self.rng = random.Random(rule.seed)
-        self.start_idx: Dict[tuple, int] = {}     # burst: frame index at the window start
-        self.last: Dict[tuple, bytes] = {}        # stuck: last data before the window
-        self.frozen: Dict[tuple, bytes] = {}      # stuck: the repeated data
-        self.n_match: Dict[tuple, int] = collections.Counter()  # errorframe every=
+        self.start_idx: dict[tuple, int] = {}     # burst: frame index at the window start
+        self.last: dict[tuple, bytes] = {}        # stuck: last data before the window
+        self.frozen: dict[tuple, bytes] = {}      # stuck: the repeated data
+        self.n_match: dict[tuple, int] = collections.Counter()  # errorframe every=
         self.emitted = 0                          # errorframe count=
 
 
@@ -72,28 +73,28 @@ class FaultEngine:
     Not thread-safe: the gateway serialises calls with a lock."""
 
     def __init__(self, rules: Sequence[Rule], origin: str = "first",
-                 sink: Optional[Callable[[Event], None]] = None):
+                 sink: Callable[[Event], None] | None = None):
         if origin not in ("first", "sync"):
             raise ValueError(f"origin must be 'first' or 'sync', got {origin!r}")
         self.rules = list(rules)
         self.origin_mode = origin
-        self.origin: Optional[float] = None
-        self.events: List[Event] = []
+        self.origin: float | None = None
+        self.events: list[Event] = []
         self.sink = sink or self.events.append
         self._states = [_State(r, i + 1) for i, r in enumerate(self.rules)]
-        self._by_key: Dict[tuple, List[_State]] = {}
-        self.index: Dict[tuple, int] = collections.Counter()      # frames received per key
-        self.injected: Dict[tuple, int] = collections.Counter()   # (dir, id, kind) -> n
+        self._by_key: dict[tuple, list[_State]] = {}
+        self.index: dict[tuple, int] = collections.Counter()      # frames received per key
+        self.injected: dict[tuple, int] = collections.Counter()   # (dir, id, kind) -> n
         self.reorder_expired = 0
-        self.sync: Optional[int] = None          # unwrapped SyncCounter
-        self._sync_raw: Optional[int] = None
-        self._last_release: Dict[tuple, float] = {}
-        self._held: Dict[tuple, Tuple[float, List[Tuple[float, can.Message]], Event]] = {}
+        self.sync: int | None = None          # unwrapped SyncCounter
+        self._sync_raw: int | None = None
+        self._last_release: dict[tuple, float] = {}
+        self._held: dict[tuple, tuple[float, list[tuple[float, can.Message]], Event]] = {}
         self.rx_total = 0
         self.sync_id = protocol.frame_id(protocol.SYNC)   # 0x080 in the DBC
 
     # -- helpers
-    def _rules_for(self, key) -> List[_State]:
+    def _rules_for(self, key) -> list[_State]:
         lst = self._by_key.get(key)
         if lst is None:
             lst = [s for s in self._states if s.rule.matches(key[0], key[1])]
@@ -106,12 +107,12 @@ class FaultEngine:
                         None if before is None else bytes(before),
                         None if after is None else bytes(after)))
 
-    def time_of(self, now: float) -> Optional[float]:
+    def time_of(self, now: float) -> float | None:
         return None if self.origin is None else now - self.origin
 
     # -- the per-frame path
     def process(self, msg: can.Message, direction: str,
-                now: float) -> List[Tuple[float, can.Message]]:
+                now: float) -> list[tuple[float, can.Message]]:
         cid = msg.arbitration_id
         key = (direction, cid)
         idx = self.index[key]
@@ -119,7 +120,7 @@ class FaultEngine:
         self.rx_total += 1
         if cid == self.sync_id and not msg.is_extended_id and len(msg.data) >= 2:
             raw = msg.data[0] | (msg.data[1] << 8)
-            if self._sync_raw is None:
+            if self._sync_raw is None or self.sync is None:
                 self.sync = raw
             else:
                 self.sync += (raw - self._sync_raw) & 0xFFFF
@@ -136,10 +137,10 @@ class FaultEngine:
             self._last_release[key] = last
             return [(last, msg)]
         t = self.time_of(now)
-        items: List[list] = [[msg, 0.0]]        # [message, delay s]
-        extra: List[list] = []                  # error frames
+        items: list[list] = [[msg, 0.0]]        # [message, delay s]
+        extra: list[list] = []                  # error frames
         free_order = False
-        hold: Optional[_State] = None
+        hold: _State | None = None
         orig = bytes(msg.data)
         for st in states:
             r = st.rule
@@ -252,7 +253,7 @@ class FaultEngine:
                 if items and key not in self._held and hold is None:
                     hold = st
         # release times: order per (dir, id) kept unless a rule allows reordering
-        out: List[Tuple[float, can.Message]] = []
+        out: list[tuple[float, can.Message]] = []
         last = self._last_release.get(key, -math.inf)
         for m, d in items:
             rel = now + d
@@ -280,11 +281,11 @@ class FaultEngine:
             out.append((now + d, m))
         return out
 
-    def next_deadline(self) -> Optional[float]:
+    def next_deadline(self) -> float | None:
         """When the oldest frame held by a reorder rule must go out (None: none held)."""
         return min((h[0] for h in self._held.values()), default=None)
 
-    def expire(self, now: float) -> List[Tuple[float, str, can.Message]]:
+    def expire(self, now: float) -> list[tuple[float, str, can.Message]]:
         """Frames held by reorder rules whose hold time is over: (release, dir, msg)."""
         out = []
         for key in [k for k, h in self._held.items() if h[0] <= now]:
@@ -299,7 +300,7 @@ class FaultEngine:
             self._last_release[key] = last
         return out
 
-    def flush(self, now: float) -> List[Tuple[float, str, can.Message]]:
+    def flush(self, now: float) -> list[tuple[float, str, can.Message]]:
         """Release every held frame (at the stop)."""
         for key in self._held:
             self._held[key] = (now, *self._held[key][1:])

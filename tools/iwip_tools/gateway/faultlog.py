@@ -5,7 +5,7 @@ import csv
 import json
 import os
 import threading
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from ..common import ToolError
 from .engine import Event
@@ -13,7 +13,7 @@ from .engine import Event
 LOG_COLUMNS = ("t", "wall", "dir", "id", "kind", "rule", "details", "before", "after")
 
 
-def _id_text(can_id: Optional[int]) -> str:
+def _id_text(can_id: int | None) -> str:
     if can_id is None:
         return ""
     return f"0x{can_id:08X}" if can_id > 0x7FF else f"0x{can_id:03X}"

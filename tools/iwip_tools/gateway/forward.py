@@ -6,7 +6,6 @@ import heapq
 import itertools
 import threading
 import time
-from typing import Dict, List, Optional
 
 import can
 
@@ -29,8 +28,8 @@ class Gateway:
     the receive thread unless an earlier frame of the same id is still queued."""
 
     def __init__(self, fw_bus, plant_bus, engine: FaultEngine, *,
-                 fault_log: Optional[FaultLog] = None,
-                 max_queue: int = 10000, max_frames: Optional[int] = None,
+                 fault_log: FaultLog | None = None,
+                 max_queue: int = 10000, max_frames: int | None = None,
                  forward_error_frames: bool = False, clock=time.monotonic):
         self.buses = {"fw": fw_bus, "plant": plant_bus}
         self.out_bus = {"f2p": plant_bus, "p2f": fw_bus}
@@ -46,18 +45,18 @@ class Gateway:
         self.cv = threading.Condition()         # the heap
         self.heap: list = []
         self.seq = itertools.count()
-        self.pending: Dict[tuple, int] = collections.Counter()
-        self.sent: Dict[tuple, int] = collections.Counter()      # (dir, id) -> forwarded
-        self.err_sent: Dict[str, int] = collections.Counter()    # dir -> error frames sent
-        self.err_rx: Dict[str, int] = collections.Counter()
+        self.pending: dict[tuple, int] = collections.Counter()
+        self.sent: dict[tuple, int] = collections.Counter()      # (dir, id) -> forwarded
+        self.err_sent: dict[str, int] = collections.Counter()    # dir -> error frames sent
+        self.err_rx: dict[str, int] = collections.Counter()
         self.overflow = 0
         self.unsent_at_stop = 0
         self.send_errors = 0
         self.stop = threading.Event()
         self.abort = threading.Event()
-        self.error: Optional[str] = None
+        self.error: str | None = None
         self._sched_stop = False
-        self._threads: List[threading.Thread] = []
+        self._threads: list[threading.Thread] = []
         self.latency_hook = None  # bench: called with (dir, msg) after each send
 
     # -- sending
@@ -186,7 +185,7 @@ class Gateway:
                     for rel, d, m in exp:
                         key = (d, "err" if m.is_error_frame else m.arbitration_id)
                         self._push(rel, d, key, m, now)
-                for rel, _, direction, key, m in due:
+                for _rel, _, direction, key, m in due:
                     if self.abort.is_set():
                         with self.cv:
                             self.pending[key] -= 1
@@ -245,7 +244,7 @@ class Gateway:
                 self.engine.events.clear()
             self.fault_log.write(evs)
 
-    def run(self, duration: Optional[float] = None, on_tick=None) -> str:
+    def run(self, duration: float | None = None, on_tick=None) -> str:
         """Start, wait for stop / duration / max_frames / a failure, finish
         except the drain. Returns the reason."""
         self.start()
@@ -283,7 +282,7 @@ class Gateway:
         return out
 
 
-def format_table(counts: dict, dbc=None) -> List[str]:
+def format_table(counts: dict, dbc=None) -> list[str]:
     names = {m.frame_id: m.name for m in dbc.messages} if dbc is not None else {}
     kinds = sorted({k for d in counts.values() for e in d.values() for k in e["faults"]},
                    key=lambda k: (KINDS + ("overflow",)).index(k) if k in KINDS + ("overflow",)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import zlib
-from typing import Dict, List, Optional, Tuple
+from typing import Any
 
 from ..common import ToolError, load_dbc
 
@@ -39,11 +39,11 @@ class Rule:
 
     text: str
     kind: str
-    ids: Optional[frozenset]         # None = every id
+    ids: frozenset | None         # None = every id
     dirs: frozenset
     seed: int
-    window: Tuple[Optional[float], ...]  # at, until, at_frame, until_frame, at_sync, until_sync
-    params: Tuple[Tuple[str, object], ...]
+    window: tuple[float | None, ...]  # at, until, at_frame, until_frame, at_sync, until_sync
+    params: tuple[tuple[str, object], ...]
 
     def p(self, key, default=None):
         return dict(self.params).get(key, default)
@@ -51,7 +51,7 @@ class Rule:
     def matches(self, direction: str, can_id: int) -> bool:
         return direction in self.dirs and (self.ids is None or can_id in self.ids)
 
-    def active(self, t: Optional[float], idx: int, sync: Optional[int]) -> bool:
+    def active(self, t: float | None, idx: int, sync: int | None) -> bool:
         at, until, at_f, until_f, at_s, until_s = self.window
         if at is not None and (t is None or t < at):
             return False
@@ -72,10 +72,10 @@ class Rule:
         return any(self.window[i] is not None for i in (0, 2, 4))
 
 
-_NAMES: Dict[str, int] = {}
+_NAMES: dict[str, int] = {}
 
 
-def _dbc_names() -> Dict[str, int]:
+def _dbc_names() -> dict[str, int]:
     """DBC message names (lower case) -> id; loaded once; {} without the DBC."""
     if not _NAMES:
         try:
@@ -85,11 +85,11 @@ def _dbc_names() -> Dict[str, int]:
     return _NAMES
 
 
-def parse_rule(text: str, names: Optional[Dict[str, int]] = None) -> Rule:
+def parse_rule(text: str, names: dict[str, int] | None = None) -> Rule:
     """'id=0x110,dir=p2f,kind=drop,rate=0.05,seed=1' -> Rule; RuleError on a bad key/value."""
     rule = " ".join(text.split())
     where = f"rule {rule!r}"
-    items: Dict[str, str] = {}
+    items: dict[str, str] = {}
     for part in rule.split(","):
         part = part.strip()
         if not part:
@@ -116,7 +116,7 @@ def parse_rule(text: str, names: Optional[Dict[str, int]] = None) -> Rule:
     def bad(key, why):
         return RuleError(f"{where}: {key}: {why}, got {items[key]!r}")
 
-    def num(key, lo=None, hi=None, lo_open=False, integer=False, default=None):
+    def num(key, lo=None, hi=None, lo_open=False, integer=False, default=None) -> Any:
         if key not in items:
             return default
         s = items[key]
@@ -136,20 +136,20 @@ def parse_rule(text: str, names: Optional[Dict[str, int]] = None) -> Rule:
     ids = None
     if items.get("id", "*") not in ("*", "any", "all"):
         names = _dbc_names() if names is None else names
-        got = set()
-        for tok in items["id"].split("|"):
-            tok = tok.strip()
+        got: set[int] = set()
+        for raw in items["id"].split("|"):
+            tok = raw.strip()
             if tok.lower() in names:
                 got.add(names[tok.lower()])
                 continue
             try:
-                v = int(tok, 16)
+                cid = int(tok, 16)
             except ValueError:
                 raise RuleError(f"{where}: id: {tok!r} is neither a hex CAN id nor a DBC "
                                 f"message name") from None
-            if not 0 <= v <= 0x1FFFFFFF:
+            if not 0 <= cid <= 0x1FFFFFFF:
                 raise RuleError(f"{where}: id: {tok!r} is out of the 29-bit range")
-            got.add(v)
+            got.add(cid)
         ids = frozenset(got)
     d = items.get("dir", "both").lower()
     if d not in ("f2p", "p2f", "both"):
@@ -164,7 +164,7 @@ def parse_rule(text: str, names: Optional[Dict[str, int]] = None) -> Rule:
     for a, b, name in ((0, 1, "until"), (2, 3, "until_frame"), (4, 5, "until_sync")):
         if window[a] is not None and window[b] is not None and window[b] <= window[a]:
             raise bad(name, f"must be after {WINDOW_KEYS[a]}={items[WINDOW_KEYS[a]]}")
-    params: Dict[str, object] = {}
+    params: dict[str, Any] = {}
     rate_default = None if kind in ("drop", "errorframe") else 1.0
     if "rate" in KIND_KEYS[kind]:
         params["rate"] = num("rate", 0, 1, lo_open=True, default=rate_default)
@@ -237,7 +237,7 @@ def parse_rule(text: str, names: Optional[Dict[str, int]] = None) -> Rule:
                 params=tuple(sorted(params.items())))
 
 
-def load_rules(path: str, names: Optional[Dict[str, int]] = None) -> List[Rule]:
+def load_rules(path: str, names: dict[str, int] | None = None) -> list[Rule]:
     """--faults FILE: one rule per line, '#' comments and blank lines ignored."""
     try:
         with open(path, encoding="utf-8") as f:

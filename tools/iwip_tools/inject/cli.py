@@ -1,11 +1,14 @@
 """iwip-inject's command line: the profile grammar, the options, the run."""
+from __future__ import annotations
+
 import argparse
 import logging
 import math
 import signal
 import sys
 import threading
-from typing import Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from ..common import (
     TE,
@@ -248,7 +251,8 @@ def parse_profile(tokens: Sequence[str]):
         tokens = tokens[1:]
     if not tokens:
         raise ToolError(f"no profile given (one of {', '.join(KINDS)}; see '{PROG} --help')")
-    segments, cur = [], []
+    segments: list[list[str]] = []
+    cur: list[str] = []
     for tok in tokens:
         if tok == "+":
             segments.append(cur)
@@ -256,7 +260,8 @@ def parse_profile(tokens: Sequence[str]):
         else:
             cur.append(tok)
     segments.append(cur)
-    terms, faults = [], []
+    terms: list[Any] = []
+    faults: list[SensorFault] = []
     for i, seg in enumerate(segments):
         if not seg:
             raise ToolError(f"empty term {'before' if i == 0 else 'after'} '+' "
@@ -406,8 +411,8 @@ def _main(argv) -> int:
     finally:
         if bus is not None:
             bus.shutdown()
-        for s, h in old.items():
-            signal.signal(s, h)
+        for s, handler in old.items():
+            signal.signal(s, handler)
     if why:
         st.reason = f"{why[0]} received"
     if st.reason == "no-sync":

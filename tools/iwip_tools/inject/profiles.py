@@ -1,8 +1,11 @@
 """The disturbance profiles (Constant ... Table, Sum) and sensor faults: plain
 classes with no bus behind them, to sample and check."""
+from __future__ import annotations
+
 import bisect
 import math
-from typing import Callable, List, Optional, Sequence
+from collections.abc import Sequence
+from typing import Callable
 
 from ..common import TE
 from .dbc import C1_MAX, FAULT_CODES
@@ -10,7 +13,7 @@ from .dbc import C1_MAX, FAULT_CODES
 EPS = 1e-9                    # [s] tolerance on window edges (t = k * TE is inexact)
 
 
-def c1_out_of_range(c1: float, t: Optional[float] = None) -> Optional[str]:
+def c1_out_of_range(c1: float, t: float | None = None) -> str | None:
     """The message for a C1 that DistC1 cannot carry, else None."""
     if math.isfinite(c1) and abs(c1) <= C1_MAX:
         return None
@@ -40,7 +43,7 @@ class Term:
 
     kind = "term"
 
-    def __init__(self, start: float = 0.0, duration: Optional[float] = None):
+    def __init__(self, start: float = 0.0, duration: float | None = None):
         self.start = _finite("start", start)
         if self.start < 0:
             raise ProfileError(f"start must be >= 0 s, got {start!r}")
@@ -76,7 +79,7 @@ class Constant(Term):
 
     kind = "constant"
 
-    def __init__(self, offset: float, start: float = 0.0, duration: Optional[float] = None):
+    def __init__(self, offset: float, start: float = 0.0, duration: float | None = None):
         super().__init__(start, duration)
         self.offset = _finite("offset", offset)
 
@@ -93,7 +96,7 @@ class Step(Term):
     kind = "step"
 
     def __init__(self, amplitude: float, offset: float = 0.0, at: float = 0.0,
-                 start: float = 0.0, duration: Optional[float] = None):
+                 start: float = 0.0, duration: float | None = None):
         super().__init__(start, duration)
         self.amplitude = _finite("amplitude", amplitude)
         self.offset = _finite("offset", offset)
@@ -113,8 +116,8 @@ class Ramp(Term):
 
     kind = "ramp"
 
-    def __init__(self, slope: float, offset: float = 0.0, rise: Optional[float] = None,
-                 start: float = 0.0, duration: Optional[float] = None):
+    def __init__(self, slope: float, offset: float = 0.0, rise: float | None = None,
+                 start: float = 0.0, duration: float | None = None):
         super().__init__(start, duration)
         self.slope = _finite("slope", slope)
         self.offset = _finite("offset", offset)
@@ -140,7 +143,7 @@ class Sine(Term):
     kind = "sine"
 
     def __init__(self, amplitude: float, freq: float, phase: float = 0.0, offset: float = 0.0,
-                 start: float = 0.0, duration: Optional[float] = None):
+                 start: float = 0.0, duration: float | None = None):
         super().__init__(start, duration)
         self.amplitude = _finite("amplitude", amplitude)
         self.freq = _finite("freq", freq)
@@ -178,9 +181,11 @@ class Chirp(Term):
 
     def instantaneous_frequency(self, t: float) -> float:
         """[Hz] at time t (inside the window)."""
+        assert self.duration is not None  # a chirp always has one (checked in __init__)
         return self.freq + (self.freq_end - self.freq) * (t - self.start) / self.duration
 
     def shape(self, tau: float) -> float:
+        assert self.duration is not None
         k = (self.freq_end - self.freq) / self.duration
         return self.offset + self.amplitude * math.sin(
             2.0 * math.pi * (self.freq * tau + 0.5 * k * tau * tau) + math.radians(self.phase))
@@ -195,7 +200,7 @@ class Pulse(Term):
     kind = "pulse"
 
     def __init__(self, amplitude: float, period: float, width: float, offset: float = 0.0,
-                 start: float = 0.0, duration: Optional[float] = None):
+                 start: float = 0.0, duration: float | None = None):
         super().__init__(start, duration)
         self.amplitude = _finite("amplitude", amplitude)
         self.period = _finite("period", period)
@@ -231,8 +236,8 @@ def load_csv(path: str):
         raise ProfileError(f"{path}: cannot read: {e.strerror or e}") from None
     except UnicodeDecodeError:
         raise ProfileError(f"{path}: not a text (UTF-8) file") from None
-    times: List[float] = []
-    values: List[float] = []
+    times: list[float] = []
+    values: list[float] = []
     seen_row = False
     for lineno, line in enumerate(lines, 1):
         s = line.strip()
@@ -241,7 +246,7 @@ def load_csv(path: str):
         cells = [c.strip() for c in s.split(",")]
         if len(cells) != 2:
             raise ProfileError(f"{path}:{lineno}: expected 2 columns 't,c1', got {len(cells)}")
-        nums = []
+        nums: list[float | None] = []
         for c in cells:
             try:
                 nums.append(float(c))
@@ -256,7 +261,7 @@ def load_csv(path: str):
                 raise ProfileError(f"{path}:{lineno}: {c!r} is not a number")
             if not math.isfinite(x):
                 raise ProfileError(f"{path}:{lineno}: {c!r} is not a finite number")
-        t, v = nums
+        t, v = float(nums[0] or 0.0), float(nums[1] or 0.0)  # checked above: numbers
         if times and t <= times[-1]:
             raise ProfileError(f"{path}:{lineno}: time {cells[0]} is not after the previous "
                                f"row's {times[-1]:g} (t must be strictly increasing)")
@@ -275,7 +280,7 @@ class Table(Term):
     kind = "csv"
 
     def __init__(self, times: Sequence[float], values: Sequence[float], scale: float = 1.0,
-                 offset: float = 0.0, start: float = 0.0, duration: Optional[float] = None,
+                 offset: float = 0.0, start: float = 0.0, duration: float | None = None,
                  name: str = "table"):
         super().__init__(start, duration)
         self.times = [float(x) for x in times]
@@ -289,11 +294,11 @@ class Table(Term):
         self.name = name
 
     @classmethod
-    def from_csv(cls, path: str, **kw) -> "Table":
+    def from_csv(cls, path: str, **kw) -> Table:
         times, values = load_csv(path)
         return cls(times, values, name=path, **kw)
 
-    def series(self, tau: float) -> Optional[float]:
+    def series(self, tau: float) -> float | None:
         ts, vs = self.times, self.values
         if tau < ts[0] - EPS:
             return None
@@ -368,7 +373,7 @@ class SensorFault:
     kind = "sensor-fault"
 
     def __init__(self, mode: str, value: float = 0.0, start: float = 0.0,
-                 duration: Optional[float] = None):
+                 duration: float | None = None):
         if mode not in ("offset", "stuck", "dropout"):
             raise ProfileError(f"sensor fault must be offset, stuck or dropout, got {mode!r}")
         self.mode = mode
@@ -393,7 +398,7 @@ class SensorFault:
                f"duration={self.duration!r})"
 
 
-def check_faults(faults: Sequence[SensorFault]) -> List[SensorFault]:
+def check_faults(faults: Sequence[SensorFault]) -> list[SensorFault]:
     """Sort the faults by start and refuse overlaps (the simulator has one fault state)."""
     fs = sorted(faults, key=lambda f: f.start)
     for a, b in zip(fs, fs[1:]):
@@ -403,13 +408,13 @@ def check_faults(faults: Sequence[SensorFault]) -> List[SensorFault]:
     return fs
 
 
-def fault_at(faults: Sequence[SensorFault], t: float) -> Optional[SensorFault]:
+def fault_at(faults: Sequence[SensorFault], t: float) -> SensorFault | None:
     for f in faults:
         if f.active(t):
             return f
     return None
 
 
-def sample(profile: Callable[[float], float], times) -> List[float]:
+def sample(profile: Callable[[float], float], times) -> list[float]:
     """profile(t) for every t of times."""
     return [profile(float(t)) for t in times]

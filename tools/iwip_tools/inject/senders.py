@@ -1,11 +1,14 @@
 """The frames iwip-inject sends and its two send loops, run_sync and run_free."""
+from __future__ import annotations
+
 import logging
 import math
 import random
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Callable, List, Optional, Sequence
+from typing import Callable
 
 import can
 
@@ -60,14 +63,14 @@ class Stats:
     setpoints: int = 0           # TOOL_Disturbance DistMode Set frames sent
     off_frames: int = 0          # DistMode Off frames sent
     control_frames: int = 0      # TOOL_SimControl frames sent
-    first_k: Optional[int] = None
-    last_k: Optional[int] = None
+    first_k: int | None = None
+    last_k: int | None = None
     syncs: int = 0
     overruns: int = 0            # free mode: ticks skipped because the loop was late
     bcm: bool = False            # free mode: the constant went out through send_periodic
     presend: int = 0             # sync mode: the start-up set-point for step 0 (not counted)
     reason: str = ""
-    events: List[str] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
         if self.bcm:
@@ -98,7 +101,7 @@ class Tx:
     (byte 7) is CRC-8 SAE J1850 over the data id (LE) and bytes 0..6. The
     simulator refuses a wrong CRC or a repeated counter."""
 
-    def __init__(self, bus: can.BusABC, stats: Stats, db=None, alive: Optional[int] = None):
+    def __init__(self, bus: can.BusABC, stats: Stats, db=None, alive: int | None = None):
         db = db if db is not None else load_dbc()
         self.bus = bus
         self.stats = stats
@@ -107,7 +110,7 @@ class Tx:
         self.ctl_alive = _CTL_ALIVE if alive is None else _Alive(alive)
 
     def disturbance(self, c1: float, apply_at: int = APPLY_NOW, off: bool = False,
-                    t: Optional[float] = None) -> can.Message:
+                    t: float | None = None) -> can.Message:
         bad = c1_out_of_range(c1, t)
         if bad:
             raise ToolError(bad)
@@ -115,7 +118,7 @@ class Tx:
                                  "DistMode": MODE_OFF if off else MODE_SET})
         return can.Message(arbitration_id=self.dist.frame_id, data=data, is_extended_id=False)
 
-    def control(self, fault: Optional[SensorFault], command: int = 0) -> can.Message:
+    def control(self, fault: SensorFault | None, command: int = 0) -> can.Message:
         """The next TOOL_SimControl frame (its alive counter advances)."""
         alive = self.ctl_alive.next()
         return sim_control_frame(self.ctl, alive, command=command,
@@ -142,7 +145,7 @@ class Tx:
         self.stats.off_frames += 1
         LOG.debug("DistMode Off")
 
-    def send_fault(self, fault: Optional[SensorFault], t: float) -> None:
+    def send_fault(self, fault: SensorFault | None, t: float) -> None:
         self.send(self.control(fault))
         self.stats.control_frames += 1
         what = f"{fault.mode} value={fault.value:g} rad" if fault else "None"
@@ -152,9 +155,9 @@ class Tx:
 
 # --------------------------------------------------------------------------- send loops
 
-def run_sync(bus: can.BusABC, profile: Optional[Callable[[float], float]],
-             faults: Sequence[SensorFault] = (), stop: Optional[threading.Event] = None,
-             idle: float = 2.0, wait: Optional[float] = None, stop_after: Optional[float] = None,
+def run_sync(bus: can.BusABC, profile: Callable[[float], float] | None,
+             faults: Sequence[SensorFault] = (), stop: threading.Event | None = None,
+             idle: float = 2.0, wait: float | None = None, stop_after: float | None = None,
              origin: str = "sync", presend: bool = False, announce: bool = False,
              db=None) -> Stats:
     """Synchronised injection: for every SYNC (counter c, unwrapped to k) send one
@@ -281,9 +284,9 @@ def _finish(tx: Tx, send_off: bool, cur_fault, t: float, quiet: bool = False) ->
             raise
 
 
-def run_free(bus: can.BusABC, profile: Optional[Sum], faults: Sequence[SensorFault] = (),
-             stop: Optional[threading.Event] = None, rate: float = TE,
-             stop_after: Optional[float] = None, db=None,
+def run_free(bus: can.BusABC, profile: Sum | None, faults: Sequence[SensorFault] = (),
+             stop: threading.Event | None = None, rate: float = TE,
+             stop_after: float | None = None, db=None,
              clock: Callable[[], float] = time.monotonic) -> Stats:
     """Free-running injection, t = 0 when called. A profile whose terms are all
     Constant on one window goes out through bus.send_periodic(msg, rate) (the
