@@ -90,3 +90,55 @@ def test_a_failure_is_one_line_not_python_cans_and_ours():
                        cwd=ROOT, timeout=60)
     assert r.returncode != 0
     assert r.stderr.strip().splitlines() == ["iwip-x: cannot send 0x120 on the bus: x"], r.stderr
+
+
+DBC_TOOLS = {"iwip-gateway", "iwip-inject", "iwip-log", "iwip-plot", "iwip-replay", "iwip-report"}
+
+
+@pytest.mark.parametrize("name", sorted(DBC_TOOLS))
+def test_every_tool_that_reads_the_dbc_takes_dbc(name, tmp_path):
+    """--dbc FILE replaces the DBC: a file that is not one is one line, exit 2,
+    naming it (iwip-inject's --dry-run needs no DBC, so its bus run is asked for)."""
+    bad = tmp_path / "not.dbc"
+    bad.write_text("BO_ nonsense\n")
+    module = SCRIPTS[name].split(":")[0]
+    r = _run(module, "--help")
+    assert "--dbc FILE" in r.stdout, name
+    log = tmp_path / "run.log"
+    log.write_text("(1.0) vcan0 080#0000\n")
+    args = {"iwip-gateway": ["--fw-interface", "virtual", "--fw-channel", "a", "--plant-interface",
+                             "virtual", "--plant-channel", "b", "--fault", "id=SYNC,kind=drop"],
+            "iwip-inject": ["-i", "virtual", "-c", "x", "constant", "--offset", "0"],
+            "iwip-log": ["-i", "virtual", "-c", "x", str(tmp_path / "out.log")],
+            "iwip-plot": [str(log), "--out", str(tmp_path / "f")],
+            "iwip-replay": ["-i", "virtual", "-c", "x", str(log)],
+            "iwip-report": [str(log)]}[name]
+    r = _run(module, "--dbc", str(bad), *args)
+    assert r.returncode == 2, (name, r.returncode, r.stderr)
+    assert r.stderr.startswith(f"{name}: {bad}: cannot load the DBC"), (name, r.stderr)
+    assert r.stderr.count("\n") == 1, r.stderr
+
+
+def test_sil_finds_the_repository_from_another_directory(tmp_path):
+    """iwip-sil's binaries, scenarios and calibrations default to the repository's
+    (not ./build, ./scenarios of the working directory); --build overrides."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("IWIP_BUILD", "IWIP_SCENARIO_DIR", "IWIP_CALIB_DIR")}
+    env["PYTHONPATH"] = os.path.join(ROOT, "tools")
+    code = ("import argparse, json; from iwip_tools import sil; "
+            "print(json.dumps([sil.default_build(), "
+            "sil._where_args(argparse.Namespace(scenario_dir=None, calib_dir=None))]))")
+    import json
+    for cwd, want in ((ROOT, []), (str(tmp_path), ["--scenario-dir", os.path.join(ROOT, "scenarios"),
+                                                   "--calib-dir",
+                                                   os.path.join(ROOT, "firmware", "config")])):
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                           cwd=cwd, timeout=60)
+        assert r.returncode == 0, r.stderr
+        build, where = json.loads(r.stdout)
+        assert build == os.path.join(ROOT, "build") and where == want, (cwd, build, where)
+    r = subprocess.run([sys.executable, "-m", "iwip_tools.sil", "paper_constant", "--build",
+                        str(tmp_path)], capture_output=True, text=True, env=env,
+                       cwd=str(tmp_path), timeout=60)
+    assert r.returncode == 2 and r.stderr == \
+        f"iwip-sil: {tmp_path}/iwip-fw is not built (make all, or --build DIR)\n", r.stderr

@@ -9,6 +9,13 @@ none is given, python-can's configuration (~/.canrc, can.ini, CAN_INTERFACE /
 CAN_CHANNEL / CAN_BITRATE environment variables) decides, and where that is
 silent too the default is socketcan on vcan0.
 
+Output, the same in every tool: results on stdout (print); on stderr (print)
+the one error line '<prog>: <what>' before a non-zero exit, the 'ready on'
+line, and warnings as '<prog>: warning: <what>'. The logging module carries
+only optional diagnostics (-v/--verbose: logger 'iwip_tools.<tool>', lines
+'<prog>: ...'); python-can's own log records are silenced (run_main), as
+its failures reach the tool as exceptions and are printed once.
+
 The DBC (firmware/protocol/iwip.dbc, the one source of the protocol's ids,
 periods and scales): --dbc FILE on every tool that reads it, else $IWIP_DBC,
 else the copy installed with the package (iwip_tools/data/iwip.dbc, put

@@ -62,10 +62,11 @@ import subprocess
 import sys
 import time
 
-from . import trace
+from . import protocol, trace
 from .common import TE
 
-ENC = 0x110
+ENC = protocol.frame_id("SIM_Encoder")   # 0x110 in the DBC
+SYNC_ID = protocol.frame_id(protocol.SYNC)
 N_PERIODS = 3          # the silence target: safe state within N encoder periods
 FW_KEYS_NEW = ("enc_missing", "enc_stale_max", "enc_implausible", "enc_sync_mismatch",
                "fault_cause", "safe_state_step")
@@ -86,7 +87,7 @@ def cases(repeat: int, onset_sync: int):
     out.append(("stuck", [f"{e},kind=stuck,{at}"], "stuck", None))
     for i in range(repeat):
         out.append((f"silence{i + 1}", [f"{e},kind=silence,{at}"], "silence", i + 1))
-    out.append(("syncstorm", [f"id=0x080,dir=p2f,kind=duplicate,copies=4,{at}"], "syncstorm",
+    out.append(("syncstorm", [f"id=0x{SYNC_ID:03X},dir=p2f,kind=duplicate,copies=4,{at}"], "syncstorm",
                 None))
     out.append(("encflood", [f"{e},kind=duplicate,copies=80,{at},until_sync={onset_sync + 10}"],
                 "encflood", None))

@@ -112,8 +112,8 @@ def _side_label(a, prefix) -> str:
     return f"{iface}:{getattr(a, f'{prefix}_channel', DEFAULT_CHANNELS[prefix])}"
 
 
-def collect_rules(a) -> list[Rule]:
-    names = _dbc_names()
+def collect_rules(a, names: dict[str, int] | None = None) -> list[Rule]:
+    names = _dbc_names() if names is None else names
     rules = []
     try:
         for f in a.faults:
@@ -148,7 +148,9 @@ def run(argv=None, *, stop: threading.Event | None = None,
         raise ToolError(f"--max-frames must be >= 1, got {a.max_frames}")
     if a.max_queue < 1:
         raise ToolError(f"--max-queue must be >= 1, got {a.max_queue}")
-    rules = collect_rules(a)
+    # the DBC is needed (message names in rules, SYNC's id): one that cannot be loaded is exit 2
+    names_dbc = load_dbc()
+    rules = collect_rules(a, {m.name.lower(): m.frame_id for m in names_dbc.messages})
     if a.check:
         for line in rule_lines(rules) or ["no rules: plain forwarding"]:
             print(line, file=out)
@@ -166,11 +168,6 @@ def run(argv=None, *, stop: threading.Event | None = None,
     if not a.no_log and not os.path.isdir(os.path.dirname(os.path.abspath(a.log))):
         raise ToolError(f"{a.log}: directory {os.path.dirname(os.path.abspath(a.log))} "
                         f"does not exist")
-    names_dbc = None
-    try:
-        names_dbc = load_dbc()
-    except ToolError:
-        pass
 
     stop = stop or threading.Event()
     holder: dict[str, Gateway] = {}

@@ -237,7 +237,8 @@ def _build_term(kind: str, a: argparse.Namespace):
         return Table.from_csv(a.file, scale=a.scale, offset=a.offset, **w)
     if kind == "sensor-fault":
         if a.value is not None and a.fault != "offset":
-            LOG.warning("sensor-fault %s: --value is only used by 'offset'", a.fault)
+            print(f"{PROG}: warning: sensor-fault {a.fault}: --value is only used by 'offset'",
+                  file=sys.stderr)
         if a.fault == "offset" and a.value is None:
             raise ProfileError("an offset fault needs --value RAD")
         return SensorFault(a.fault, a.value or 0.0, **w)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import logging
 import math
 import random
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -242,8 +243,8 @@ def run_sync(bus: can.BusABC, profile: Callable[[float], float] | None,
                     last_rx = now
                     continue
                 if d >= 0x8000:
-                    LOG.warning("SYNC counter went back from %d to %d: a new run, k restarts",
-                                last_c, c)
+                    print(f"iwip-inject: warning: SYNC counter went back from {last_c} to {c}: "
+                          "a new run, k restarts", file=sys.stderr, flush=True)
                     k = k0 = c
                 else:
                     k += d
