@@ -122,6 +122,8 @@ def test_the_table_lists_every_tool():
     with_main = {f"iwip_tools.{os.path.basename(f)[:-3]}"
                  for f in glob.glob(os.path.join(ROOT, "tools", "iwip_tools", "*.py"))
                  if re.search(r"^def main\(", open(f, encoding="utf-8").read(), re.M)}
+    with_main |= {f"iwip_tools.{os.path.basename(os.path.dirname(f))}"  # packages (python -m)
+                  for f in glob.glob(os.path.join(ROOT, "tools", "iwip_tools", "*", "__main__.py"))}
     assert run and run <= with_main
     for mod in sorted(run | with_main):
         assert mod in script_modules or f"python -m {mod}" in names, f"{mod} not in {DOC}"
