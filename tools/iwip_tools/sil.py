@@ -219,6 +219,8 @@ def main(argv=None) -> int:
                    help=f"where scenario names are looked up (default {default_scenario_dir()})")
     w.add_argument("--calib-dir", metavar="DIR", default=None,
                    help=f"where calibration names are looked up (default {default_calib_dir()})")
+    w.add_argument("--dbc", metavar="FILE",
+                   help="the DBC for the bus logger and the gateway (default: as theirs)")
     g = p.add_argument_group("fault gateway")
     g.add_argument("--gateway", action="append", default=[], metavar="RULE",
                    help="run through the fault gateway with this rule (repeatable), e.g. "
@@ -237,6 +239,10 @@ def main(argv=None) -> int:
     g.add_argument("--sim-timeout", type=int, metavar="MS",
                    help="iwip-sim --timeout (default its own, 1000)")
     a = p.parse_args(argv)
+    if a.dbc:
+        from .common import use_dbc
+
+        use_dbc(a.dbc)  # the logger here, the gateway through $IWIP_DBC
     build = a.build or default_build()
     where = _where_args(a)
     use_gw = bool(a.gateway or a.gateway_faults)
