@@ -42,13 +42,13 @@ trace of a direct run), and the onset and the safe state are exact SYNC steps.
 Every fault here acts on 0x110 only, so SYNC and FW_MotorCmd always pass and
 the lockstep cannot stall; the runner turns iwip-sim's --step-timeout off
 (sil.py's default with a gateway is 500 ms, for rules that drop SYNC or
-commands) so that a slow step on a loaded host is waited for, not skipped. Real time through the Python gateway is not usable in the TCG
-guest (the gateway forwards a few hundred frames/s there; real time needs
-~3 200). In lockstep a delay is measured against the step, not the wall clock:
-SYNC is not delayed, so an encoder frame delayed by 1 or 4 ms misses its own
-step and is used one period late (a lockstep step through the gateway takes
-~30 ms of wall time in the guest, so both delays give the same one-sample
-transport delay).
+commands) so that a slow step on a loaded host is waited for, not skipped.
+Real time through the Python gateway is not usable in the TCG guest (the
+gateway forwards a few hundred frames/s there; real time needs ~3 200). In
+lockstep a delay is measured against the step, not the wall clock: SYNC is not
+delayed, so an encoder frame delayed by 1 or 4 ms misses its own step and is
+used one period late (a lockstep step through the gateway takes ~30 ms of wall
+time in the guest, so both delays give the same one-sample transport delay).
 """
 from __future__ import annotations
 
@@ -62,10 +62,11 @@ import subprocess
 import sys
 import time
 
-from . import trace
+from . import protocol, trace
 from .common import TE
 
-ENC = 0x110
+ENC = protocol.frame_id("SIM_Encoder")   # 0x110 in the DBC
+SYNC_ID = protocol.frame_id(protocol.SYNC)
 N_PERIODS = 3          # the issue's silence target: safe state within N encoder periods
 FW_KEYS_NEW = ("enc_missing", "enc_stale_max", "enc_implausible", "enc_sync_mismatch",
                "fault_cause", "safe_state_step")
@@ -75,7 +76,7 @@ def cases(repeat: int, onset_sync: int):
     """(name, rules, kind, seed override or None)."""
     e = f"id=0x{ENC:03X},dir=p2f"
     at = f"at_sync={onset_sync}"
-    out = [("clean", ["none"], None, None)]
+    out: list[tuple[str, list[str], str | None, int | None]] = [("clean", ["none"], None, None)]
     for p in (1, 5, 20):
         out.append((f"loss{p}", [f"{e},kind=drop,rate={p / 100:g},seed=1"], "drop", None))
     for b in (2, 5, 50):
@@ -86,7 +87,7 @@ def cases(repeat: int, onset_sync: int):
     out.append(("stuck", [f"{e},kind=stuck,{at}"], "stuck", None))
     for i in range(repeat):
         out.append((f"silence{i + 1}", [f"{e},kind=silence,{at}"], "silence", i + 1))
-    out.append(("syncstorm", [f"id=0x080,dir=p2f,kind=duplicate,copies=4,{at}"], "syncstorm",
+    out.append(("syncstorm", [f"id=0x{SYNC_ID:03X},dir=p2f,kind=duplicate,copies=4,{at}"], "syncstorm",
                 None))
     out.append(("encflood", [f"{e},kind=duplicate,copies=80,{at},until_sync={onset_sync + 10}"],
                 "encflood", None))
