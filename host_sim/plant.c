@@ -4,29 +4,14 @@
 #include <math.h>
 #include <string.h>
 
-/* Set A: reaction-wheel pendulum teaching kit (public MATLAB model, unattributed),
- * as docs/plant.md gives them; its motor Kt = Kb = 27.4e-3 N m/A, R = 12.1 Ohm
- * at 12 V (stall torque Kt*12/R = 27.2 mN m, no-load speed 12/Kb = 438 rad/s).
- * The kit's model gives no inductance, drive or friction: L and friction are
- * left at "unknown" (0 = none), the current limit is the stall current, the
- * PWM an assumed 10 bits. Set B: Cubli 1-D (ETH), public re-implementations; its motor the
- * maxon EC 45 flat 50 W 24 V (catalogue: R 0.942 Ohm, L 0.363 mH, Kt 36
- * mN m/A), the current limited to the Cubli's 0.1255 N m (3.486 A); bearing
- * friction as identified by an open build with this motor and an ESCON
- * (Coulomb 3.4e-3 N m, viscous 1.513e-5 N m s/rad), quadratic drag from a
- * second one (1.7e-8 N m s^2/rad^2); 12-bit PWM for the voltage-mode drive. */
-static const plant_params_t k_sets[] = {
-    {"A", "reaction-wheel pendulum teaching kit, public MATLAB model (docs/plant.md set A)",
-     4.572e-3, 2.495e-5, 0.3549,
-     {27.4e-3, 12.1, 0.0, 12.0, 12.0 / 12.1, 10u, 0.0, 0.0, 0.0, 0.1},
-     "the kit's model: Kt = Kb = 27.4 mN m/A, R = 12.1 Ohm, 12 V; no L, drive or friction "
-     "data (docs/plant.md)"},
-    {"B", "Cubli 1-D, ETH Zurich, public re-implementations (docs/plant.md set B)",
-     4.81e-3, 0.57e-3, 0.478,
-     {36e-3, 0.942, 0.363e-3, 24.0, 0.1255 / 36e-3, 12u, 3.4e-3, 1.513e-5, 1.7e-8, 0.1},
-     "maxon EC 45 flat 50 W 24 V catalogue; current limit = the Cubli's 0.1255 N m; friction "
-     "of open Cubli builds (docs/plant.md)"},
-};
+#include "plant_sets.h"
+
+/* The named sets, their values and provenance: plant_sets.h (read by Python too). */
+#define PLANT_FIELD(member, key, value) .member = value,
+#define PLANT_SET(id) {.name = #id, PLANT_SET_##id(PLANT_FIELD)},
+static const plant_params_t k_sets[] = {PLANT_SETS(PLANT_SET)};
+#undef PLANT_SET
+#undef PLANT_FIELD
 
 const plant_params_t *plant_params_find(const char *name)
 {

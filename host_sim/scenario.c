@@ -14,7 +14,9 @@
 
 #define DEG (M_PI / 180.0)
 
-const char *const scenario_set_names[] = {"A", "B", NULL};
+#define SET_NAME(id) #id,
+const char *const scenario_set_names[] = {PLANT_SETS(SET_NAME) NULL};
+#undef SET_NAME
 const char *const scenario_kind_names[] = {"none", "constant", "step", "sine", NULL};
 const char *const scenario_act_names[] = {"ideal", "current", "voltage", NULL};
 const char *const scenario_angle_names[] = {"continuous", "encoder", NULL};

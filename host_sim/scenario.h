@@ -20,10 +20,14 @@
 #include "../firmware/config/calib_ini.h"
 #include "../firmware/config/ini_keys.h"
 #include "plant.h"
+#include "plant_sets.h"
 
 #define SCENARIO_ERR_LEN INI_KEYS_ERR_LEN
 
-enum { SCENARIO_SET_A = 0, SCENARIO_SET_B = 1 };
+/* [plant] params: SCENARIO_SET_A, ... in the order of PLANT_SETS (plant_sets.h) */
+#define SCENARIO_SET_ENUM(id) SCENARIO_SET_##id,
+enum { PLANT_SETS(SCENARIO_SET_ENUM) SCENARIO_NSETS };
+#undef SCENARIO_SET_ENUM
 enum { SENSOR_CONTINUOUS = 0, SENSOR_ENCODER = 1 };
 
 /* X(section, key, type, default, lo, hi, flags, names, unit, doc) */

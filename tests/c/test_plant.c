@@ -1,8 +1,11 @@
 /* test_plant.c - IWIP plant: linearised growth rate, angular momentum balance,
  * RK4 order. */
 #include <math.h>
+#include <string.h>
 
 #include "../../host_sim/plant.h"
+#include "../../host_sim/plant_sets.h"
+#include "../../host_sim/scenario.h"
 #include "suites.h"
 
 /* Linearised about upright with C2 = 0: theta1 grows as exp(sqrt(mlg/I) t). */
@@ -73,6 +76,60 @@ START_TEST(test_param_sets)
 }
 END_TEST
 
+/* The table plant_params_find serves is plant_sets.h, every member of every
+ * set (the same header Python parses: tests/py/test_plant_sets.py). */
+#define WANT_FIELD(member, key, value) want.member = value;
+#define COUNT_FIELD(member, key, value) +1
+#define CHECK_SET(id)                                                                              \
+    {                                                                                              \
+        plant_params_t want;                                                                       \
+        memset(&want, 0, sizeof want);                                                             \
+        want.name = #id;                                                                           \
+        PLANT_SET_##id(WANT_FIELD) check_set(&want, 0 PLANT_SET_##id(COUNT_FIELD));                \
+        nsets++;                                                                                   \
+    }
+
+static void check_set(const plant_params_t *want, int nfields)
+{
+    const plant_params_t *p = plant_params_find(want->name);
+    ck_assert_ptr_nonnull(p);
+    /* every member but the name (the set's id): a member added to plant_params_t
+     * or motor_params_t needs a value in every set, and a line here */
+    ck_assert_int_eq(nfields, 15);
+    ck_assert_str_eq(p->name, want->name);
+    ck_assert_str_eq(p->source, want->source);
+    ck_assert_str_eq(p->motor_source, want->motor_source);
+    /* bit for bit: the traces depend on these */
+    ck_assert(memcmp(&p->inertia, &want->inertia, sizeof(double)) == 0);
+    ck_assert(memcmp(&p->wheel_inertia, &want->wheel_inertia, sizeof(double)) == 0);
+    ck_assert(memcmp(&p->mlg, &want->mlg, sizeof(double)) == 0);
+    const motor_params_t *m = &p->motor, *w = &want->motor;
+    const double *have[] = {&m->kt, &m->r, &m->l, &m->vbus, &m->i_max, &m->tc, &m->b, &m->cd,
+                            &m->w_s};
+    const double *wants[] = {&w->kt, &w->r, &w->l, &w->vbus, &w->i_max, &w->tc, &w->b, &w->cd,
+                             &w->w_s};
+    for (size_t i = 0; i < sizeof have / sizeof have[0]; i++) {
+        ck_assert_msg(memcmp(have[i], wants[i], sizeof(double)) == 0,
+                      "set %s motor field %zu: %.17g != %.17g", p->name, i, *have[i], *wants[i]);
+    }
+    ck_assert_uint_eq(m->duty_bits, w->duty_bits);
+}
+
+START_TEST(test_param_sets_are_the_header)
+{
+    int nsets = 0;
+    PLANT_SETS(CHECK_SET)
+    ck_assert_int_eq(nsets, SCENARIO_NSETS);
+    /* the scenario's [plant] params names are the header's ids, in its order */
+    for (int i = 0; i < SCENARIO_NSETS; i++) {
+        ck_assert_ptr_nonnull(scenario_set_names[i]);
+        ck_assert_ptr_nonnull(plant_params_find(scenario_set_names[i]));
+    }
+    ck_assert_ptr_null(scenario_set_names[SCENARIO_NSETS]);
+    ck_assert_str_eq(scenario_set_names[SCENARIO_SET_A], "A");
+}
+END_TEST
+
 Suite *plant_suite(void)
 {
     Suite *s = suite_create("plant");
@@ -81,6 +138,7 @@ Suite *plant_suite(void)
     tcase_add_test(tc, test_momentum_balance);
     tcase_add_test(tc, test_rk4_order);
     tcase_add_test(tc, test_param_sets);
+    tcase_add_test(tc, test_param_sets_are_the_header);
     suite_add_tcase(s, tc);
     return s;
 }
