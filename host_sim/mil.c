@@ -215,109 +215,141 @@ static int run_loop(app_t *app, simnode_t *sim, const can_port_t *sim_port)
     return 0;
 }
 
-int main(int argc, char **argv)
-{
-    static mil_args_t a;
-    int rc = parse_args(&a, argc, argv);
-    if (rc >= 0) {
-        run_args_free(&a.ra);
-        return rc;
-    }
-    char err[SCENARIO_ERR_LEN];
-    static scenario_t sc;
-    rc = scenario_open(&sc, a.scenario, a.ra.dir, a.ra.calib, a.ra.calib_dir, a.ra.sets,
-                       a.ra.nsets, err);
-    run_args_free(&a.ra);
-    if (rc != 0) {
-        fprintf(stderr, "mil: %s\n", err);
-        return 2;
-    }
-    if (a.dump || a.dump_calib) {
-        return dump(&a, &sc);
-    }
-    if (scenario_check_size(&sc, a.trace != NULL, a.allow_long, err) != 0) {
-        fprintf(stderr, "mil: %s\n", err);
-        return 2;
-    }
+/* One run: the firmware and the plant, their bus, what records them. */
+typedef struct {
+    mil_args_t a;
+    scenario_t sc;
+    calib_law_storage_t store;
+    simnode_t sim;
+    trace_t tr;
+    law_record_t rec;
+    can_loopback_t bus;
+    can_port_t sim_port;
+    app_t app;
+} mil_run_t;
 
+/* The firmware's law and app from the calibration, the plant's node, the
+ * trace, the PIL vector, the loopback bus. @retval 0  @retval 2 a calibration
+ * its core rejects  @retval 3 a file that cannot be created */
+static int setup(mil_run_t *r)
+{
+    const mil_args_t *a = &r->a;
+    scenario_t *sc = &r->sc;
     app_cfg_t acfg;
-    calib_app_cfg(&sc.calib.c, &acfg);
+    calib_app_cfg(&sc->calib.c, &acfg);
     law_t law;
-    static calib_law_storage_t store;
-    if (calib_law_bind(&sc.calib.c, &law, &store) != 0) {
-        fprintf(stderr, "mil: %s: the calibration is rejected by its core\n", sc.calib.path);
+    if (calib_law_bind(&sc->calib.c, &law, &r->store) != 0) {
+        fprintf(stderr, "mil: %s: the calibration is rejected by its core\n", sc->calib.path);
         return 2;
     }
-    static simnode_t sim;
-    static trace_t tr;
-    simnode_init(&sim, &sc, &tr);
-    char *pre = record_preamble(&sim);
-    const int topen = trace_open(&tr, a.trace, pre);
+    simnode_init(&r->sim, sc, &r->tr);
+    char *pre = record_preamble(&r->sim);
+    const int topen = trace_open(&r->tr, a->trace, pre);
     free(pre);
     if (topen != 0) {
-        fprintf(stderr, "mil: %s: cannot create trace: %s\n", a.trace, strerror(errno));
+        fprintf(stderr, "mil: %s: cannot create trace: %s\n", a->trace, strerror(errno));
         return 3;
     }
-    static law_record_t rec;
-    if (a.vec != NULL && sc.calib.c.law != CALIB_LAW_HOSM) {
+    if (a->vec != NULL && sc->calib.c.law != CALIB_LAW_HOSM) {
         fprintf(stderr, "mil: --pil-vec: a PIL vector records the HOSM cores only (law = %s "
-                        "runs on the host only)\n", calib_law_names[sc.calib.c.law]);
-        (void)trace_close(&tr, 0);
+                        "runs on the host only)\n", calib_law_names[sc->calib.c.law]);
+        (void)trace_close(&r->tr, 0);
         return 2;
     }
-    if (a.vec != NULL) {
+    if (a->vec != NULL) {
         ctrl_f32_cfg_t cc;
-        calib_ctrl_f32_cfg(&sc.calib.c, &cc);
-        if (law_record_open(&rec, &law, a.vec, (unsigned)sc.calib.c.arithmetic, &cc) != 0) {
-            fprintf(stderr, "mil: %s: cannot create PIL vector: %s\n", a.vec, strerror(errno));
-            (void)trace_close(&tr, 0);
+        calib_ctrl_f32_cfg(&sc->calib.c, &cc);
+        if (law_record_open(&r->rec, &law, a->vec, (unsigned)sc->calib.c.arithmetic, &cc) != 0) {
+            fprintf(stderr, "mil: %s: cannot create PIL vector: %s\n", a->vec, strerror(errno));
+            (void)trace_close(&r->tr, 0);
             return 3;
         }
     }
     /* one process, two nodes, the same frames and codec as SIL */
-    static can_loopback_t bus;
-    can_loopback_init(&bus);
-    const can_port_t sim_port = can_loopback_port(&bus.a);
-    static app_t app;
-    if (app_init(&app, &acfg, law, can_loopback_port(&bus.b)) != 0) {
-        fprintf(stderr, "mil: %s: app configuration rejected (EINVAL)\n", sc.calib.path);
-        (void)trace_close(&tr, 0);
-        if (a.vec != NULL) {
-            (void)law_record_close(&rec, a.vec);
-            (void)remove(a.vec);
+    can_loopback_init(&r->bus);
+    r->sim_port = can_loopback_port(&r->bus.a);
+    if (app_init(&r->app, &acfg, law, can_loopback_port(&r->bus.b)) != 0) {
+        fprintf(stderr, "mil: %s: app configuration rejected (EINVAL)\n", sc->calib.path);
+        (void)trace_close(&r->tr, 0);
+        if (a->vec != NULL) {
+            (void)law_record_close(&r->rec, a->vec);
+            (void)remove(a->vec);
         }
         return 2;
     }
-    rc = run_loop(&app, &sim, &sim_port);
-    if (trace_close(&tr, rc == 0) != 0) {
-        fprintf(stderr, "mil: %s: write failed: %s\n", a.trace, strerror(errno));
+    return 0;
+}
+
+/* Close the trace and the PIL vector (removed unless the run completed). */
+static int close_outputs(mil_run_t *r, int rc)
+{
+    const mil_args_t *a = &r->a;
+    if (trace_close(&r->tr, rc == 0) != 0) {
+        fprintf(stderr, "mil: %s: write failed: %s\n", a->trace, strerror(errno));
         rc = 3;
     }
-    if (a.vec != NULL) {
-        if (law_record_close(&rec, a.vec) != 0 && rc == 0) {
-            fprintf(stderr, "mil: %s: write failed\n", a.vec);
+    if (a->vec != NULL) {
+        if (law_record_close(&r->rec, a->vec) != 0 && rc == 0) {
+            fprintf(stderr, "mil: %s: write failed\n", a->vec);
             rc = 3;
         }
         if (rc != 0) {
-            (void)remove(a.vec); /* no partial vector left behind */
+            (void)remove(a->vec); /* no partial vector left behind */
         }
     }
-    if (rc != 0) {
-        return rc;
-    }
+    return rc;
+}
+
+/* The summary on stdout (unless quiet) and as JSON (--json). */
+static int report(const mil_run_t *r)
+{
+    const mil_args_t *a = &r->a;
+    const scenario_t *sc = &r->sc;
     metrics_summary_t s;
-    metrics_summary(&sim.m, (double)simnode_steps(&sim) * sc.te, &s);
-    if (!a.quiet) {
-        metrics_print(stdout, sc.path, (unsigned long long)sc.seed, &s);
-        printf("actuator          %s\n", scenario_act_names[sc.actuator]);
-        feasible_print(stdout, &sim.need);
+    metrics_summary(&r->sim.m, (double)simnode_steps(&r->sim) * sc->te, &s);
+    if (!a->quiet) {
+        metrics_print(stdout, sc->path, (unsigned long long)sc->seed, &s);
+        printf("actuator          %s\n", scenario_act_names[sc->actuator]);
+        feasible_print(stdout, &r->sim.need);
         if (fflush(stdout) != 0 || ferror(stdout)) {
             fprintf(stderr, "mil: stdout: write failed: %s\n", strerror(errno));
             return 3;
         }
     }
-    if (a.json != NULL) {
-        return write_json(a.json, &sim, &s);
+    if (a->json != NULL) {
+        return write_json(a->json, &r->sim, &s);
     }
     return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static mil_run_t run;
+    mil_args_t *a = &run.a;
+    int rc = parse_args(a, argc, argv);
+    if (rc >= 0) {
+        run_args_free(&a->ra);
+        return rc;
+    }
+    char err[SCENARIO_ERR_LEN];
+    rc = scenario_open(&run.sc, a->scenario, a->ra.dir, a->ra.calib, a->ra.calib_dir, a->ra.sets,
+                       a->ra.nsets, err);
+    run_args_free(&a->ra);
+    if (rc != 0) {
+        fprintf(stderr, "mil: %s\n", err);
+        return 2;
+    }
+    if (a->dump || a->dump_calib) {
+        return dump(a, &run.sc);
+    }
+    if (scenario_check_size(&run.sc, a->trace != NULL, a->allow_long, err) != 0) {
+        fprintf(stderr, "mil: %s\n", err);
+        return 2;
+    }
+    rc = setup(&run);
+    if (rc != 0) {
+        return rc;
+    }
+    rc = close_outputs(&run, run_loop(&run.app, &run.sim, &run.sim_port));
+    return rc != 0 ? rc : report(&run);
 }
