@@ -393,57 +393,76 @@ void scenario_plant_truth(const scenario_t *s, plant_truth_t *t)
     }
 }
 
+/* What the writer decides from: the keys to write (their [firmware]
+ * calibration possibly replaced) and where each was given. */
+typedef struct {
+    scenario_keys_t k;
+    const int *line;
+} write_ctx_t;
+
 static bool write_applies(int idx, void *ctx)
 {
-    const scenario_t *s = ctx;
+    const write_ctx_t *w = ctx;
+    const scenario_keys_t *k = &w->k;
+    const bool given_idx = w->line[idx] != 0;
     if (strcmp(scenario_keys[idx].section, "perturbation") == 0) {
-        return pert_key_applies(s->k.kind, scenario_keys[idx].key);
+        return pert_key_applies(k->kind, scenario_keys[idx].key);
     }
     if (idx == SCENARIO_IDX_std_rel) {
-        return given(s, idx);
+        return given_idx;
     }
     if (idx == SCENARIO_IDX_std_rad) {
-        return !given(s, SCENARIO_IDX_std_rel);
+        return w->line[SCENARIO_IDX_std_rel] == 0;
     }
     if (strcmp(scenario_keys[idx].section, "motor") == 0) {
         /* the set's values stand unless overridden; tolerances where they apply */
         const bool tol = idx == SCENARIO_IDX_kt_tol_rel || idx == SCENARIO_IDX_resistance_tol_rel;
-        return motor_key_applies(s->k.actuator, scenario_keys[idx].key) &&
-               (given(s, idx) || (tol && s->k.actuator != ACT_IDEAL));
+        return motor_key_applies(k->actuator, scenario_keys[idx].key) &&
+               (given_idx || (tol && k->actuator != ACT_IDEAL));
     }
     if (idx == SCENARIO_IDX_angle_cpr) {
-        return s->k.angle == SENSOR_ENCODER;
+        return k->angle == SENSOR_ENCODER;
     }
     if (idx == SCENARIO_IDX_calibration) {
-        return s->k.calibration[0] != '\0';
+        return k->calibration[0] != '\0';
     }
     /* an override of the set is written only if given: 0 is not a value */
     if (idx == SCENARIO_IDX_inertia_kgm2 || idx == SCENARIO_IDX_wheel_inertia_kgm2 ||
         idx == SCENARIO_IDX_mlg_nm || idx == SCENARIO_IDX_te_s) {
-        return given(s, idx);
+        return given_idx;
     }
     return true;
 }
 
+/* A table over keys alone, for the writer and the doc (which read no line). */
+static void bind_keys(ini_keys_t *t, scenario_keys_t *k)
+{
+    t->keys = scenario_keys;
+    t->nkeys = SCENARIO_NKEYS;
+    t->target = k;
+    t->line = NULL;
+    t->only_known_sections = false;
+}
+
 int scenario_write(FILE *f, const scenario_t *s, const char *calibration)
 {
-    static scenario_t copy;
-    copy = *s;
+    write_ctx_t w;
+    w.k = s->k;
+    w.line = s->line;
     if (calibration != NULL) {
-        (void)snprintf(copy.k.calibration, sizeof copy.k.calibration, "%s", calibration);
+        (void)snprintf(w.k.calibration, sizeof w.k.calibration, "%s", calibration);
     }
     ini_keys_t t;
-    bind(&t, &copy);
-    return ini_keys_write(f, &t, write_applies, &copy);
+    bind_keys(&t, &w.k);
+    return ini_keys_write(f, &t, write_applies, &w);
 }
 
 void scenario_doc(FILE *f)
 {
-    static scenario_t s;
-    memset(&s, 0, sizeof s);
-    keys_defaults(&s.k);
+    scenario_keys_t k;
+    keys_defaults(&k);
     ini_keys_t t;
-    bind(&t, &s);
+    bind_keys(&t, &k);
     ini_keys_doc(f, &t);
 }
 
