@@ -11,10 +11,11 @@
 #include "../../host_sim/feasible.h"
 #include "suites.h"
 
-/* set B (host_sim/plant.c) */
-#define MLG 0.478
-#define INERTIA 4.81e-3
-#define I2 0.57e-3
+/* set B (host_sim/plant_sets.h) */
+#define SET_B (plant_params_find("B"))
+#define MLG (SET_B->mlg)
+#define INERTIA (SET_B->inertia)
+#define I2 (SET_B->wheel_inertia)
 
 /* the paper calibration's reference: 5 deg, 3 s, phase 0 */
 #define AMP (5.0 * M_PI / 180.0)
@@ -137,20 +138,21 @@ START_TEST(test_motor_drive_friction_and_limits)
     const feasible_t ideal = need("ideal", "kind = constant\nvalue_nm = 0.02", T, flat, 1);
     const feasible_t cur = need("current", "kind = constant\nvalue_nm = 0.02", T, flat, 1);
     const feasible_t vol = need("voltage", "kind = constant\nvalue_nm = 0.02", T, flat, 1);
-    const double tf = 3.4e-3 * tanh(w / 0.1) + 1.513e-5 * w + 1.7e-8 * w * w;
+    const motor_params_t *mb = &SET_B->motor;
+    const double tf = mb->tc * tanh(w / mb->w_s) + mb->b * w + mb->cd * w * w;
     ck_assert_double_eq_tol(ideal.torque_nm, d, 1e-15);
     ck_assert_msg(fabs(cur.torque_nm - (d + tf)) <= 1e-9, "current drive %.9g, d + Tf %.9g",
                   cur.torque_nm, d + tf);
     ck_assert_double_eq(vol.torque_nm, cur.torque_nm);
     ck_assert_double_eq(cur.wheel_speed_rad_s, ideal.wheel_speed_rad_s); /* speed: physics only */
-    ck_assert_double_eq_tol(cur.torque_limit_nm, 0.1255, 1e-12);
-    ck_assert_double_eq_tol(cur.speed_limit_rad_s, 24.0 / 0.036, 1e-9);
+    ck_assert_double_eq_tol(cur.torque_limit_nm, mb->kt * mb->i_max, 1e-12);
+    ck_assert_double_eq_tol(cur.speed_limit_rad_s, mb->vbus / mb->kt, 1e-9);
     ck_assert_double_eq(vol.torque_limit_nm, cur.torque_limit_nm);
     /* the sine: friction adds, it never takes away from the peak here */
     const feasible_t si = need("ideal", "kind = none", 3.0, NULL, 0);
     const feasible_t sc = need("current", "kind = none", 3.0, NULL, 0);
     ck_assert_double_gt(sc.torque_nm, si.torque_nm + 1e-3);
-    ck_assert_double_lt(sc.torque_nm, si.torque_nm + 3.4e-3 + 1.513e-5 * 80.0 + 1.7e-8 * 6400.0);
+    ck_assert_double_lt(sc.torque_nm, si.torque_nm + mb->tc + mb->b * 80.0 + mb->cd * 6400.0);
 }
 END_TEST
 

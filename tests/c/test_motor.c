@@ -228,19 +228,19 @@ START_TEST(test_current_mode_limits)
     drive_cmd_t c = {ACT_CURRENT, 1, 2.0};
     motor_eval(m, &c, 100.0, &o);
     ck_assert_double_eq_tol(o.i, 2.0, 1e-12);
-    ck_assert_double_eq_tol(o.v, 0.942 * 2.0 + 0.036 * 100.0, 1e-12);
+    ck_assert_double_eq_tol(o.v, m->r * 2.0 + m->kt * 100.0, 1e-12);
     ck_assert_uint_eq(o.i_limit | o.v_limit, 0u);
     c.value = 5.0; /* beyond the 3.486 A limit */
     motor_eval(m, &c, 0.0, &o);
     ck_assert_double_eq_tol(o.i, m->i_max, 1e-12);
     ck_assert_uint_eq(o.i_limit, 1u);
-    ck_assert_double_eq_tol(o.tm, 0.1255, 1e-9);
+    ck_assert_double_eq_tol(o.tm, m->kt * m->i_max, 1e-9);
     /* at 600 rad/s, 3 A needs 2.83 + 21.6 = 24.4 V > 24 V */
     c.value = 3.0;
     motor_eval(m, &c, 600.0, &o);
     ck_assert_uint_eq(o.v_limit, 1u);
-    ck_assert_double_eq_tol(o.v, 24.0, 1e-12);
-    ck_assert_double_eq_tol(o.i, (24.0 - 0.036 * 600.0) / 0.942, 1e-12);
+    ck_assert_double_eq_tol(o.v, m->vbus, 1e-12);
+    ck_assert_double_eq_tol(o.i, (m->vbus - m->kt * 600.0) / m->r, 1e-12);
     /* braking the same wheel needs little voltage: no limit */
     c.value = -3.0;
     motor_eval(m, &c, 600.0, &o);
@@ -249,9 +249,9 @@ START_TEST(test_current_mode_limits)
     c.on = 0;
     motor_eval(m, &c, 100.0, &o);
     ck_assert_double_eq(o.i, 0.0);
-    ck_assert(o.tf > 0.0034);
-    ck_assert_double_eq_tol(motor_torque_limit(m, ACT_CURRENT), 0.1255, 1e-12);
-    ck_assert_double_eq_tol(motor_speed_limit(m, ACT_CURRENT), 24.0 / 0.036, 1e-9);
+    ck_assert(o.tf > m->tc);
+    ck_assert_double_eq_tol(motor_torque_limit(m, ACT_CURRENT), m->kt * m->i_max, 1e-12);
+    ck_assert_double_eq_tol(motor_speed_limit(m, ACT_CURRENT), m->vbus / m->kt, 1e-9);
     ck_assert(isinf(motor_torque_limit(m, ACT_IDEAL)));
 }
 END_TEST

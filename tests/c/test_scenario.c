@@ -114,8 +114,9 @@ START_TEST(test_good_file)
     ck_assert_uint_eq(s.seed, 42);
     ck_assert_double_eq(s.noise_std, 0.001);
     ck_assert_double_eq(s.calib.c.alpha, 700.0);
-    ck_assert_double_eq_tol(s.plant.mlg, 1.5 * 0.3549, 1e-15);
-    ck_assert_double_eq(s.calib.c.mlg_nm, 0.3549); /* the model stays the calibration's */
+    const double mlg_a = plant_params_find("A")->mlg; /* paper.ini models set A */
+    ck_assert_double_eq_tol(s.plant.mlg, 1.5 * mlg_a, 1e-15);
+    ck_assert_double_eq(s.calib.c.mlg_nm, mlg_a); /* the model stays the calibration's */
     unlink(path);
 }
 END_TEST
@@ -476,7 +477,8 @@ START_TEST(test_plant_truth_draws)
     plant_truth_t t1, t2, t1b, nominal;
     ck_assert_int_eq(open_sets(&s, path, NULL, 0, err), 0);
     scenario_plant_truth(&s, &nominal);
-    ck_assert_double_eq(nominal.p.mlg, 0.3549); /* no tolerance: the set itself */
+    const plant_params_t *set_a = plant_params_find("A");
+    ck_assert_double_eq(nominal.p.mlg, set_a->mlg); /* no tolerance: the set itself */
     ck_assert_double_eq(nominal.theta1_bias, 0.0);
     const char *s1[] = {"plant.mlg_tol_rel=0.2", "plant.theta1_bias_tol_deg=0.5", "noise.seed=1"};
     const char *s2[] = {"plant.mlg_tol_rel=0.2", "plant.theta1_bias_tol_deg=0.5", "noise.seed=2"};
@@ -487,9 +489,9 @@ START_TEST(test_plant_truth_draws)
     scenario_plant_truth(&s, &t2);
     ck_assert_double_eq(t1.p.mlg, t1b.p.mlg);
     ck_assert_double_ne(t1.p.mlg, t2.p.mlg);
-    ck_assert(fabs(t1.p.mlg / 0.3549 - 1.0) <= 0.2 && fabs(t2.p.mlg / 0.3549 - 1.0) <= 0.2);
+    ck_assert(fabs(t1.p.mlg / set_a->mlg - 1.0) <= 0.2 && fabs(t2.p.mlg / set_a->mlg - 1.0) <= 0.2);
     ck_assert(fabs(t1.theta1_bias) <= 0.5 * M_PI / 180.0 && t1.theta1_bias != 0.0);
-    ck_assert_double_eq(t1.p.inertia, 0.004572); /* no tolerance on I */
+    ck_assert_double_eq(t1.p.inertia, set_a->inertia); /* no tolerance on I */
     unlink(path);
 }
 END_TEST
@@ -561,7 +563,7 @@ START_TEST(test_motor_keys_per_actuator)
     expect_ok(ideal_kt, to_current, 1, &s);
     ck_assert_int_eq(s.actuator, ACT_CURRENT);
     ck_assert_double_eq(s.plant.motor.kt, 0.04);
-    ck_assert_double_eq(s.plant.motor.r, 0.942); /* the rest: set B's */
+    ck_assert_double_eq(s.plant.motor.r, plant_params_find("B")->motor.r); /* the rest: set B's */
     ck_assert_str_eq(s.plant.motor_source, "the set's motor with scenario overrides");
     /* ... and the other way round: the file's keys are then unused */
     const char *to_ideal[] = {"plant.actuator=ideal"};
@@ -639,6 +641,8 @@ START_TEST(test_motor_tolerance_draws)
 {
     static scenario_t s;
     const char *text = with_drive("current", "");
+    const plant_params_t *set_b = plant_params_find("B");
+    const motor_params_t *mb = &set_b->motor;
     double kt_lo = 1.0, kt_hi = 0.0, r_lo = 10.0, r_hi = 0.0;
     for (int seed = 1; seed <= 60; seed++) {
         char sd[32];
@@ -659,24 +663,24 @@ START_TEST(test_motor_tolerance_draws)
         ck_assert_double_eq(a.p.inertia, b.p.inertia);
         ck_assert_double_eq(a.p.wheel_inertia, b.p.wheel_inertia);
         ck_assert_double_eq(a.theta1_bias, b.theta1_bias);
-        ck_assert_double_ne(a.p.mlg, 0.478); /* the earlier draws are there */
-        ck_assert_double_eq(a.p.motor.kt, 0.036); /* no tolerance: the set's */
-        ck_assert_double_eq(a.p.motor.r, 0.942);
+        ck_assert_double_ne(a.p.mlg, set_b->mlg); /* the earlier draws are there */
+        ck_assert_double_eq(a.p.motor.kt, mb->kt); /* no tolerance: the set's */
+        ck_assert_double_eq(a.p.motor.r, mb->r);
         ck_assert_double_eq(b.p.motor.kt, b2.p.motor.kt);
         ck_assert_double_eq(b.p.motor.r, b2.p.motor.r);
-        ck_assert(fabs(b.p.motor.kt / 0.036 - 1.0) <= 0.1);
-        ck_assert(fabs(b.p.motor.r / 0.942 - 1.0) <= 0.2);
-        ck_assert_double_eq(b.p.motor.vbus, 24.0); /* the rest untouched */
-        ck_assert_double_eq(b.p.motor.i_max, 0.1255 / 36e-3);
+        ck_assert(fabs(b.p.motor.kt / mb->kt - 1.0) <= 0.1);
+        ck_assert(fabs(b.p.motor.r / mb->r - 1.0) <= 0.2);
+        ck_assert_double_eq(b.p.motor.vbus, mb->vbus); /* the rest untouched */
+        ck_assert_double_eq(b.p.motor.i_max, mb->i_max);
         kt_lo = fmin(kt_lo, b.p.motor.kt);
         kt_hi = fmax(kt_hi, b.p.motor.kt);
         r_lo = fmin(r_lo, b.p.motor.r);
         r_hi = fmax(r_hi, b.p.motor.r);
     }
     /* spread over the band, independently: both ends reached to within a third */
-    ck_assert_msg(kt_lo < 0.036 * (1.0 - 0.066) && kt_hi > 0.036 * (1.0 + 0.066), "Kt in [%g, %g]",
+    ck_assert_msg(kt_lo < mb->kt * (1.0 - 0.066) && kt_hi > mb->kt * (1.0 + 0.066), "Kt in [%g, %g]",
                   kt_lo, kt_hi);
-    ck_assert_msg(r_lo < 0.942 * (1.0 - 0.133) && r_hi > 0.942 * (1.0 + 0.133), "R in [%g, %g]",
+    ck_assert_msg(r_lo < mb->r * (1.0 - 0.133) && r_hi > mb->r * (1.0 + 0.133), "R in [%g, %g]",
                   r_lo, r_hi);
     /* and they are the draws the pre-motor code (commit 1df2eb8, the same
      * rng.c) made for these seeds: seed, mlg, I, i2, bias [deg] */
@@ -707,29 +711,22 @@ START_TEST(test_motor_tolerance_draws)
     expect_ok(text, only, 1, &s);
     scenario_plant_truth(&s, &t);
     ck_assert_str_eq(t.p.name, "drawn");
-    ck_assert_double_eq(t.p.mlg, 0.478);
-    ck_assert_double_ne(t.p.motor.kt, 0.036);
+    ck_assert_double_eq(t.p.mlg, set_b->mlg);
+    ck_assert_double_ne(t.p.motor.kt, mb->kt);
 }
 END_TEST
 
 /* Set B's motor is the maxon EC 45 flat 50 W 24 V of the catalogue with the
- * Cubli's current limit (host_sim/plant.c), and a scenario on set B gets it
- * unchanged; the figures derived from it are the catalogue's. */
+ * Cubli's current limit (its values: host_sim/plant_sets.h, checked against
+ * the table by test_plant.c), and a scenario on set B gets it unchanged; the
+ * figures derived from it are the ones docs/plant.md and motor.h give. */
 START_TEST(test_set_b_motor_catalogue)
 {
     const plant_params_t *b = plant_params_find("B");
     ck_assert_ptr_nonnull(b);
     const motor_params_t *m = &b->motor;
-    ck_assert_double_eq(m->kt, 36e-3);          /* 36 mN m/A */
-    ck_assert_double_eq(m->r, 0.942);           /* Ohm, terminal */
-    ck_assert_double_eq(m->l, 0.363e-3);        /* 0.363 mH */
-    ck_assert_double_eq(m->vbus, 24.0);
     ck_assert_double_eq_tol(m->kt * m->i_max, 0.1255, 1e-12); /* the Cubli's torque limit */
     ck_assert_double_eq_tol(m->i_max, 3.486, 1e-3);
-    ck_assert_uint_eq(m->duty_bits, 12u);
-    ck_assert_double_eq(m->tc, 3.4e-3);
-    ck_assert_double_eq(m->b, 1.513e-5);
-    ck_assert_double_eq(m->cd, 1.7e-8);
     ck_assert_double_eq_tol(m->l / m->r, 0.385e-3, 0.001e-3);           /* L/R, motor.h: 0.39 ms */
     ck_assert_double_eq_tol(motor_speed_limit(m, ACT_CURRENT), 666.67, 0.01); /* 24 V / Kt */
     ck_assert_double_eq_tol(motor_torque_limit(m, ACT_CURRENT), 0.1255, 1e-9);
@@ -740,11 +737,9 @@ START_TEST(test_set_b_motor_catalogue)
     ck_assert_str_eq(s.plant.name, "B");
     ck_assert_int_eq(memcmp(&s.plant.motor, m, sizeof *m), 0);
     ck_assert_str_eq(s.plant.motor_source, b->motor_source);
-    /* set A's kit motor: Kt = Kb = 27.4 mN m/A, 12.1 Ohm, 12 V, limit = stall */
+    /* set A's kit motor: limit = stall (Kt 12 V / R), no-load speed 12 V / Kb */
     const motor_params_t *a = &plant_params_find("A")->motor;
-    ck_assert_double_eq(a->kt, 27.4e-3);
-    ck_assert_double_eq(a->r, 12.1);
-    ck_assert_double_eq(a->vbus, 12.0);
+    ck_assert_double_eq(a->i_max, a->vbus / a->r);
     ck_assert_double_eq_tol(motor_torque_limit(a, ACT_CURRENT), 0.0272, 0.0001);
     ck_assert_double_eq_tol(motor_speed_limit(a, ACT_VOLTAGE), 438.0, 0.5);
 }

@@ -14,8 +14,10 @@
 #include "../../host_sim/simnode.h"
 #include "suites.h"
 
-#define KT 36e-3
-#define IMAX (0.1255 / 36e-3)
+/* set B's motor (host_sim/plant_sets.h) */
+#define KT (plant_params_find("B")->motor.kt)
+#define IMAX (plant_params_find("B")->motor.i_max)
+#define VBUS (plant_params_find("B")->motor.vbus)
 #define TE 0.005
 
 static scenario_t g_sc;
@@ -196,12 +198,12 @@ START_TEST(test_current_limit)
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_CURRENT_LIMIT, SIM_BIT_CURRENT_LIMIT);
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_VOLTAGE_LIMIT, 0u);
     ck_assert_double_eq_tol(g_sn.acc.end.tm, KT * IMAX, 1e-15);
-    ck_assert_double_eq_tol(g_sn.acc.end.tm, 0.1255, 1e-12);
+    ck_assert_double_eq_tol(g_sn.acc.end.tm, KT * IMAX, 1e-12);
     ck_assert_double_eq_tol(g_sn.acc.end.i, IMAX, 1e-15);
     ck_assert_int_eq(p.mot.motor_current, 3486);
     ck_assert_uint_eq(g_sn.n.current_limited, 1u);
     p = step1(cmd_frame(2u, -10000000));
-    ck_assert_double_eq_tol(g_sn.acc.end.tm, -0.1255, 1e-12);
+    ck_assert_double_eq_tol(g_sn.acc.end.tm, -KT * IMAX, 1e-12);
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_CURRENT_LIMIT, SIM_BIT_CURRENT_LIMIT);
     /* below MOTOR_AT_LIMIT (99 %) of i_max: not at the limit; within it: at it */
     p = step1(cmd_frame(2u, 3400000)); /* 3.40 A: 97.5 % */
@@ -218,7 +220,7 @@ START_TEST(test_current_limit)
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_VOLTAGE_LIMIT, SIM_BIT_VOLTAGE_LIMIT);
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_CURRENT_LIMIT, 0u);
     ck_assert_double_lt(g_sn.acc.end.i, 3.0);
-    ck_assert_double_eq_tol(g_sn.acc.end.v, 24.0, 1e-12);
+    ck_assert_double_eq_tol(g_sn.acc.end.v, VBUS, 1e-12);
     ck_assert_uint_eq(g_sn.n.voltage_limited, 1u);
 }
 END_TEST
@@ -232,24 +234,24 @@ START_TEST(test_duty_limit)
     node("voltage", "", "");
     pub_t p = step1(cmd_frame(3u, 1200000000)); /* 1.2 */
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_VOLTAGE_LIMIT, SIM_BIT_VOLTAGE_LIMIT);
-    ck_assert_double_eq(g_sn.acc.end.v, 24.0);
+    ck_assert_double_eq(g_sn.acc.end.v, VBUS);
     ck_assert_uint_eq(g_sn.n.voltage_limited, 1u);
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_CURRENT_LIMIT, SIM_BIT_CURRENT_LIMIT);
     ck_assert_double_gt(g_sn.acc.end.i, IMAX);
     node("voltage", "", "");
     p = step1(cmd_frame(3u, 1000000000)); /* exactly 1 */
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_VOLTAGE_LIMIT, 0u);
-    ck_assert_double_eq(g_sn.acc.end.v, 24.0);
+    ck_assert_double_eq(g_sn.acc.end.v, VBUS);
     ck_assert_uint_eq(g_sn.n.voltage_limited, 0u);
     p = step1(cmd_frame(3u, -1500000000));
     ck_assert_uint_eq(p.mot.motor_status_bits & SIM_BIT_VOLTAGE_LIMIT, SIM_BIT_VOLTAGE_LIMIT);
-    ck_assert_double_eq(g_sn.acc.end.v, -24.0);
+    ck_assert_double_eq(g_sn.acc.end.v, -VBUS);
     /* a small duty: quantised to 12 bits, no limit bit */
     node("voltage", "", "");
     p = step1(cmd_frame(3u, 10000000)); /* 1 %: 41/4095 */
     ck_assert_uint_eq(p.mot.motor_status_bits & (SIM_BIT_VOLTAGE_LIMIT | SIM_BIT_CURRENT_LIMIT),
                       0u);
-    ck_assert_double_eq_tol(g_sn.acc.end.v, 24.0 * 41.0 / 4095.0, 1e-12);
+    ck_assert_double_eq_tol(g_sn.acc.end.v, VBUS * 41.0 / 4095.0, 1e-12);
 }
 END_TEST
 
