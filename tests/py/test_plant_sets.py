@@ -4,6 +4,8 @@ the two read different numbers (the run record of every set against the
 parsed header, bit for bit), when the parser would skip what it cannot read,
 and when a calibration that says it models a set's nominal values does not."""
 import configparser
+import glob
+import re
 
 import pytest
 from conftest import ROOT, run_mil
@@ -82,3 +84,52 @@ def test_a_calibration_made_for_a_set_models_its_nominal_values(calib, sid):
     want = plant_sets.load()[sid]
     for key in ("inertia_kgm2", "wheel_inertia_kgm2", "mlg_nm"):
         assert float(ini["model"][key]) == want[key], (calib, key)
+
+
+def _num(cell: str) -> float | None:
+    """The leading number of a docs table cell ('0.992 (the stall current)' -> 0.992),
+    None where the cell gives none ('not given')."""
+    m = re.match(r"\s*([-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?)", cell)
+    return float(m.group(1)) if m else None
+
+
+def _tables(head: str):
+    """Rows (set id -> cells) of every Markdown table in docs/ whose header starts with head."""
+    for path in sorted(glob.glob(f"{ROOT}/docs/*.md")):
+        lines = open(path, encoding="utf-8").read().splitlines()
+        for i, line in enumerate(lines):
+            if line.startswith(head):
+                rows = {}
+                for row in lines[i + 2:]:
+                    if not row.startswith("|"):
+                        break
+                    cells = [c.strip() for c in row.strip("|").split("|")]
+                    rows[cells[0].split()[0]] = cells
+                yield path, rows
+
+
+def test_the_docs_tables_give_the_header_values():
+    """docs/ shows the sets as tables written by hand: their numbers must be the
+    header's (a value changed in plant_sets.h and not in the docs fails here)."""
+    sets = plant_sets.load()
+    found = 0
+    for path, rows in _tables("| set | source | I [kg m²] | i2 [kg m²] | mlg [N m] |"):
+        found += 1
+        for sid, cells in rows.items():
+            for col, key in ((2, "inertia_kgm2"), (3, "wheel_inertia_kgm2"), (4, "mlg_nm")):
+                assert _num(cells[col]) == sets[sid][key], (path, sid, key, cells[col])
+    for path, rows in _tables("| set | motor | Kt [N m/A] | R [Ohm] | L [mH] | vbus [V] |"):
+        found += 1
+        for sid, cells in rows.items():
+            want = sets[sid]
+            assert _num(cells[2]) == want["kt_nm_per_a"], (path, sid, cells[2])
+            assert _num(cells[3]) == want["resistance_ohm"], (path, sid, cells[3])
+            assert (_num(cells[4]) or 0.0) * 1e-3 == pytest.approx(want["inductance_h"], rel=1e-12)
+            assert _num(cells[5]) == want["vbus_v"], (path, sid, cells[5])
+            assert _num(cells[6]) == pytest.approx(want["current_max_a"], abs=5e-4), (path, sid)
+            assert _num(cells[7]) == want["duty_bits"], (path, sid, cells[7])
+            bare = re.sub(r"\([^)]*\)", "", cells[8])  # the numbers, not the notes on them
+            fr = [_num(c) for c in bare.split(",")] if _num(bare) is not None else [0.0] * 3
+            assert fr == [want["friction_coulomb_nm"], want["friction_viscous_nms"],
+                          want["friction_drag_nms2"]], (path, sid, cells[8])
+    assert found >= 2, "the parameter-set tables left docs/: point this test at their new place"
