@@ -317,7 +317,7 @@ FAKE_QEMU = textwrap.dedent("""\
     if mode == "die" or (mode == "pvh-broken" and kernel.endswith("vmlinux")):
         print("qemu: cannot boot this", file=sys.stderr)
         sys.exit(1)
-    if mode == "noboot":
+    if mode == "noboot" or (mode == "noboot-pvh" and kernel.endswith("vmlinux")):
         time.sleep(600)
     open(os.path.join(job, "booted"), "w").close()
     if mode == "hang":
@@ -329,7 +329,7 @@ FAKE_QEMU = textwrap.dedent("""\
         f.write("ifaces=" + ",".join(ifaces) + "\\n")
     with open(os.path.join(job, "stderr"), "a") as f:
         f.write("to stderr\\n")
-    rc = "0" if mode == "pvh-broken" else mode
+    rc = "0" if mode in ("pvh-broken", "noboot-pvh") else mode
     open(os.path.join(job, "rc.tmp"), "w").write(rc + "\\n")
     os.rename(os.path.join(job, "rc.tmp"), os.path.join(job, "rc"))
     """)
@@ -435,6 +435,14 @@ def test_sigterm_stops_the_guest(fake_guest, tmp_path):
     _out, err = p.communicate(timeout=30)
     assert p.returncode == 143 and "SIGTERM received: stopping the guest" in err
     assert os.listdir(tmp_path / "jobs") == []
+
+
+def test_a_slow_pvh_boot_is_retried_but_not_remembered(fake_guest):
+    # the fake "noboot-pvh" hangs on the vmlinux (a boot slower than its 1 s limit here)
+    r = fake_guest("noboot-pvh", "true", extra_env={"VCAN_BOOT_TIMEOUT": "1"})
+    assert r.returncode == 0 and r.calls == ["vmlinux", "vmlinuz"]
+    assert "not up after 1 s" in r.stderr
+    assert not (fake_guest.cache / "pvh-broken").exists()
 
 
 def test_stale_cache_is_rebuilt_not_used(fake_guest, tmp_path):

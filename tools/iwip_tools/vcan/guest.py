@@ -381,10 +381,14 @@ class GuestRun:
                 pvh_to = min(boot_to, PVH_BOOT_TIMEOUT_S)
                 w = self.attempt_boot("tcg", kernel, pvh_to)
                 if not booted() and w != TIMEOUT:
+                    # Remembered only when QEMU itself gave up on the vmlinux: a boot that was merely
+                    # slow (a loaded machine: TCG boots took over 60 s here with 18 runnable tasks
+                    # on 2 cores) says nothing about PVH and must not cost every later run 3 s.
+                    pvh_failed = self.qemu_rc is not None
                     msg("direct (PVH) boot of the guest kernel failed "
-                        f"({self.attempt_failure(PVH_BOOT_TIMEOUT_S)}); retrying with the bzImage")
+                        f"({self.attempt_failure(pvh_to)}); retrying with the bzImage")
                     w = self.attempt_boot("tcg", bz, boot_to)
-                    if booted():
+                    if booted() and pvh_failed:
                         open(os.path.join(self.cache_dir, "pvh-broken"), "w").close()
             else:
                 w = self.attempt_boot("tcg", bz, boot_to)
