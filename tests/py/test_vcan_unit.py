@@ -8,6 +8,7 @@ import gzip
 import lzma
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import textwrap
@@ -425,12 +426,16 @@ def test_sigterm_stops_the_guest(fake_guest, tmp_path):
     env = dict(os.environ, VCAN_MODE="guest", VCAN_NO_INSTALL="1", VCAN_CACHE_DIR=str(fake_guest.cache),
                VCAN_BUSYBOX=str(tmp_path / "busybox"), VCAN_QEMU=str(tmp_path / "qemu"),
                FAKE_MODE_FILE=str(tmp_path / "mode"), VCAN_TMPDIR=str(tmp_path / "jobs"))
-    p = subprocess.Popen([VCAN, "run", "true"], env=env, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen([VCAN, "run", "true"], env=env, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN))   # as nohup
     jobs = tmp_path / "jobs"
     for _ in range(100):
         if any((jobs / d / "booted").exists() for d in os.listdir(jobs)):
             break
         time.sleep(0.1)
+    p.send_signal(signal.SIGHUP)            # ignored, as the caller asked
+    time.sleep(1)
+    assert p.poll() is None
     p.terminate()
     _out, err = p.communicate(timeout=30)
     assert p.returncode == 143 and "SIGTERM received: stopping the guest" in err

@@ -431,4 +431,7 @@ def install_signal_handlers() -> None:
                 raise Interrupted(name, code)
 
     for s, _name, _code in SIGNALS:
-        signal.signal(s, handler)
+        # An ignored signal stays ignored (nohup; SIGINT of a background job of a non-interactive
+        # shell), as bash's traps did.
+        if signal.getsignal(s) != signal.SIG_IGN:
+            signal.signal(s, handler)
