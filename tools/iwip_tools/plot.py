@@ -1,13 +1,12 @@
 """iwip-plot: redraw the paper's figures from a CAN log alone.
 
 The log is decoded through the DBC (logtrace.py) into the same columns as the
-simulator's trace, then drawn by the same code as `make figures`: states
-against the reference, phase portrait, control, perturbation with the
-measurement, wheel speed, the estimates, and the motor's torque against the
-wheel speed. The drive's record the bus carries (SIM_PlantInfo: actuator,
-torque and wheel speed limits) draws the limits; the bus does not carry the
-motor's Kt, R and vbus, so torque_speed.png has the limits but not the supply
-lines that `make figures` draws from a trace.
+simulator's trace, then drawn by the same code as `make figures` (the same
+seven PNGs, units and layout: iwip-figures --help). The drive's record the bus
+carries (SIM_PlantInfo: actuator, torque and wheel speed limits) draws the
+limits; the bus does not carry the motor's Kt, R, vbus and current limit, so
+torque_speed.png has the limits but not the supply lines, and wheel.png the
+motor current without its limit, that `make figures` draws from a trace.
 """
 from __future__ import annotations
 
@@ -17,7 +16,7 @@ import sys
 import numpy as np
 
 from . import figures, logtrace
-from .common import run_main, Parser
+from .common import Parser, run_main
 from .report import read_messages
 
 PROG = "iwip-plot"
@@ -48,7 +47,7 @@ def _main(argv) -> int:
              if k in record}
     # the figures code takes trace columns; add zeta from C1 and the given inertia
     full = np.zeros(len(d), dtype=d.dtype.descr + [("zeta", "f8")])
-    for c in d.dtype.names:
+    for c in d.dtype.names or ():
         full[c] = d[c]
     full["zeta"] = d["c1"] / inertia
     name = a.title or os.path.splitext(os.path.basename(a.log))[0]
