@@ -45,6 +45,7 @@ class Pty:
                                   start_new_session=True)
         os.close(slave)
         self.buf = bytearray()
+        self.copy = os.environ.get("IWIP_LIVE_SCREEN")
         self.lock = threading.Lock()
         self.t = threading.Thread(target=self._read, daemon=True)
         self.t.start()
@@ -59,6 +60,9 @@ class Pty:
                         return
                     with self.lock:
                         self.buf += chunk
+                    if self.copy:  # IWIP_LIVE_SCREEN: the raw screen, as it comes, to a file
+                        with open(self.copy, "ab") as f:
+                            f.write(chunk)
                 elif self.p.poll() is not None:
                     return
             except OSError:  # EIO: the child closed the terminal
@@ -68,14 +72,18 @@ class Pty:
         with self.lock:
             return ANSI.sub(b"", bytes(self.buf)).decode("utf-8", "replace")
 
+    def _has(self, what):
+        text = self.text()
+        return bool(what.search(text)) if isinstance(what, re.Pattern) else what in text
+
     def wait_for(self, what, timeout):
         t_end = time.monotonic() + timeout
         while time.monotonic() < t_end:
-            if what in self.text():
+            if self._has(what):
                 return True
             if self.p.poll() is not None:
                 self.t.join(5)  # the screen it wrote before it exited
-                return what in self.text()
+                return self._has(what)
             time.sleep(0.2)
         return False
 
@@ -100,6 +108,7 @@ def test_cantools_monitor_decodes_a_running_sil(tmp_path):
     # the kernel filters the bus down to the messages asserted on (the README's
     # command has no filter: a real machine decodes the whole bus)
     flt = [f"{i:03X}:7FF" for i in _ids(EVERY_PERIOD)]
+    sil = None
     mon = Pty([sys.executable, "-m", "cantools", "monitor", "-i", "socketcan", "-c", IFACE,
                "--filter", *flt, "--", DBC])
     try:
@@ -108,12 +117,15 @@ def test_cantools_monitor_decodes_a_running_sil(tmp_path):
         assert mon.wait_for("Received:", 300), \
             f"no monitor screen (exit {mon.p.poll()}): {mon.text()[-2000:]!r}"
         assert "SIM_Encoder" not in mon.text()  # nothing decoded before the run
-        # a few seconds of live traffic, in real time (its result is not this test's)
-        subprocess.run([sys.executable, "-m", "iwip_tools.sil", "paper_sine", "--channel", IFACE,
-                        "--mode", "realtime", "--duration", "3"], cwd=ROOT, env=TOOLS_ENV,
-                       capture_output=True, timeout=300)
+        # live traffic, in real time; the run's own result is not this test's: it is
+        # stopped once the monitor has shown what it should
+        sil = subprocess.Popen([sys.executable, "-m", "iwip_tools.sil", "paper_sine", "--channel",
+                                IFACE, "--mode", "realtime"], cwd=ROOT, env=TOOLS_ENV,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         for name in EVERY_PERIOD:  # drawn once decoded; the screen refreshes every 50 ms
-            assert mon.wait_for(f"{name}(", 120), (name, mon.text()[-3000:])
+            # 'NAME(sig: value unit,...)', a multiplexed one 'NAME :: Mux=Value(...)'
+            assert mon.wait_for(re.compile(rf"\b{name}( :: \w+=\w+)?\("), 300), \
+                (name, mon.text()[-3000:])
         screen = mon.text()
         # decoded with the DBC's signal names and units, not raw bytes
         assert re.search(r"\bTheta1: -?\d+(\.\d+)?(e-?\d+)? rad\b", screen), screen[-3000:]
@@ -122,6 +134,13 @@ def test_cantools_monitor_decodes_a_running_sil(tmp_path):
         assert mon.p.wait(60) == 0
     finally:
         mon.close()
+        if sil is not None and sil.poll() is None:
+            sil.send_signal(signal.SIGINT)  # iwip-sil stops firmware and simulator
+            try:
+                sil.wait(60)
+            except subprocess.TimeoutExpired:
+                sil.kill()
+                sil.wait()
 
 
 def test_cantools_plot_draws_signals_from_a_sil_bus_log(tmp_path):
