@@ -52,25 +52,22 @@ SAN        := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-f
 LIBS       := -linih -lm
 CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
 
-CORE_SRC   := $(wildcard firmware/core/*.c)
-PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
-              firmware/protocol/iwip_msg.c
-APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
-# the firmware, and its calibration on the host (config.mk: CONFIG_SRC)
-FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC) $(CONFIG_SRC)
-HOST_SRC   := host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \
-              host_sim/metrics.c host_sim/simnode.c host_sim/law_record.c host_sim/outfile.c \
-              host_sim/run_args.c
+CHECK_CFLAGS := $(shell pkg-config --cflags check 2>/dev/null)
+CFLAGS_ASAN  = $(CFLAGS_ALL) $(SAN)
+CFLAGS_CHECK = $(CFLAGS_ALL) -Wno-missing-prototypes -Wno-double-promotion $(CHECK_CFLAGS)
+CFLAGS_ASAN_CHECK = $(CFLAGS_ALL) $(SAN) -Wno-missing-prototypes -Wno-double-promotion $(CHECK_CFLAGS)
+
+# the layers (source lists and templates: firmware/config/config.mk; docs/build.md)
+include firmware/config/config.mk
+SIL_SRC    := $(filter-out %/fw_main.c,$(wildcard firmware/port/linux-socketcan/*.c))
+HOST_MAINS := host_sim/mil.c host_sim/sim_main.c
+HOST_SRC   := $(filter-out $(HOST_MAINS),$(wildcard host_sim/*.c))
 TEST_SRC   := $(wildcard tests/c/*.c)
-HDRS       := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
-              host_sim/*.h tests/c/*.h)
 
 .PHONY: all deps demo mil sil figures design-figures docs-tables table sweep compare test test-c test-py test-sil test-pil \
-        test-fuzz bench clean help
+        test-fuzz test-build bench clean help
 
-SIL_SRC    := firmware/port/linux-socketcan/can_socketcan.c firmware/port/linux-socketcan/rt_stats.c
-
-all: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim
+all: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/compile_commands.json
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -79,36 +76,34 @@ deps:
 	@tools/install-deps.sh
 
 # --- host programs ---------------------------------------------------------
-$(BUILD)/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
-
+# plain (host) and ASan+UBSan (asan) objects, one archive per layer; the Check
+# suite's own files with its relaxed warnings (check, asan-check)
+$(eval $(call iwip-variant,host,CC,CFLAGS_ALL))
+$(eval $(call iwip-variant,asan,CC,CFLAGS_ASAN))
+$(eval $(call iwip-variant,check,CC,CFLAGS_CHECK))
+$(eval $(call iwip-variant,asan-check,CC,CFLAGS_ASAN_CHECK))
+HOST_LAYERS := core protocol app config loopback linux-socketcan host_sim
+define host-layers
+$(eval $(call iwip-lib,$(1),core,$(FW_CORE_SRC)))
+$(eval $(call iwip-lib,$(1),protocol,$(FW_PROTO_SRC)))
+$(eval $(call iwip-lib,$(1),app,$(FW_APP_SRC)))
+$(eval $(call iwip-lib,$(1),config,$(CONFIG_SRC)))
+$(eval $(call iwip-lib,$(1),loopback,$(LOOPBACK_SRC)))
+$(eval $(call iwip-lib,$(1),linux-socketcan,$(SIL_SRC)))
+$(eval $(call iwip-lib,$(1),host_sim,$(HOST_SRC)))
+endef
+$(call host-layers,host)
+$(call host-layers,asan)
 # the firmware process links no plant, simulator node, trace or metrics
-$(BUILD)/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(LIBS) -o $@
-
-$(BUILD)/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
-
-$(BUILD)/asan/mil: host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/mil.c $(FW_SRC) $(HOST_SRC) $(LIBS) -o $@
-
-$(BUILD)/asan/iwip-fw: firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) firmware/port/linux-socketcan/fw_main.c $(FW_SRC) $(SIL_SRC) $(LIBS) -o $@
-
-$(BUILD)/asan/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
-
-$(BUILD)/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	$(CC) $(CFLAGS_ALL) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
-
-$(BUILD)/asan/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_ALL) $(SAN) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+FW_LAYERS  := app config core protocol loopback
+define host-programs
+$(eval $(call iwip-program,$(2)/mil,$(1),$(call iwip-obj,$(1),host_sim/mil.c),$(call iwip-libs,$(1),host_sim $(FW_LAYERS)),$(LIBS),| $(BUILD)))
+$(eval $(call iwip-program,$(2)/iwip-fw,$(1),$(call iwip-obj,$(1),firmware/port/linux-socketcan/fw_main.c),$(call iwip-libs,$(1),linux-socketcan $(FW_LAYERS)),$(LIBS),| $(BUILD)))
+$(eval $(call iwip-program,$(2)/iwip-sim,$(1),$(call iwip-obj,$(1),host_sim/sim_main.c),$(call iwip-libs,$(1),host_sim linux-socketcan $(FW_LAYERS)),$(LIBS),| $(BUILD)))
+$(eval $(call iwip-program,$(2)/check_all,$(3),$(call iwip-obj,$(3),$(TEST_SRC)),$(call iwip-libs,$(1),host_sim $(FW_LAYERS)),$(CHECK_LIBS) $(LIBS),| $(BUILD)))
+endef
+$(call host-programs,host,$(BUILD),check)
+$(call host-programs,asan,$(BUILD)/asan,asan-check)
 
 $(BUILD):
 	@mkdir -p $@ $@/traces $@/figures
@@ -207,3 +202,27 @@ bench: deps $(BUILD)/mil cross $(PIL_HOST) $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(
 
 clean:
 	rm -rf $(BUILD)
+
+# --- compile_commands.json: every object's command, from the variables above --
+# (the plain host variant first: a tool that takes a file's first entry gets
+# the host view; tools/lint/lint.py picks a Cortex-M entry for target code)
+CDB          := $(BUILD)/compile_commands.json
+comma        := ,
+cdb-json      = $(subst \,\\,$(subst ",\",$(1)))
+cdb-variant   = $(firstword $(subst /, ,$(patsubst $(IWIP_OBJ)/%,%,$(1))))
+cdb-source    = $(patsubst gen/%,$(BUILD)/%,$(patsubst $(IWIP_OBJ)/$(call cdb-variant,$(1))/%.o,%.c,$(1)))
+cdb-entry     = {"directory": "$(call cdb-json,$(CURDIR))", "file": "$(call cdb-source,$(1))", "output": "$(1)", "command": "$(call cdb-json,$(IWIP_CMD_$(call cdb-variant,$(1))) -MMD -MP -c $(call cdb-source,$(1)) -o $(1))"}
+CDB_VARIANTS  = host $(filter-out host,$(IWIP_VARIANTS))
+CDB_OBJS      = $(foreach v,$(CDB_VARIANTS),$(sort $(filter $(IWIP_OBJ)/$(v)/%,$(IWIP_ALL_OBJS))))
+CDB_SRC_DIRS  = $(sort $(dir $(filter-out $(BUILD)/%,$(foreach o,$(IWIP_ALL_OBJS),$(call cdb-source,$(o))))))
+define nl
+
+
+endef
+$(CDB): $(MAKEFILE_LIST) $(foreach v,$(IWIP_VARIANTS),$(IWIP_OBJ)/$(v)/flags) $(CDB_SRC_DIRS)
+	@mkdir -p $(@D)
+	$(file >$@,[$(nl)$(call cdb-entry,$(firstword $(CDB_OBJS)))$(foreach o,$(wordlist 2,$(words $(CDB_OBJS)),$(CDB_OBJS)),$(comma)$(nl)$(call cdb-entry,$(o)))$(nl)])
+	@echo "compile_commands: $@ ($(words $(CDB_OBJS)) objects)"
+
+# every object's header dependencies (-MMD -MP), the last thing read
+-include $(IWIP_DEPFILES)

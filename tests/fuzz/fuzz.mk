@@ -38,37 +38,42 @@ FUZZ_CFLAGS  := -std=c99 -D_DEFAULT_SOURCE -Wall -Wextra -Werror -Wshadow -Wstri
                 -Wmissing-prototypes -g -O1 -Ifirmware/core -Ifirmware/config
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_REPLAY_SAN ?= $(FUZZ_SAN)
-FUZZ_CORE    := $(wildcard firmware/core/*.c)
-FUZZ_PROTO   := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
-                firmware/protocol/iwip_msg.c
-# the calibration on the host (firmware/config/config.mk)
-FUZZ_CONFIG  := $(CONFIG_SRC) firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c
-FUZZ_HDRS    := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/gen/*.h \
-                host_sim/*.h tests/fuzz/*.h)
 FUZZ_COMMON  := tests/fuzz/fuzz_known.c
+# objects: fuzz (clang, libFuzzer's coverage), fuzz-replay (the plain replay
+# build) and fuzz-plain (gen_seeds); the layers as archives
+FUZZ_LIB_CFLAGS    = $(FUZZ_CFLAGS) -fsanitize=fuzzer $(FUZZ_SAN)
+FUZZ_REPLAY_CFLAGS = $(FUZZ_CFLAGS) $(FUZZ_REPLAY_SAN)
+$(eval $(call iwip-variant,fuzz,FUZZ_CC,FUZZ_LIB_CFLAGS))
+$(eval $(call iwip-variant,fuzz-replay,FUZZ_REPLAY_CC,FUZZ_REPLAY_CFLAGS))
+$(eval $(call iwip-variant,fuzz-plain,FUZZ_REPLAY_CC,FUZZ_CFLAGS))
+# the scenario target's host_sim part (the parser and what it checks against)
+FUZZ_HOST_SIM := host_sim/scenario.c $(wildcard host_sim/plant*.c) host_sim/motor.c host_sim/feasible.c \
+                 host_sim/rng.c
+define fuzz-layers
+$(eval $(call iwip-lib,$(1),core,$(FW_CORE_SRC)))
+$(eval $(call iwip-lib,$(1),protocol,$(FW_PROTO_SRC)))
+$(eval $(call iwip-lib,$(1),app,$(FW_APP_SRC)))
+$(eval $(call iwip-lib,$(1),config,$(CONFIG_SRC)))
+$(eval $(call iwip-lib,$(1),loopback,$(LOOPBACK_SRC)))
+$(eval $(call iwip-lib,$(1),host_sim,$(FUZZ_HOST_SIM)))
+endef
+$(call fuzz-layers,fuzz)
+$(call fuzz-layers,fuzz-replay)
 
-FUZZ_frames_SRC   := tests/fuzz/fuzz_frames.c $(FUZZ_CORE) $(FUZZ_PROTO) firmware/app/app.c \
-                     $(FUZZ_CONFIG) firmware/port/loopback/can_loopback.c
-FUZZ_frames_LIBS  := -linih -lm
-FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c \
-                     $(FUZZ_CORE) $(FUZZ_CONFIG) firmware/protocol/crc32.c
-FUZZ_scenario_LIBS := -linih -lm
+FUZZ_frames_LAYERS   := app config core protocol loopback
+FUZZ_frames_LIBS     := -linih -lm
+FUZZ_scenario_LAYERS := host_sim config app core protocol
+FUZZ_scenario_LIBS   := -linih -lm
 
 FUZZ_BINS   := $(addprefix $(FUZZ_DIR)/bin/fuzz_,$(FUZZ_TARGETS))
 FUZZ_REPLAY := $(addprefix $(FUZZ_DIR)/replay/fuzz_,$(FUZZ_TARGETS))
 
-define FUZZ_TARGET_RULES
-$(FUZZ_DIR)/bin/fuzz_$(1): $$(FUZZ_$(1)_SRC) $$(FUZZ_COMMON) $$(FUZZ_HDRS)
-	@mkdir -p $$(dir $$@)
-	$$(FUZZ_CC) $$(FUZZ_CFLAGS) -fsanitize=fuzzer $$(FUZZ_SAN) $$(FUZZ_$(1)_SRC) $$(FUZZ_COMMON) \
-	  $$(FUZZ_$(1)_LIBS) -o $$@
-
-$(FUZZ_DIR)/replay/fuzz_$(1): $$(FUZZ_$(1)_SRC) $$(FUZZ_COMMON) tests/fuzz/replay_main.c $$(FUZZ_HDRS)
-	@mkdir -p $$(dir $$@)
-	$$(FUZZ_REPLAY_CC) $$(FUZZ_CFLAGS) $$(FUZZ_REPLAY_SAN) $$(FUZZ_$(1)_SRC) $$(FUZZ_COMMON) \
-	  tests/fuzz/replay_main.c $$(FUZZ_$(1)_LIBS) -o $$@
+# $(call fuzz-target,TARGET): the libFuzzer binary and its replay twin
+define fuzz-target
+$(eval $(call iwip-program,$(FUZZ_DIR)/bin/fuzz_$(1),fuzz,$(call iwip-obj,fuzz,tests/fuzz/fuzz_$(1).c $(FUZZ_COMMON)),$(call iwip-libs,fuzz,$(FUZZ_$(1)_LAYERS)),$(FUZZ_$(1)_LIBS)))
+$(eval $(call iwip-program,$(FUZZ_DIR)/replay/fuzz_$(1),fuzz-replay,$(call iwip-obj,fuzz-replay,tests/fuzz/fuzz_$(1).c $(FUZZ_COMMON) tests/fuzz/replay_main.c),$(call iwip-libs,fuzz-replay,$(FUZZ_$(1)_LAYERS)),$(FUZZ_$(1)_LIBS)))
 endef
-$(foreach t,$(FUZZ_TARGETS),$(eval $(call FUZZ_TARGET_RULES,$(t))))
+$(foreach t,$(FUZZ_TARGETS),$(call fuzz-target,$(t)))
 
 .PHONY: fuzz fuzz-smoke fuzz-long fuzz-build fuzz-regress fuzz-seeds fuzz-clean
 
@@ -101,10 +106,7 @@ fuzz-regress: $(FUZZ_REPLAY)
 	    $(FUZZ_DIR)/replay/fuzz_$$t tests/fuzz/regressions/$$t tests/fuzz/corpus/$$t; \
 	done
 
-$(FUZZ_DIR)/gen_seeds: tests/fuzz/gen_seeds.c firmware/protocol/gen/iwip.c firmware/protocol/e2e.c $(FUZZ_HDRS)
-	@mkdir -p $(dir $@)
-	$(FUZZ_REPLAY_CC) $(FUZZ_CFLAGS) tests/fuzz/gen_seeds.c firmware/protocol/gen/iwip.c \
-	  firmware/protocol/e2e.c -o $@
+$(eval $(call iwip-program,$(FUZZ_DIR)/gen_seeds,fuzz-plain,$(call iwip-obj,fuzz-plain,tests/fuzz/gen_seeds.c firmware/protocol/gen/iwip.c firmware/protocol/e2e.c),,,))
 
 fuzz-seeds: $(FUZZ_DIR)/gen_seeds
 	$(FUZZ_DIR)/gen_seeds tests/fuzz/corpus/frames

@@ -46,18 +46,76 @@ M0_CFLAGS    := $(M0_ARCH) $(CROSS_COMMON) -Os -flto
 M0_LDFLAGS   := $(M0_ARCH) -Os -flto --specs=nano.specs --specs=nosys.specs -nostartfiles \
                 -T $(CM_PORT)/microbit.ld -Wl,--gc-sections -fstack-usage
 
-F32_CORE     := firmware/core/ctrl_f32.c firmware/core/red_f32.c firmware/core/qc3_f32.c \
-                firmware/core/refgen_f32.c firmware/core/act_f32.c firmware/core/mom_f32.c
-Q31_CORE     := firmware/core/ctrl_q31.c firmware/core/red_q31.c firmware/core/qc3_q31.c \
-                firmware/core/refgen_q31.c firmware/core/qmath_q31.c firmware/core/act_q31.c \
-                firmware/core/mom_q31.c
-PIL_COMMON   := $(CM_PORT)/pil_run.c $(CM_PORT)/pil_main.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c
-PIL_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/pil_out_f32.c
-PIL_Q31_SRC  := $(Q31_CORE) firmware/core/ctrl_q31_cfg.c firmware/core/act_f32.c firmware/app/law_q31.c $(CM_PORT)/pil_out_q31.c
-CROSS_HDRS    = $(wildcard firmware/*/*.h firmware/core/variants/*.h firmware/protocol/gen/*.h \
-                $(CM_PORT)/*.h) $(CM_PORT)/cross.mk
+CROSS_AR      = $(CROSS_PREFIX)gcc-ar
+# the stand-in's in-memory bus: 16 frames a direction hold a period's worth
+# (the app sends at most 12, the stand-in 3); a CAN controller has fewer.
+# (Only can_loopback.h reads it: the PIL objects are the same with it.)
+FW_BUS_DEPTH := -DCAN_LOOPBACK_DEPTH=16u
 
-.PHONY: cross
+# --- objects: one variant per core (and the powf maths), LTO objects in archives
+# (gcc-ar: the archive index of GIMPLE objects); the images link with the
+# variant's flags, so the link-time optimiser sees the options it always saw
+CM_M4F_CFLAGS  = $(M4F_CFLAGS) $(FW_BUS_DEPTH)
+CM_POWF_CFLAGS = $(M4F_CFLAGS) -include firmware/core/variants/fmath_f32_powf.h
+CM_M0_CFLAGS   = $(M0_CFLAGS) $(FW_BUS_DEPTH)
+$(eval $(call iwip-variant,m4f,CROSS_CC,CM_M4F_CFLAGS,CROSS_AR))
+$(eval $(call iwip-variant,m4f-powf,CROSS_CC,CM_POWF_CFLAGS,CROSS_AR))
+$(eval $(call iwip-variant,m0,CROSS_CC,CM_M0_CFLAGS,CROSS_AR))
+$(eval $(call iwip-variant,m3,CROSS_CC,M3_CFLAGS,CROSS_AR))
+
+# the port's library: what every image of a core may use. Start-up (vectors),
+# main, the board, the law binding and the memcpy of the M0 image are linked as
+# objects, named per image: they are alternatives with the same symbols, or
+# they replace newlib's (mem_small.c), which an archive member must not
+CM_LIB_SRC   := $(CM_PORT)/crt0.c $(CM_PORT)/semihost.c $(CM_PORT)/pil_run.c $(CM_PORT)/fw_stub.c
+# $(call cm-layers,VARIANT,ARITHMETIC)
+define cm-layers
+$(eval $(call iwip-lib,$(1),cortex-m,$(CM_LIB_SRC)))
+$(eval $(call iwip-lib,$(1),core,$(FW_CORE_$(2))))
+$(eval $(call iwip-lib,$(1),app,$(FW_APP_COMMON) firmware/app/law_$(call lc,$(2)).c))
+$(eval $(call iwip-lib,$(1),protocol,$(FW_PROTO_SRC)))
+$(eval $(call iwip-lib,$(1),loopback,$(LOOPBACK_SRC)))
+endef
+lc = $(subst F,f,$(subst Q,q,$(1)))
+$(call cm-layers,m4f,F32)
+$(call cm-layers,m4f-powf,F32)
+$(call cm-layers,m0,Q31)
+$(call cm-layers,m3,Q31)
+
+# --- the images: one template ------------------------------------------------------
+# $(call cross-image,IMAGE,VARIANT,PORT-SOURCES,LAYERS,LINK-FLAGS,LINKER-SCRIPT)
+#   $(CROSS_DIR)/IMAGE.elf (+ .map, and the LTO link's .su beside it)
+cross-image = $(call iwip-program,$(CROSS_DIR)/$(1).elf,$(2),$(call iwip-obj,$(2),$(3)),\
+  $(call iwip-libs,$(2),$(4)),$(5) -Wl$(comma)-Map=$$@.map,$(CM_PORT)/$(6) $(CM_PORT)/cross.mk)
+comma := ,
+PIL_LAYERS := cortex-m app core
+FW_LAYERS_CM := cortex-m app protocol loopback core
+PIL_F32_PORT := $(CM_PORT)/pil_main.c $(CM_PORT)/startup_m4.c $(CM_PORT)/pil_out_f32.c
+PIL_Q31_PORT := $(CM_PORT)/pil_main.c $(CM_PORT)/startup_m0.c $(CM_PORT)/pil_out_q31.c
+
+# --- firmware images: app + law + codec, the period in the SysTick ISR ---------
+FW_CALIB     ?= cubli
+FW_CALIB_SET ?=
+# the M0 firmware must fit 16 KiB flash and 4 KiB RAM with its stack: the
+# linker enforces it (microbit.ld); 1 KiB is kept for the main stack
+FW_M0_BUDGET := -Wl,--defsym=__flash_budget=16384 -Wl,--defsym=__ram_budget=4096 \
+                -Wl,--defsym=__stack_reserve=1024
+FW_F32_PORT  := $(CM_PORT)/fw_main.c $(CM_PORT)/startup_m4.c $(CM_PORT)/board_mps2.c \
+                $(CM_PORT)/fw_law_f32.c $(CROSS_DIR)/calib_f32.c
+# (mem_small.c: byte-loop memcpy/memset in place of newlib-nano's, for the budget)
+FW_Q31_PORT  := $(CM_PORT)/fw_main.c $(CM_PORT)/startup_m0.c $(CM_PORT)/board_microbit.c \
+                $(CM_PORT)/fw_law_q31.c $(CM_PORT)/mem_small.c $(CROSS_DIR)/calib_q31.c
+
+$(eval $(call cross-image,m4f/pil_f32,m4f,$(PIL_F32_PORT),$(PIL_LAYERS),$(M4F_LDFLAGS) -lm,mps2_an386.ld))
+$(eval $(call cross-image,m4f/pil_f32_powf,m4f-powf,$(PIL_F32_PORT),$(PIL_LAYERS),$(M4F_LDFLAGS) -lm,mps2_an386.ld))
+$(eval $(call cross-image,m0/pil_q31,m0,$(PIL_Q31_PORT),$(PIL_LAYERS),$(M0_LDFLAGS) -lm,microbit.ld))
+# the M3 image: the M0's sources, start-up and memory layout (the microbit's
+# 256 KiB at 0 / 16 KiB at 0x20000000 exist on mps2-an385 too)
+$(eval $(call cross-image,m3/pil_q31,m3,$(PIL_Q31_PORT),$(PIL_LAYERS),$(M3_LDFLAGS) -lm,microbit.ld))
+$(eval $(call cross-image,m4f/fw_f32,m4f,$(FW_F32_PORT),$(FW_LAYERS_CM),$(M4F_LDFLAGS) -lm,mps2_an386.ld))
+$(eval $(call cross-image,m0/fw_q31,m0,$(FW_Q31_PORT),$(FW_LAYERS_CM),$(M0_LDFLAGS) $(FW_M0_BUDGET),microbit.ld))
+
+.PHONY: cross cross-calib-refresh
 
 CROSS_ELFS = $(CROSS_DIR)/m4f/pil_f32.elf $(CROSS_DIR)/m4f/pil_f32_powf.elf \
              $(CROSS_DIR)/m0/pil_q31.elf $(CROSS_DIR)/m3/pil_q31.elf $(CROSS_DIR)/m4f/fw_f32.elf \
@@ -66,64 +124,8 @@ CROSS_ELFS = $(CROSS_DIR)/m4f/pil_f32.elf $(CROSS_DIR)/m4f/pil_f32_powf.elf \
 cross: $(CROSS_ELFS)
 	$(CROSS_SIZE) $(CROSS_ELFS)
 
-# one command per image: LTO needs every source on one link line
-$(CROSS_DIR)/m4f/pil_f32.elf: $(PIL_F32_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m4.c $(CROSS_HDRS) $(CM_PORT)/mps2_an386.ld
-	@mkdir -p $(dir $@)
-	cd $(dir $@) && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M4F_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
-
-$(CROSS_DIR)/m4f/pil_f32_powf.elf: $(PIL_F32_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m4.c $(CROSS_HDRS) $(CM_PORT)/mps2_an386.ld
-	@mkdir -p $(dir $@)powf
-	cd $(dir $@)powf && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) \
-	  -include $(CURDIR)/firmware/core/variants/fmath_f32_powf.h $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M4F_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
-
-$(CROSS_DIR)/m0/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.c $(CROSS_HDRS) $(CM_PORT)/microbit.ld
-	@mkdir -p $(dir $@)
-	cd $(dir $@) && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
-
-# --- firmware images: app + law + codec, the period in the SysTick ISR ---------
-FW_CALIB     ?= cubli
-FW_CALIB_SET ?=
-FW_COMMON   := $(CM_PORT)/fw_main.c $(CM_PORT)/fw_stub.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c firmware/app/app.c \
-               firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
-               firmware/protocol/iwip_msg.c firmware/port/loopback/can_loopback.c
-FW_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/fw_law_f32.c
-FW_Q31_SRC  := $(Q31_CORE) firmware/app/law_q31.c $(CM_PORT)/fw_law_q31.c
-# the M0 firmware must fit 16 KiB flash and 4 KiB RAM with its stack: the
-# linker enforces it (microbit.ld); 1 KiB is kept for the main stack
-FW_M0_BUDGET := -Wl,--defsym=__flash_budget=16384 -Wl,--defsym=__ram_budget=4096 \
-                -Wl,--defsym=__stack_reserve=1024
-# the stand-in's in-memory bus: 16 frames a direction hold a period's worth
-# (the app sends at most 12, the stand-in 3); a CAN controller has fewer
-FW_BUS_DEPTH := -DCAN_LOOPBACK_DEPTH=16u
-
-.PHONY: cross-calib-refresh
 cross-calib-refresh: $(GEN_CALIB)
 	$(call calib-refresh,$(CROSS_DIR)/calib_f32.c,-C $(CALIB_DIR) $(FW_CALIB) $(FW_CALIB_SET))
 	$(call calib-refresh,$(CROSS_DIR)/calib_q31.c,--fixed -C $(CALIB_DIR) $(FW_CALIB) $(FW_CALIB_SET))
 
 $(CROSS_DIR)/calib_f32.c $(CROSS_DIR)/calib_q31.c: cross-calib-refresh ;
-
-$(CROSS_DIR)/m4f/fw_f32.elf: $(FW_F32_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_f32.c $(CM_PORT)/startup_m4.c \
-                             $(CM_PORT)/board_mps2.c $(CROSS_HDRS) $(CM_PORT)/mps2_an386.ld
-	@mkdir -p $(dir $@)fw
-	cd $(dir $@)fw && $(CROSS_CC) $(M4F_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M4F_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
-
-# (mem_small.c: byte-loop memcpy/memset in place of newlib-nano's, for the budget)
-$(CROSS_DIR)/m0/fw_q31.elf: $(FW_Q31_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_q31.c $(CM_PORT)/startup_m0.c \
-                            $(CM_PORT)/board_microbit.c $(CM_PORT)/mem_small.c $(CROSS_HDRS) \
-                            $(CM_PORT)/microbit.ld
-	@mkdir -p $(dir $@)fw
-	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) $(FW_M0_BUDGET) -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
-
-# the M3 image: the M0's sources, start-up and memory layout (the microbit's
-# 256 KiB at 0 / 16 KiB at 0x20000000 exist on mps2-an385 too)
-$(CROSS_DIR)/m3/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.c $(CROSS_HDRS) $(CM_PORT)/microbit.ld
-	@mkdir -p $(dir $@)
-	cd $(dir $@) && $(CROSS_CC) $(M3_CFLAGS:-I%=-I$(CURDIR)/%) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
-	  $(M3_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) -lm -Wl,-Map=$(notdir $@).map -o $(notdir $@)
-

@@ -42,18 +42,23 @@ STM32_LDFLAGS = $(STM32_ARCH) --specs=nano.specs --specs=nosys.specs -nostartfil
                 -T $(STM32_PORT)/stm32f446re.ld -Wl,--gc-sections
 STM32_LIBS   := -lm
 
-# the float core only (firmware/core/*_q31.c is the fixed-point build)
-STM32_CORE_SRC  = $(wildcard firmware/core/*_f32.c)
-STM32_PROTO_SRC = firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c
-# app.c and the float law binding
-STM32_APP_SRC   = firmware/app/app.c firmware/app/law_f32.c
-STM32_PORT_SRC  = $(STM32_PORT)/startup_stm32f446.c $(STM32_PORT)/clock.c \
-                  $(STM32_PORT)/can_bxcan.c $(STM32_PORT)/bxcan_timing.c
-STM32_SRC       = $(STM32_CORE_SRC) $(STM32_PROTO_SRC) $(STM32_APP_SRC) $(STM32_PORT_SRC)
-STM32_HDRS      = $(wildcard firmware/core/*.h firmware/hal/*.h firmware/app/*.h firmware/config/*.h \
-                  firmware/protocol/*.h firmware/protocol/gen/*.h $(STM32_PORT)/*.h)
-STM32_OBJ       = $(patsubst %.c,$(STM32_DIR)/obj/%.o,$(STM32_SRC))
-STM32_DEPS      = $(STM32_HDRS) $(STM32_PORT)/stm32f4.mk
+STM32_LOCKSTEP_CFLAGS = $(STM32_CFLAGS) -DSTM32_LOCKSTEP
+IWIP_LINK_stm32f4 = $(STM32_CC) $(STM32_LDFLAGS)
+# objects: $(BUILD)/obj/stm32f4/ (hil_main.c once more for the lockstep image)
+$(eval $(call iwip-variant,stm32f4,STM32_CC,STM32_CFLAGS))
+$(eval $(call iwip-variant,stm32f4-lockstep,STM32_CC,STM32_LOCKSTEP_CFLAGS))
+# the layers: the float core only (firmware/core/*_q31.c is the fixed-point
+# build), the app with the float law binding, the codec, the bxCAN port; start-up
+# (vectors), main and calibration are linked as objects
+STM32_PORT_SRC  = $(STM32_PORT)/clock.c $(STM32_PORT)/can_bxcan.c $(STM32_PORT)/bxcan_timing.c
+$(eval $(call iwip-lib,stm32f4,core,$(FW_CORE_F32)))
+$(eval $(call iwip-lib,stm32f4,app,$(FW_APP_COMMON) firmware/app/law_f32.c))
+$(eval $(call iwip-lib,stm32f4,protocol,$(FW_PROTO_SRC)))
+$(eval $(call iwip-lib,stm32f4,stm32f4,$(STM32_PORT_SRC)))
+STM32_ARCHIVES  = $(call iwip-libs,stm32f4,stm32f4 app protocol core)
+STM32_ENTRY     = $(call iwip-obj,stm32f4,$(STM32_PORT)/startup_stm32f446.c $(STM32_DIR)/calib.c)
+STM32_PREREQS   = $(STM32_PORT)/stm32f446re.ld $(STM32_PORT)/stm32f4.mk
+STM32_MAP       = -Wl,-Map=$$@.map
 
 .PHONY: hil-fw stm32-timing-test stm32-calib-refresh
 
@@ -62,45 +67,22 @@ hil-fw: $(STM32_DIR)/iwip-fw.elf $(STM32_DIR)/iwip-fw.bin \
 	$(STM32_SIZE) $(STM32_DIR)/iwip-fw.elf $(STM32_DIR)/iwip-fw-lockstep.elf
 	@echo "calibration: $$(sed -n 's/^const char fw_calib_source\[\] = "\(.*\)";/\1/p' $(STM32_DIR)/calib.c)"
 
-$(STM32_DIR)/obj/%.o: %.c $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_CC) $(STM32_CFLAGS) -c $< -o $@
-
-$(STM32_DIR)/obj/hil_main.o: $(STM32_PORT)/hil_main.c $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_CC) $(STM32_CFLAGS) -c $< -o $@
-
-$(STM32_DIR)/obj/hil_main_lockstep.o: $(STM32_PORT)/hil_main.c $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_CC) $(STM32_CFLAGS) -DSTM32_LOCKSTEP -c $< -o $@
-
 # calibration: a calibration file, generated on the host (config.mk)
 stm32-calib-refresh: $(GEN_CALIB)
 	$(call calib-refresh,$(STM32_DIR)/calib.c,-C $(CALIB_DIR) $(STM32_CALIB) $(STM32_CALIB_SET))
 
 $(STM32_DIR)/calib.c: stm32-calib-refresh ;
 
-$(STM32_DIR)/obj/calib.o: $(STM32_DIR)/calib.c $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_CC) $(STM32_CFLAGS) -c $< -o $@
-
-$(STM32_DIR)/iwip-fw.elf: $(STM32_OBJ) $(STM32_DIR)/obj/calib.o $(STM32_DIR)/obj/hil_main.o \
-                          $(STM32_PORT)/stm32f446re.ld
-	$(STM32_CC) $(STM32_LDFLAGS) $(filter %.o,$^) $(STM32_LIBS) -Wl,-Map=$@.map -o $@
-
-$(STM32_DIR)/iwip-fw-lockstep.elf: $(STM32_OBJ) $(STM32_DIR)/obj/calib.o \
-                                   $(STM32_DIR)/obj/hil_main_lockstep.o $(STM32_PORT)/stm32f446re.ld
-	$(STM32_CC) $(STM32_LDFLAGS) $(filter %.o,$^) $(STM32_LIBS) -Wl,-Map=$@.map -o $@
+$(eval $(call iwip-program,$(STM32_DIR)/iwip-fw.elf,stm32f4,$(STM32_ENTRY) $(call iwip-obj,stm32f4,$(STM32_PORT)/hil_main.c),$(STM32_ARCHIVES),$(STM32_LIBS) $(STM32_MAP),$(STM32_PREREQS)))
+$(eval $(call iwip-program,$(STM32_DIR)/iwip-fw-lockstep.elf,stm32f4,$(STM32_ENTRY) $(call iwip-obj,stm32f4-lockstep,$(STM32_PORT)/hil_main.c),$(STM32_ARCHIVES),$(STM32_LIBS) $(STM32_MAP),$(STM32_PREREQS)))
 
 $(STM32_DIR)/%.bin: $(STM32_DIR)/%.elf
 	$(STM32_OBJCOPY) -O binary $< $@
 
 # host unit test of the bit timing (prints "N passed, N failed")
-$(STM32_DIR)/test_bxcan_timing: $(STM32_PORT)/test_bxcan_timing.c $(STM32_PORT)/bxcan_timing.c \
-                                $(STM32_DEPS)
-	@mkdir -p $(dir $@)
-	$(STM32_HOST_CC) -std=c99 -O2 -Wall -Wextra -Werror $(STM32_PORT)/test_bxcan_timing.c \
-	  $(STM32_PORT)/bxcan_timing.c -o $@
+STM32_HOST_CFLAGS := -std=c99 -O2 -Wall -Wextra -Werror
+$(eval $(call iwip-variant,stm32f4-host,STM32_HOST_CC,STM32_HOST_CFLAGS))
+$(eval $(call iwip-program,$(STM32_DIR)/test_bxcan_timing,stm32f4-host,$(call iwip-obj,stm32f4-host,$(STM32_PORT)/test_bxcan_timing.c $(STM32_PORT)/bxcan_timing.c),,,))
 
 stm32-timing-test: $(STM32_DIR)/test_bxcan_timing
 	$(STM32_DIR)/test_bxcan_timing
@@ -109,6 +91,7 @@ stm32-timing-test: $(STM32_DIR)/test_bxcan_timing
 # the including Makefile had
 ifeq ($(notdir $(firstword $(MAKEFILE_LIST))),stm32f4.mk)
 .DEFAULT_GOAL := hil-fw
+-include $(IWIP_DEPFILES)
 else
 .DEFAULT_GOAL := $(STM32_PREV_GOAL)
 endif
