@@ -4,6 +4,7 @@
 #   make mil SCENARIO=name TRACE=file.csv [CALIB=name] [SET="calib.arithmetic=fixed plant.mlg_scale=1.5"]
 #   make figures SCENARIO=name    PNGs from that scenario's trace
 #   make test                     Check (plain, ASan+UBSan), pytest, PIL on QEMU, SIL tests in the vcan guest
+#   make test-build [TEST_JOBS=2] every program the tests run, in parallel (make test's first phase)
 #   make cross [FW_CALIB=name]    Cortex-M images (M4F float, M0 fixed, STM32F4 HIL) with that calibration, sizes
 #   make pil                      processor-in-the-loop under QEMU: target vs host, bit for bit
 #   make bench                    instr/step on QEMU targets and host, footprint, MIL and SIL figures
@@ -159,7 +160,19 @@ include tests/fuzz/fuzz.mk
 include tools/lint/lint.mk
 
 # --- tests ------------------------------------------------------------------
+# the build phase first, in parallel (TEST_JOBS; unless make already runs with
+# -j), its output grouped per target; then every test phase in turn, as before
+TEST_JOBS  ?= 2
+TEST_BUILD  = $(BUILD)/check_all $(BUILD)/asan/check_all $(BUILD)/mil $(BUILD)/asan/mil \
+              $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/asan/iwip-fw $(BUILD)/asan/iwip-sim \
+              $(GEN_CALIB) $(CROSS_ELFS) $(PIL_HOST) $(STM32_DIR)/test_bxcan_timing \
+              $(FUZZ_REPLAY) $(FUZZ_BINS) $(CDB)
+test-build:
+	$(MAKE) --no-print-directory $(if $(findstring jobserver,$(MAKEFLAGS)),,-j$(TEST_JOBS)) -Otarget \
+	  $(TEST_BUILD) hil-fw
+
 test: deps
+	$(MAKE) --no-print-directory test-build
 	$(MAKE) --no-print-directory test-c
 	$(MAKE) --no-print-directory test-py
 	$(MAKE) --no-print-directory test-pil
@@ -179,7 +192,8 @@ test-c: $(BUILD)/check_all $(BUILD)/asan/check_all
 	$(BUILD)/check_all
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $(BUILD)/asan/check_all
 
-test-py: $(BUILD)/mil $(BUILD)/asan/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(GEN_CALIB) $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST)
+test-py: $(BUILD)/mil $(BUILD)/asan/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(GEN_CALIB) $(CROSS_DIR)/m4f/pil_f32.elf $(PIL_HOST) \
+         $(CDB)
 	PYTHONPATH=tools IWIP_BUILD=$(BUILD) $(PYTHON) -m pytest -q tests/py
 
 # SIL tests need a real vcan0: one vcan guest boot for the whole suite

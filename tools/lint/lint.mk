@@ -6,7 +6,8 @@
 #   make lint-baseline   accept the current findings (rewrites tools/lint/baseline.txt)
 #   make lint-list       every remaining (non-deviated) finding with its line
 # Needs: cppcheck (with addons/misra.py, as Debian ships it), clang-tidy, python3.
-# The cppcheck cache lives in $(BUILD)/lint/cppcheck (incremental re-runs).
+# The cppcheck cache lives in $(BUILD)/lint/cppcheck (incremental re-runs). The
+# flags come from $(BUILD)/compile_commands.json (the build's own; docs/build.md).
 
 LINT_SAVED_DEFAULT_GOAL := $(.DEFAULT_GOAL)
 
@@ -19,6 +20,9 @@ LINT         := $(LINT_PYTHON) tools/lint/lint.py --build $(BUILD) --jobs $(LINT
                 --tools $(LINT_TOOLS) $(LINT_ARGS)
 
 .PHONY: lint lint-baseline lint-list
+
+# the flags of every file: compile_commands.json, written by the top Makefile
+lint lint-baseline lint-list: $(BUILD)/compile_commands.json
 
 lint:
 	@$(LINT)

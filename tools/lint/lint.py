@@ -21,7 +21,9 @@ import collections
 import concurrent.futures
 import fnmatch
 import os
+import json
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -29,12 +31,14 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-HOST_FLAGS = ["-std=c99", "-D_DEFAULT_SOURCE", "-Ifirmware/core"]
+# the compiler flags come from the build: $(BUILD)/compile_commands.json, which
+# make writes from its own flag variables (make lint makes it first). Only what
+# decides how a file parses is kept (language, defines, includes, target);
+# warnings and optimisation are the compiler's business. A tool adds its own:
+# clang's target triple and newlib's headers for the Cortex-M code.
+CDB_NAME = "compile_commands.json"
 NEWLIB = "/usr/lib/arm-none-eabi/include"
-ARM_FLAGS = ["-std=c99", "--target=arm-none-eabi", "-mcpu=cortex-m4", "-mthumb",
-             "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Ifirmware/core",
-             "-Ifirmware/port/cortex-m", "-Ifirmware/port/stm32f4",
-             "-DSTM32_CAN_PINS=BXCAN_PINS_PA11_PA12", "-isystem", NEWLIB]
+ARM_TOOL_FLAGS = ["--target=arm-none-eabi", "-isystem", NEWLIB]
 # target-only sources (inline asm, MMIO): analysed for the Cortex-M target
 ARM_DIRS = ("firmware/port/cortex-m/", "firmware/port/stm32f4/")
 HOST_ONLY = ("firmware/port/stm32f4/test_bxcan_timing.c",)
@@ -45,6 +49,54 @@ TIDY_RE = re.compile(r"^(?P<file>[^:\s][^:]*):(?P<line>\d+):\d+: (?:warning|erro
 # findings that mean a file was not analysed (or only in part)
 PARSE_ERRORS = frozenset(("clang-diagnostic-error", "preprocessorErrorDirective", "syntaxError",
                           "internalError", "unknownMacro", "internalAstError"))
+
+def parse_flags(argv):
+    """The language, preprocessor and target flags of a compiler command."""
+    out = []
+    it = iter(argv[1:])
+    for a in it:
+        if a in ("-include", "-isystem", "-I", "-D", "-U"):
+            out += [a, next(it, "")]
+        elif a.startswith(("-std=", "-D", "-U", "-I", "-m")) and a not in ("-MMD", "-MP"):
+            out.append(a)
+    return out
+
+
+class CompileDB:
+    """compile_commands.json by file; the first entry of a kind wins (host, or
+    Cortex-M: a command with -mcpu), as make writes the plain host build first."""
+
+    def __init__(self, build):
+        path = os.path.join(build if os.path.isabs(build) else os.path.join(ROOT, build), CDB_NAME)
+        try:
+            with open(path) as f:
+                entries = json.load(f)
+        except (OSError, ValueError) as e:
+            sys.exit("lint: %s: %s (make %s writes it)" % (rel(path), getattr(e, "strerror", None) or e,
+                                                          os.path.relpath(path, ROOT)))
+        self.by_file = collections.OrderedDict()
+        for e in entries:
+            argv = shlex.split(e["command"]) if "command" in e else list(e["arguments"])
+            flags = parse_flags(argv)
+            arm = any(a.startswith("-mcpu=") for a in flags)
+            self.by_file.setdefault((rel(e["file"]), arm), flags)
+        if not self.by_file:
+            sys.exit("lint: %s: no entries" % rel(path))
+
+    def flags(self, src, arm):
+        """src's own entry of that kind; else the first of its directory; else the first."""
+        if (src, arm) in self.by_file:
+            return self.by_file[(src, arm)]
+        same = [(f, a) for (f, a) in self.by_file if a == arm]
+        if not same:
+            sys.exit("lint: no %s entry in %s for %s" % ("Cortex-M" if arm else "host", CDB_NAME, src))
+        near = [k for k in same if os.path.dirname(k[0]) == os.path.dirname(src)]
+        return self.by_file[(near or same)[0]]
+
+    def host(self):
+        """The plain host build's flags (the first entry): cppcheck's view of the tree."""
+        return next(fl for (f, a), fl in self.by_file.items() if not a)
+
 
 def rel(path):
     p = os.path.relpath(os.path.abspath(os.path.join(ROOT, path)), ROOT)
@@ -66,8 +118,9 @@ def run_cppcheck(args, top):
     os.makedirs(cache, exist_ok=True)
     cmd = [exe, "--enable=warning,style,performance,portability", "--std=c99",
            "--inline-suppr", "--quiet", "-j", str(args.jobs), "--cppcheck-build-dir=" + cache,
-           "-D_DEFAULT_SOURCE", "-Ifirmware/core", "--suppress=missingIncludeSystem",
-           "--template={file}\t{line}\t{id}\t{severity}\t{message}", top]
+           "--suppress=missingIncludeSystem",
+           "--template={file}\t{line}\t{id}\t{severity}\t{message}"]
+    cmd += [a for a in args.cdb.host() if a.startswith(("-D", "-U", "-I"))] + [top]
     if not args.no_misra:
         cmd.insert(1, "--addon=misra")
     p = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -86,9 +139,9 @@ def run_cppcheck(args, top):
     return found
 
 
-def tidy_one(exe, config, src):
+def tidy_one(exe, config, cdb, src):
     arm = src.startswith(ARM_DIRS) and src not in HOST_ONLY and os.path.isdir(NEWLIB)
-    flags = ARM_FLAGS if arm else HOST_FLAGS
+    flags = cdb.flags(src, arm) + (ARM_TOOL_FLAGS if arm else [])
     p = subprocess.run([exe, "--quiet", "--config-file=" + config, src, "--"] + flags,
                        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                        universal_newlines=True)
@@ -111,7 +164,7 @@ def run_tidy(args, top):
     config = os.path.join(HERE, "clang-tidy.yaml")
     found = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        for res in pool.map(lambda s: tidy_one(exe, config, s), sources(top)):
+        for res in pool.map(lambda s: tidy_one(exe, config, args.cdb, s), sources(top)):
             found += res
     # a header finding is reported once per including source: count it once
     return sorted(set(found))
@@ -205,6 +258,8 @@ def main():
         sys.exit("lint: FAILED: %d layering violation(s): firmware/ must not include or build "
                  "anything from host_sim/ or tests/" % len(layer_bad))
     tools = args.tools.split(",")
+    if "cppcheck" in tools or "clang-tidy" in tools:
+        args.cdb = CompileDB(args.build)
     found = []
     timing = {}
     for tool, fn in (("cppcheck", run_cppcheck), ("clang-tidy", run_tidy)):
