@@ -20,8 +20,8 @@ import argparse
 import collections
 import concurrent.futures
 import fnmatch
-import os
 import json
+import os
 import re
 import shlex
 import shutil
@@ -72,8 +72,8 @@ class CompileDB:
             with open(path) as f:
                 entries = json.load(f)
         except (OSError, ValueError) as e:
-            sys.exit("lint: %s: %s (make %s writes it)" % (rel(path), getattr(e, "strerror", None) or e,
-                                                          os.path.relpath(path, ROOT)))
+            why = getattr(e, "strerror", None) or e
+            sys.exit(f"lint: {rel(path)}: {why} (make {os.path.relpath(path, ROOT)} writes it)")
         self.by_file = collections.OrderedDict()
         for e in entries:
             argv = shlex.split(e["command"]) if "command" in e else list(e["arguments"])
@@ -81,7 +81,7 @@ class CompileDB:
             arm = any(a.startswith("-mcpu=") for a in flags)
             self.by_file.setdefault((rel(e["file"]), arm), flags)
         if not self.by_file:
-            sys.exit("lint: %s: no entries" % rel(path))
+            sys.exit(f"lint: {rel(path)}: no entries")
 
     def flags(self, src, arm):
         """src's own entry of that kind; else the first of its directory; else the first."""
@@ -89,7 +89,7 @@ class CompileDB:
             return self.by_file[(src, arm)]
         same = [(f, a) for (f, a) in self.by_file if a == arm]
         if not same:
-            sys.exit("lint: no %s entry in %s for %s" % ("Cortex-M" if arm else "host", CDB_NAME, src))
+            sys.exit(f"lint: no {'Cortex-M' if arm else 'host'} entry in {CDB_NAME} for {src}")
         near = [k for k in same if os.path.dirname(k[0]) == os.path.dirname(src)]
         return self.by_file[(near or same)[0]]
 
