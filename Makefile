@@ -4,7 +4,7 @@
 #   make mil SCENARIO=name TRACE=file.csv [CALIB=name] [SET="calib.arithmetic=fixed plant.mlg_scale=1.5"]
 #   make figures SCENARIO=name    PNGs from that scenario's trace
 #   make test                     Check (plain, ASan+UBSan), pytest, PIL on QEMU, SIL tests in the vcan guest
-#   make test-build [TEST_JOBS=2] every program the tests run, in parallel (make test's first phase)
+#   make test-build               every program the tests run (make test's first phase, with -j TEST_JOBS=2)
 #   make cross [FW_CALIB=name]    Cortex-M images (M4F float, M0 fixed, STM32F4 HIL) with that calibration, sizes
 #   make pil                      processor-in-the-loop under QEMU: target vs host, bit for bit
 #   make bench                    instr/step on QEMU targets and host, footprint, MIL and SIL figures
@@ -167,12 +167,10 @@ TEST_BUILD  = $(BUILD)/check_all $(BUILD)/asan/check_all $(BUILD)/mil $(BUILD)/a
               $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/asan/iwip-fw $(BUILD)/asan/iwip-sim \
               $(GEN_CALIB) $(CROSS_ELFS) $(PIL_HOST) $(STM32_DIR)/test_bxcan_timing \
               $(FUZZ_REPLAY) $(FUZZ_BINS) $(CDB)
-test-build:
-	$(MAKE) --no-print-directory $(if $(findstring jobserver,$(MAKEFLAGS)),,-j$(TEST_JOBS)) -Otarget \
-	  $(TEST_BUILD) hil-fw
+test-build: $(TEST_BUILD) hil-fw
 
 test: deps
-	$(MAKE) --no-print-directory test-build
+	$(MAKE) --no-print-directory $(if $(findstring jobserver,$(MAKEFLAGS)),,-j$(TEST_JOBS)) -Otarget test-build
 	$(MAKE) --no-print-directory test-c
 	$(MAKE) --no-print-directory test-py
 	$(MAKE) --no-print-directory test-pil
