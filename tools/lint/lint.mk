@@ -9,7 +9,8 @@
 #                        part of make lint, FAILS on any finding
 # Needs: cppcheck (with addons/misra.py, as Debian ships it), clang-tidy, python3
 # with ruff and mypy (tools/requirements.txt).
-# The cppcheck cache lives in $(BUILD)/lint/cppcheck (incremental re-runs).
+# The cppcheck cache lives in $(BUILD)/lint/cppcheck (incremental re-runs). The
+# flags come from $(BUILD)/compile_commands.json (the build's own; docs/build.md).
 
 LINT_SAVED_DEFAULT_GOAL := $(.DEFAULT_GOAL)
 
@@ -24,6 +25,9 @@ LINT         := $(LINT_PYTHON) tools/lint/lint.py --build $(BUILD) --jobs $(LINT
 LINT_CACHE   := $(abspath $(BUILD))/lint
 
 .PHONY: lint lint-baseline lint-list lint-py
+
+# the flags of every file: compile_commands.json, written by the top Makefile
+lint lint-baseline lint-list: $(BUILD)/compile_commands.json
 
 lint: lint-py
 	@$(LINT)
