@@ -33,10 +33,11 @@ def installed(tmp_path_factory):
     base = tmp_path_factory.mktemp("pkg")
     src = base / "src"
     shutil.copytree(TOOLS, src / "tools", ignore=shutil.ignore_patterns(
-        "vcan*", "build", "*.egg-info", "__pycache__", "lint", "*.sh"))
-    os.makedirs(src / "firmware" / "protocol")
-    shutil.copy(os.path.join(ROOT, "firmware", "protocol", "iwip.dbc"),
-                src / "firmware" / "protocol" / "iwip.dbc")
+        "build", "*.egg-info", "__pycache__", "lint"))
+    # the two data files the wheel copies from the repository (tools/setup.py)
+    for rel in (("firmware", "protocol", "iwip.dbc"), ("host_sim", "plant_sets.h")):
+        os.makedirs(src.joinpath(*rel[:-1]), exist_ok=True)
+        shutil.copy(os.path.join(ROOT, *rel), src.joinpath(*rel))
     venv = base / "venv"
     r = subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
                        capture_output=True, text=True, timeout=300)
@@ -127,3 +128,18 @@ def test_report_and_plot_on_a_log_from_anywhere(installed, small_log, tmp_path):
     pngs = sorted(p for p in os.listdir(out) if p.endswith(".png"))
     assert pngs and all(os.path.getsize(out / p) > 10_000 for p in pngs), pngs
     assert all(str(out / p) in r.stdout for p in pngs), r.stdout
+
+
+def test_the_installed_package_carries_the_plant_sets_and_the_vcan_init(installed):
+    bindir, _, _ = installed
+    r = _run(installed, "python", "-c",
+             "import json; from importlib import resources; from iwip_tools import plant_sets; "
+             "print(json.dumps([plant_sets.default_path(), plant_sets.load()['A']['inertia_kgm2'], "
+             "resources.files('iwip_tools.vcan').joinpath('guest-init.sh').is_file()]))")
+    assert r.returncode == 0, r.stderr
+    path, inertia, init = json.loads(r.stdout)
+    venv = os.path.dirname(str(bindir))
+    assert path.startswith(venv + os.sep) and path.endswith(os.path.join("data", "plant_sets.h")), path
+    with open(path, "rb") as a, open(os.path.join(ROOT, "host_sim", "plant_sets.h"), "rb") as b:
+        assert a.read() == b.read()
+    assert inertia > 0 and init
