@@ -6,6 +6,7 @@
 
 #include "../firmware/config/json_out.h"
 #include "../firmware/protocol/gen/iwip.h"
+#include "../firmware/protocol/gen/iwip_scale.h"
 
 /* double -> raw, rounded and saturated (NaN -> 0) */
 static int64_t qd(double v, double scale, int64_t lo, int64_t hi)
@@ -80,8 +81,8 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     default: s->stuck_value = y; break;
     }
     {
-        struct iwip_sim_encoder_t m = {Q32(y, 1e-8), sync, 1u, 0u, 0u};
-        s->y = (double)m.theta1 * 1e-8;
+        struct iwip_sim_encoder_t m = {Q32(y, IWIP_SIM_ENCODER_THETA1_SCALE), sync, 1u, 0u, 0u};
+        s->y = (double)m.theta1 * IWIP_SIM_ENCODER_THETA1_SCALE;
         if (enc_valid) {
             can_frame_t *f = &out[n++];
             f->id = IWIP_SIM_ENCODER_FRAME_ID;
@@ -92,8 +93,10 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     {
         struct iwip_sim_motor_status_t m;
         memset(&m, 0, sizeof m);
-        m.wheel_speed = (int32_t)qd(s->wheel_meas, 0.002, -8388608, 8388607);
-        m.motor_current = (int16_t)qd(s->acc.end.i, 1e-3, INT16_MIN, INT16_MAX);
+        m.wheel_speed =
+            (int32_t)qd(s->wheel_meas, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608, 8388607);
+        m.motor_current = (int16_t)qd(s->acc.end.i, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE,
+                                      INT16_MIN, INT16_MAX);
         m.motor_status_bits = s->drive_bits;
         m.drive_mode = (uint8_t)(s->sc->actuator + 1); /* = the CmdMode it accepts */
         can_frame_t *f = &out[n++];
@@ -102,7 +105,8 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         e2e_protect(f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID, &s->mot_alive);
     }
     {
-        struct iwip_sim_truth_t m = {Q32(s->x.th1, 1e-8), Q32(s->x.th1d, 1e-7)};
+        struct iwip_sim_truth_t m = {Q32(s->x.th1, IWIP_SIM_TRUTH_TRUTH_THETA1_SCALE),
+                                     Q32(s->x.th1d, IWIP_SIM_TRUTH_TRUTH_THETA1_DOT_SCALE)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth_pack(f->data, &m, 8u);
@@ -110,16 +114,20 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     {
         /* C1 of the period that just ended: this step's own set-point may still
          * be on its way (a synchronised injector answers SYNC k) */
-        struct iwip_sim_truth2_t m = {Q32(s->x.th2d, 1e-4), Q32(s->c1_last, 1e-8)};
+        struct iwip_sim_truth2_t m = {Q32(s->x.th2d, IWIP_SIM_TRUTH2_TRUTH_WHEEL_SPEED_SCALE),
+                                      Q32(s->c1_last, IWIP_SIM_TRUTH2_TRUTH_C1_SCALE)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH2_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth2_pack(f->data, &m, 8u);
     }
     {
         /* the drive over the period that just ended */
-        struct iwip_sim_truth3_t m = {Q32(s->acc.c2_mean, 1e-8),
-                                      (int16_t)qd(s->acc.end.tm, 1e-4, INT16_MIN, INT16_MAX),
-                                      (int16_t)qd(s->acc.end.v, 1e-3, INT16_MIN, INT16_MAX)};
+        struct iwip_sim_truth3_t m = {
+            Q32(s->acc.c2_mean, IWIP_SIM_TRUTH3_TRUTH_C2_SCALE),
+            (int16_t)qd(s->acc.end.tm, IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_SCALE, INT16_MIN,
+                        INT16_MAX),
+            (int16_t)qd(s->acc.end.v, IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_SCALE, INT16_MIN,
+                        INT16_MAX)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH3_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth3_pack(f->data, &m, 8u);
@@ -223,9 +231,9 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
     }
     s->cmd.on = (m.cmd_mode != 0u) ? 1 : 0;
     switch (m.cmd_mode) {
-    case 1u: s->cmd.value = (double)m.torque_cmd * 1e-8; break;
-    case 2u: s->cmd.value = (double)m.current_cmd * 1e-6; break;
-    case 3u: s->cmd.value = (double)m.duty_cmd * 1e-9; break;
+    case 1u: s->cmd.value = (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE; break;
+    case 2u: s->cmd.value = (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE; break;
+    case 3u: s->cmd.value = (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE; break;
     default: s->cmd.value = 0.0; break;
     }
     s->cmd_age = 0u;
@@ -243,47 +251,47 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
     case IWIP_FW_TLM_REF_FRAME_ID: {
         struct iwip_fw_tlm_ref_t m;
         if (f->dlc != 8u || iwip_fw_tlm_ref_unpack(&m, buf, 8u) != 0) break;
-        s->ref = m.tlm_ref * 1e-8;
-        s->ref_dot = m.tlm_ref_dot * 1e-7;
+        s->ref = m.tlm_ref * IWIP_FW_TLM_REF_TLM_REF_SCALE;
+        s->ref_dot = m.tlm_ref_dot * IWIP_FW_TLM_REF_TLM_REF_DOT_SCALE;
         s->n.tlm++;
         return;
     }
     case IWIP_FW_TLM_Z01_FRAME_ID: {
         struct iwip_fw_tlm_z01_t m;
         if (f->dlc != 8u || iwip_fw_tlm_z01_unpack(&m, buf, 8u) != 0) break;
-        s->z[0] = m.tlm_z0 * 1e-8;
-        s->z[1] = m.tlm_z1 * 1e-7;
+        s->z[0] = m.tlm_z0 * IWIP_FW_TLM_Z01_TLM_Z0_SCALE;
+        s->z[1] = m.tlm_z1 * IWIP_FW_TLM_Z01_TLM_Z1_SCALE;
         s->n.tlm++;
         return;
     }
     case IWIP_FW_TLM_Z2_U_FRAME_ID: {
         struct iwip_fw_tlm_z2_u_t m;
         if (f->dlc != 8u || iwip_fw_tlm_z2_u_unpack(&m, buf, 8u) != 0) break;
-        s->z[2] = m.tlm_z2 * 1e-6;
-        s->u = m.tlm_u * 1e-6;
+        s->z[2] = m.tlm_z2 * IWIP_FW_TLM_Z2_U_TLM_Z2_SCALE;
+        s->u = m.tlm_u * IWIP_FW_TLM_Z2_U_TLM_U_SCALE;
         s->n.tlm++;
         return;
     }
     case IWIP_FW_TLM_SIGMA_FRAME_ID: {
         struct iwip_fw_tlm_sigma_t m;
         if (f->dlc != 8u || iwip_fw_tlm_sigma_unpack(&m, buf, 8u) != 0) break;
-        s->sigma[0] = m.tlm_sigma * 1e-8;
-        s->sigma[1] = m.tlm_sigma_dot * 1e-7;
+        s->sigma[0] = m.tlm_sigma * IWIP_FW_TLM_SIGMA_TLM_SIGMA_SCALE;
+        s->sigma[1] = m.tlm_sigma_dot * IWIP_FW_TLM_SIGMA_TLM_SIGMA_DOT_SCALE;
         s->n.tlm++;
         return;
     }
     case IWIP_FW_TLM_SIGMA2_FRAME_ID: {
         struct iwip_fw_tlm_sigma2_t m;
         if (f->dlc != 8u || iwip_fw_tlm_sigma2_unpack(&m, buf, 8u) != 0) break;
-        s->sigma[2] = m.tlm_sigma_ddot * 1e-6;
-        s->zeta_hat = m.tlm_zeta_hat * 1e-6;
+        s->sigma[2] = m.tlm_sigma_ddot * IWIP_FW_TLM_SIGMA2_TLM_SIGMA_DDOT_SCALE;
+        s->zeta_hat = m.tlm_zeta_hat * IWIP_FW_TLM_SIGMA2_TLM_ZETA_HAT_SCALE;
         s->n.tlm++;
         return;
     }
     case IWIP_FW_TLM_STATE_FRAME_ID: {
         struct iwip_fw_tlm_state_t m;
         if (f->dlc != 8u || iwip_fw_tlm_state_unpack(&m, buf, 8u) != 0) break;
-        s->psi = m.tlm_psi / 32768.0;
+        s->psi = m.tlm_psi * IWIP_FW_TLM_STATE_TLM_PSI_SCALE; /* 2^-15: exact */
         s->fw_state = m.tlm_fw_state;
         s->fw_sat = m.tlm_sat;
         if (m.tlm_sync == (uint16_t)(s->k & 0xFFFFu)) {
@@ -295,7 +303,7 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
     case IWIP_TOOL_DISTURBANCE_FRAME_ID: {
         struct iwip_tool_disturbance_t m;
         if (f->dlc != 8u || iwip_tool_disturbance_unpack(&m, buf, 8u) != 0) break;
-        const double c1 = (m.dist_mode == 1u) ? 0.0 : m.dist_c1 * 1e-8;
+        const double c1 = (m.dist_mode == 1u) ? 0.0 : m.dist_c1 * IWIP_TOOL_DISTURBANCE_DIST_C1_SCALE;
         if (m.dist_apply_at == 0xFFFFu) {
             s->c1_bus = c1;
         } else {
@@ -322,7 +330,8 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         }
         if (m.sensor_fault <= SF_DROPOUT) {
             s->sensor_fault = m.sensor_fault;
-            s->sensor_value = m.sensor_fault_value * 1e-8;
+            s->sensor_value =
+                m.sensor_fault_value * IWIP_TOOL_SIM_CONTROL_SENSOR_FAULT_VALUE_SCALE;
         }
         s->n.control++;
         return;
@@ -340,8 +349,8 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
     case IWIP_FW_TLM_WHEEL_FRAME_ID: {
         struct iwip_fw_tlm_wheel_t m;
         if (f->dlc != 8u || iwip_fw_tlm_wheel_unpack(&m, buf, 8u) != 0) break;
-        s->lean = m.tlm_lean * 1e-8;
-        s->wheel_err = m.tlm_wheel_err * 1e-4;
+        s->lean = m.tlm_lean * IWIP_FW_TLM_WHEEL_TLM_LEAN_SCALE;
+        s->wheel_err = m.tlm_wheel_err * IWIP_FW_TLM_WHEEL_TLM_WHEEL_ERR_SCALE;
         s->n.tlm++;
         return;
     }

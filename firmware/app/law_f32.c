@@ -5,6 +5,11 @@
 
 #include "../core/iwip_err.h"
 
+/* raw = phys * INV_SCALE: the bus signals' decimal LSBs, from the DBC */
+#define K_TORQUE ((float)IWIP_FW_MOTOR_CMD_TORQUE_CMD_INV_SCALE)   /* 1e8 per N m */
+#define K_CURRENT ((float)IWIP_FW_MOTOR_CMD_CURRENT_CMD_INV_SCALE) /* 1e6 per A */
+#define K_DUTY ((float)IWIP_FW_MOTOR_CMD_DUTY_CMD_INV_SCALE)       /* 1e9 */
+
 /* nearest integer, halves away from zero, for |x| < 2^31 (a truncating
  * float->int conversion: one instruction on an M4F; lrintf is a libm call).
  * From 2^23 on every float is an integer and is converted exactly. */
@@ -60,7 +65,7 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
     float y;
     float w;
     law_f32_inputs(in, &y, &w);
-    const float x = ctrl_f32_step(c, y, w) * 1e8f;
+    const float x = ctrl_f32_step(c, y, w) * K_TORQUE;
     /* the common case in one compare: |C2| < 0.084 N m, rounded as law_f32_q32 */
     if (fabsf(x) < 8388608.0f) {
         /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */
@@ -76,9 +81,9 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
     out->mode = c->cfg.act.mode;
     const float cmd = c->tlm.cmd;
     if (out->mode == (uint8_t)ACT_MODE_CURRENT) {
-        out->cmd = law_f32_q32(cmd, 1e6f);
+        out->cmd = law_f32_q32(cmd, K_CURRENT);
     } else if (out->mode == (uint8_t)ACT_MODE_DUTY) {
-        out->cmd = law_f32_q32(cmd, 1e9f);
+        out->cmd = law_f32_q32(cmd, K_DUTY);
     } else {
         out->cmd = out->c2;
     }
@@ -86,12 +91,12 @@ static void f32_step(void *self, const law_in_t *in, law_out_t *out)
 
 void law_f32_out(law_out_t *out, float c2, float cmd, uint8_t mode)
 {
-    out->c2 = (isfinite(c2) != 0) ? law_f32_q32(c2, 1e8f) : INT32_MIN;
+    out->c2 = (isfinite(c2) != 0) ? law_f32_q32(c2, K_TORQUE) : INT32_MIN;
     out->mode = mode;
     if (mode == (uint8_t)ACT_MODE_CURRENT) {
-        out->cmd = law_f32_q32(cmd, 1e6f);
+        out->cmd = law_f32_q32(cmd, K_CURRENT);
     } else if (mode == (uint8_t)ACT_MODE_DUTY) {
-        out->cmd = law_f32_q32(cmd, 1e9f);
+        out->cmd = law_f32_q32(cmd, K_DUTY);
     } else {
         out->cmd = out->c2;
     }
@@ -100,19 +105,19 @@ void law_f32_out(law_out_t *out, float c2, float cmd, uint8_t mode)
 static uint8_t f32_telemetry(const void *self, msg_tlm_t *o)
 {
     const ctrl_f32_tlm_t *t = ctrl_f32_telemetry((const ctrl_f32_t *)self);
-    o->ref[0] = law_f32_q32(t->ref[0], 1e8f);
-    o->ref[1] = law_f32_q32(t->ref[1], 1e7f);
-    o->z[0] = law_f32_q32(t->z[0], 1e8f);
-    o->z[1] = law_f32_q32(t->z[1], 1e7f);
-    o->z2 = law_f32_q32(t->z[2], 1e6f);
-    o->u = law_f32_q32(t->u, 1e6f);
-    o->sigma[0] = law_f32_q32(t->sigma[0], 1e8f);
-    o->sigma[1] = law_f32_q32(t->sigma[1], 1e7f);
-    o->sigma2 = law_f32_q32(t->sigma[2], 1e6f);
-    o->zeta = law_f32_q32(t->zeta_hat, 1e6f);
-    o->psi = law_f32_q16(t->psi, 32768.0f);
-    o->lean = law_f32_q32(t->lean, 1e8f);
-    o->wheel_err = law_f32_q32(t->wheel_err, 1e4f);
+    o->ref[0] = law_f32_q32(t->ref[0], (float)IWIP_FW_TLM_REF_TLM_REF_INV_SCALE);
+    o->ref[1] = law_f32_q32(t->ref[1], (float)IWIP_FW_TLM_REF_TLM_REF_DOT_INV_SCALE);
+    o->z[0] = law_f32_q32(t->z[0], (float)IWIP_FW_TLM_Z01_TLM_Z0_INV_SCALE);
+    o->z[1] = law_f32_q32(t->z[1], (float)IWIP_FW_TLM_Z01_TLM_Z1_INV_SCALE);
+    o->z2 = law_f32_q32(t->z[2], (float)IWIP_FW_TLM_Z2_U_TLM_Z2_INV_SCALE);
+    o->u = law_f32_q32(t->u, (float)IWIP_FW_TLM_Z2_U_TLM_U_INV_SCALE);
+    o->sigma[0] = law_f32_q32(t->sigma[0], (float)IWIP_FW_TLM_SIGMA_TLM_SIGMA_INV_SCALE);
+    o->sigma[1] = law_f32_q32(t->sigma[1], (float)IWIP_FW_TLM_SIGMA_TLM_SIGMA_DOT_INV_SCALE);
+    o->sigma2 = law_f32_q32(t->sigma[2], (float)IWIP_FW_TLM_SIGMA2_TLM_SIGMA_DDOT_INV_SCALE);
+    o->zeta = law_f32_q32(t->zeta_hat, (float)IWIP_FW_TLM_SIGMA2_TLM_ZETA_HAT_INV_SCALE);
+    o->psi = law_f32_q16(t->psi, (float)IWIP_FW_TLM_STATE_TLM_PSI_INV_SCALE);
+    o->lean = law_f32_q32(t->lean, (float)IWIP_FW_TLM_WHEEL_TLM_LEAN_INV_SCALE);
+    o->wheel_err = law_f32_q32(t->wheel_err, (float)IWIP_FW_TLM_WHEEL_TLM_WHEEL_ERR_INV_SCALE);
     o->sat = t->sat;
     return t->running;
 }

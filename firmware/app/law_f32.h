@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "../core/ctrl_f32.h"
+#include "../protocol/gen/iwip_scale.h"
 #include "law.h"
 
 /* Initialise the controller in *storage with cfg and bind it to *law.
@@ -17,18 +18,20 @@ int law_f32_init(law_t *law, ctrl_f32_t *storage, const ctrl_f32_cfg_t *cfg);
 int32_t law_f32_q32(float v, float inv_scale);
 int16_t law_f32_q16(float v, float inv_scale);
 
-/* The bus units of law_in_t as a float core takes them: Theta1 [1e-8 rad] to
- * rad, WheelSpeed [0.002 rad/s] to rad/s; a sample that is not fresh is a NaN
+/* The bus units of law_in_t as a float core takes them (the scales are the
+ * DBC's, iwip_scale.h): Theta1 [1e-8 rad] to rad, WheelSpeed [0.002 rad/s] to
+ * rad/s; a sample that is not fresh is a NaN
  * (the core predicts the angle and keeps the last wheel speed). Every float
  * law (law_f32, law_lqg_f32, law_sta_f32) converts through these. */
 static inline float law_f32_theta_rad(int32_t theta)
 {
-    return (float)theta * 1e-8f;
+    return (float)theta * (float)IWIP_SIM_ENCODER_THETA1_SCALE;
 }
 
 static inline void law_f32_inputs(const law_in_t *in, float *y, float *w)
 {
-    *w = (in->wheel_fresh != 0u) ? ((float)in->wheel_speed * 0.002f) : NAN;
+    *w = (in->wheel_fresh != 0u)
+             ? ((float)in->wheel_speed * (float)IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE) : NAN;
     *y = (in->theta_fresh != 0u) ? law_f32_theta_rad(in->theta) : NAN;
 }
 

@@ -28,19 +28,19 @@ static uint8_t lqg_telemetry(const void *self, msg_tlm_t *o)
 {
     const lqg_f32_t *c = (const lqg_f32_t *)self;
     const lqg_f32_tlm_t *t = lqg_f32_telemetry(c);
-    o->ref[0] = law_f32_q32(t->ref[0], 1e8f);
-    o->ref[1] = law_f32_q32(t->ref[1], 1e7f);
-    o->z[0] = law_f32_q32(t->x[0] + t->ref[0], 1e8f);
-    o->z[1] = law_f32_q32(t->x[1] + t->ref[1], 1e7f);
+    o->ref[0] = law_f32_q32(t->ref[0], (float)IWIP_FW_TLM_REF_TLM_REF_INV_SCALE);
+    o->ref[1] = law_f32_q32(t->ref[1], (float)IWIP_FW_TLM_REF_TLM_REF_DOT_INV_SCALE);
+    o->z[0] = law_f32_q32(t->x[0] + t->ref[0], (float)IWIP_FW_TLM_Z01_TLM_Z0_INV_SCALE);
+    o->z[1] = law_f32_q32(t->x[1] + t->ref[1], (float)IWIP_FW_TLM_Z01_TLM_Z1_INV_SCALE);
     o->z2 = 0;
-    o->u = law_f32_q32(-t->c2 / c->cfg.inertia, 1e6f);
-    o->sigma[0] = law_f32_q32(t->x[0], 1e8f);
-    o->sigma[1] = law_f32_q32(t->x[1], 1e7f);
+    o->u = law_f32_q32(-t->c2 / c->cfg.inertia, (float)IWIP_FW_TLM_Z2_U_TLM_U_INV_SCALE);
+    o->sigma[0] = law_f32_q32(t->x[0], (float)IWIP_FW_TLM_SIGMA_TLM_SIGMA_INV_SCALE);
+    o->sigma[1] = law_f32_q32(t->x[1], (float)IWIP_FW_TLM_SIGMA_TLM_SIGMA_DOT_INV_SCALE);
     o->sigma2 = 0;
-    o->zeta = law_f32_q32(t->x[3], 1e6f);
+    o->zeta = law_f32_q32(t->x[3], (float)IWIP_FW_TLM_SIGMA2_TLM_ZETA_HAT_INV_SCALE);
     o->psi = 0;
     o->lean = 0;
-    o->wheel_err = law_f32_q32(t->x[2], 1e4f);
+    o->wheel_err = law_f32_q32(t->x[2], (float)IWIP_FW_TLM_WHEEL_TLM_WHEEL_ERR_INV_SCALE);
     o->sat = t->sat;
     return t->running;
 }

@@ -9,6 +9,7 @@
 #include "../core/ctrl_q31.h"
 #include "../core/iwip_err.h"
 #include "../protocol/crc32.h"
+#include "../protocol/gen/iwip_scale.h"
 
 #define DEG (M_PI / 180.0)
 
@@ -146,7 +147,7 @@ static uint32_t raw_u32(double x, double scale)
 
 int64_t calib_info_raw(double x)
 {
-    return (int64_t)llround(x / 1e-12);
+    return (int64_t)llround(x / IWIP_FW_CALIB_INFO_CALIB_MLG_SCALE); /* every CalibInfo value */
 }
 
 void calib_app_cfg(const calib_t *c, app_cfg_t *o)
@@ -154,8 +155,8 @@ void calib_app_cfg(const calib_t *c, app_cfg_t *o)
     memset(o, 0, sizeof *o);
     o->enc_timeout = (uint16_t)c->enc_timeout_periods;
     o->heartbeat_steps = (uint16_t)c->heartbeat_periods;
-    o->enc_jump_max = raw_u32(c->enc_jump_max_rad, 1e-8);
-    o->enc_theta_max = raw_u32(c->enc_theta_max_deg * DEG, 1e-8);
+    o->enc_jump_max = raw_u32(c->enc_jump_max_rad, IWIP_SIM_ENCODER_THETA1_SCALE);
+    o->enc_theta_max = raw_u32(c->enc_theta_max_deg * DEG, IWIP_SIM_ENCODER_THETA1_SCALE);
     o->cmd_mode = (uint8_t)(c->drive + 1);
     o->need_motor = (c->drive != CALIB_DRIVE_TORQUE || c->omega_n_rad_s > 0.0) ? 1u : 0u;
     o->engage_raw = raw_u32(c->engage_deg * DEG, 1e-8);
