@@ -60,12 +60,11 @@ static void f32_reset(void *self, int32_t theta)
 static void f32_step(void *self, const law_in_t *in, law_out_t *out)
 {
     ctrl_f32_t *c = (ctrl_f32_t *)self;
-    /* a missing sample is a NaN for the float core: pure prediction (the
-     * angle), the last value (the wheel speed) */
-    float y;
-    float w;
-    law_f32_inputs(in, &y, &w);
-    const float x = ctrl_f32_step(c, y, w) * K_TORQUE;
+    /* a missing sample (fresh 0): pure prediction (the angle), the last value
+     * (the wheel speed) */
+    const float x = ctrl_f32_step(c, law_f32_theta_rad(in->theta), (int)in->theta_fresh,
+                                  law_f32_wheel_rad_s(in->wheel_speed), (int)in->wheel_fresh) *
+                    K_TORQUE;
     /* the common case in one compare: |C2| < 0.084 N m, rounded as law_f32_q32 */
     if (fabsf(x) < 8388608.0f) {
         /* cppcheck-suppress misra-c2012-12.1 ; D13: FP, parenthesised (DEVIATIONS.md) */

@@ -20,18 +20,23 @@ int16_t law_f32_q16(float v, float inv_scale);
 
 /* The bus units of law_in_t as a float core takes them (the scales are the
  * DBC's, iwip_scale.h): Theta1 [1e-8 rad] to rad, WheelSpeed [0.002 rad/s] to
- * rad/s; a sample that is not fresh is a NaN
- * (the core predicts the angle and keeps the last wheel speed). Every float
- * law (law_f32, law_lqg_f32, law_sta_f32) converts through these. */
+ * rad/s. Every float law (law_f32, law_lqg_f32, law_sta_f32) converts
+ * through these. */
 static inline float law_f32_theta_rad(int32_t theta)
 {
     return (float)theta * (float)IWIP_SIM_ENCODER_THETA1_SCALE;
 }
 
+static inline float law_f32_wheel_rad_s(int32_t wheel_speed)
+{
+    return (float)wheel_speed * (float)IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE;
+}
+
+/* For the float-only laws (law_lqg_f32, law_sta_f32), whose steps take a
+ * NaN as the missing sample; ctrl_f32_step takes the fresh flags. */
 static inline void law_f32_inputs(const law_in_t *in, float *y, float *w)
 {
-    *w = (in->wheel_fresh != 0u)
-             ? ((float)in->wheel_speed * (float)IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE) : NAN;
+    *w = (in->wheel_fresh != 0u) ? law_f32_wheel_rad_s(in->wheel_speed) : NAN;
     *y = (in->theta_fresh != 0u) ? law_f32_theta_rad(in->theta) : NAN;
 }
 

@@ -17,7 +17,7 @@
  *  - the bus to a Q format: m = 2^(frac + s) / inv, rounded to nearest. */
 #define LAW_Q31_M_TO_BUS(inv, frac, s) ((uint32_t)(((uint64_t)(inv) << (s)) >> (frac)))
 #define LAW_Q31_M_FROM_BUS(inv, frac, s)                                                           \
-    ((uint32_t)((((uint64_t)1u << ((frac) + (s))) + ((uint64_t)(inv) / 2u)) / (uint64_t)(inv)))
+    ((uint32_t)(((((uint64_t)1u << (frac)) << (s)) + ((uint64_t)(inv) / 2u)) / (uint64_t)(inv)))
 /* the telemetry's angles, rates and accelerations, to the bus with s = 32 */
 #define ANG(inv) LAW_Q31_M_TO_BUS((inv), CTRL_Q31_Y_FRAC, 32u)
 #define RATE(inv) LAW_Q31_M_TO_BUS((inv), CTRL_Q31_RATE_FRAC, 32u)

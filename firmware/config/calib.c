@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "../core/ctrl_q31.h"
+#include "../core/ctrl_q31_cfg.h"
 #include "../core/iwip_err.h"
 #include "../protocol/crc32.h"
 #include "../protocol/gen/iwip_scale.h"

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../core/ctrl_q31.h"
+#include "../core/ctrl_q31_cfg.h"
 #include "../core/iwip_err.h"
 #include "calib_ini.h"
 

@@ -30,9 +30,7 @@
 
 #include <stdint.h>
 
-/* The drive's modes, numbered as FW_MotorCmd.CmdMode and
- * SIM_MotorStatus.DriveMode (iwip.dbc). */
-enum act_mode { ACT_MODE_TORQUE = 1, ACT_MODE_CURRENT = 2, ACT_MODE_DUTY = 3 };
+#include "act_mode.h"
 
 typedef struct {
     uint8_t mode;   /* enum act_mode */

@@ -21,7 +21,7 @@
 
 #include <stdint.h>
 
-#include "act_f32.h"
+#include "act_mode.h"
 #include "qmath_q31.h"
 
 #define ACT_Q31_W_FRAC 19   /* wheel speed: Q12.19 rad/s (+-4096 rad/s) */

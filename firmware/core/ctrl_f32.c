@@ -64,14 +64,14 @@ void ctrl_f32_reset(ctrl_f32_t *c, float y0)
     refgen_f32_eval(&c->ref, 0u, c->ref_next);
 }
 
-float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
+float ctrl_f32_step(ctrl_f32_t *c, float y, int y_fresh, float w, int w_fresh)
 {
     ctrl_f32_tlm_t *tl = &c->tlm;
     const float dt = c->cfg.dt;
     const float u_prev = c->qc.u;
 
     tl->t = (float)c->k * dt;
-    if (!isfinite(y)) {
+    if ((y_fresh == 0) || (isfinite(y) == 0)) {
         y = c->diff.z[0];
     }
     tl->y = y;
@@ -83,12 +83,13 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     tl->ref[1] = c->ref_next[1];
     tl->ref[2] = c->ref_next[2];
 
-    red_f32_step(&c->diff, y, u_prev);
+    red_f32_step(&c->diff, y, 1, u_prev);
 
-    if (isfinite(w) != 0) {
+    const int w_ok = ((w_fresh != 0) && (isfinite(w) != 0)) ? 1 : 0;
+    if (w_ok != 0) {
         c->w = w;
     }
-    const float lean = mom_f32_step(&c->mom, w, tl->ref[1]);
+    const float lean = mom_f32_step(&c->mom, w, w_ok, tl->ref[1]);
 
     float *r1 = c->ref_next;
     refgen_f32_eval(&c->ref, c->k + 1u, r1);

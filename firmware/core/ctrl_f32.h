@@ -17,7 +17,7 @@
  *   4. u is integrated with u' = -alpha Psi(sigma), clamped to what the
  *      actuator can give at w_k (act_f32.h: [c2_lo, c2_hi] / -I), and
  *      C2 = -I u; the command is C2 in the drive's unit at w_k.
- * A missing w (NaN) is the last one received. The telemetry reports z at t_k
+ * A missing w is the last one received. The telemetry reports z at t_k
  * (the estimate for the sample just taken) and sigma as used in 3. */
 #ifndef CTRL_F32_H
 #define CTRL_F32_H
@@ -102,9 +102,12 @@ int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg);
 /* Restart at t = 0 with the first measurement y0 (z = (y0, 0, 0)). */
 void ctrl_f32_reset(ctrl_f32_t *c, float y0);
 
-/* One period: y = theta1 [rad], w = wheel speed [rad/s], either NaN when no
- * sample arrived. Returns C2 [N m]. Constant time, never fails. */
-float ctrl_f32_step(ctrl_f32_t *c, float y, float w);
+/* One period: y = theta1 [rad], y_fresh == 0 = no sample this period (pure
+ * prediction); w = wheel speed [rad/s], w_fresh == 0 = none (the last one is
+ * used). A non-finite y or w is missing too (robustness). Returns C2 [N m].
+ * Constant time, never fails. The arguments of ctrl_q31_step, in its order:
+ * each measurement followed by its fresh flag (red_f32.h says why a flag). */
+float ctrl_f32_step(ctrl_f32_t *c, float y, int y_fresh, float w, int w_fresh);
 
 static inline const ctrl_f32_tlm_t *ctrl_f32_telemetry(const ctrl_f32_t *c)
 {

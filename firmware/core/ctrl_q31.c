@@ -6,6 +6,13 @@
 #include "iwip_err.h"
 #include "qmath_q31.h"
 
+/* the fixed-point law's headers are free of the float ones (twin APIs that
+ * share only red_mode.h and act_mode.h) */
+#if defined(CTRL_F32_H) || defined(RED_F32_H) || defined(ACT_F32_H) || defined(MOM_F32_H) ||     \
+    defined(QC3_F32_H) || defined(REFGEN_F32_H)
+#error "a q31 header includes a float header"
+#endif
+
 int ctrl_q31_init(ctrl_q31_t *c, const ctrl_q31_cfg_t *cfg)
 {
     ctrl_q31_cfg_t k = *cfg;
@@ -46,13 +53,13 @@ void ctrl_q31_reset(ctrl_q31_t *c, int32_t y0)
     refgen_q31_eval(&c->ref, 0u, c->ref_next);
 }
 
-int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int fresh, int32_t w, int w_fresh)
+int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int y_fresh, int32_t w, int w_fresh)
 {
     ctrl_q31_tlm_t *tl = &c->tlm;
     const int32_t u_prev = c->qc.u;
 
     tl->k = c->k;
-    if (!fresh) {
+    if (y_fresh == 0) {
         y = c->diff.z[0];
     }
     tl->y = y;

@@ -7,15 +7,15 @@
  * Psi Q1.30, torque Q4.27 N m, inertia Q0.31 kg m^2, dt Q0.31 s, wheel
  * speed Q12.19 rad/s; the command Q4.27 N m, Q12.19 A or Q1.30 duty
  * (act_q31.h); the momentum loop's formats in mom_q31.h.
- * A float config is converted with ctrl_q31_cfg_from_f32 (ctrl_q31_cfg.c, host
- * or init time only); nothing in this module uses float. */
+ * A float config is converted with ctrl_q31_cfg_from_f32 (ctrl_q31_cfg.h, host
+ * or init time only); nothing in this module uses float and this header
+ * includes no float header. */
 #ifndef CTRL_Q31_H
 #define CTRL_Q31_H
 
 #include <stdint.h>
 
 #include "act_q31.h"
-#include "ctrl_f32.h"
 #include "mom_q31.h"
 #include "qc3_q31.h"
 #include "red_q31.h"
@@ -72,19 +72,6 @@ typedef struct {
     ctrl_q31_tlm_t tlm;
 } ctrl_q31_t;
 
-/* Convert a float config (as ctrl_f32_init would interpret it: dt and
- * model_a of the top level override those of the sub-configs) into Q formats.
- * Host / init-time only (uses float).  ctrl_q31_cfg.c.
- * @retval IWIP_OK
- * @retval IWIP_EINVAL a value is non-finite, out of the range ctrl_f32_init
- *         accepts, or does not fit its Q format; filter = 1 is not supported. */
-int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f);
-
-/* Float <-> Q conversions (host, tests, telemetry; ctrl_q31_cfg.c):
- * round(x 2^frac) saturated to int32 (NaN -> 0), and raw 2^-frac. */
-int32_t ctrl_q31_from_double(double x, unsigned frac);
-double ctrl_q31_to_double(int32_t raw, unsigned frac);
-
 /* @retval IWIP_OK
  * @retval IWIP_EINVAL any sub-config is invalid, inertia <= 0. */
 int ctrl_q31_init(ctrl_q31_t *c, const ctrl_q31_cfg_t *cfg);
@@ -92,11 +79,12 @@ int ctrl_q31_init(ctrl_q31_t *c, const ctrl_q31_cfg_t *cfg);
 /* Restart at t = 0 with the first measurement y0 (Q28): z = (y0, 0, 0). */
 void ctrl_q31_reset(ctrl_q31_t *c, int32_t y0);
 
-/* One period: y (Q3.28 rad, CTRL_Q31_Y_FRAC), fresh == 0 = no valid sample
+/* One period: y (Q3.28 rad, CTRL_Q31_Y_FRAC), y_fresh == 0 = no valid sample
  * this period (pure prediction); w the wheel speed (Q12.19 rad/s), w_fresh
  * == 0 = none (the last one is used).  Returns C2 (Q4.27 N m,
- * CTRL_Q31_C2_FRAC).  Constant time (no data-dependent loops), never fails. */
-int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int fresh, int32_t w, int w_fresh);
+ * CTRL_Q31_C2_FRAC).  Constant time (no data-dependent loops), never fails.
+ * The arguments of ctrl_f32_step, in its order. */
+int32_t ctrl_q31_step(ctrl_q31_t *c, int32_t y, int y_fresh, int32_t w, int w_fresh);
 
 static inline const ctrl_q31_tlm_t *ctrl_q31_telemetry(const ctrl_q31_t *c)
 {

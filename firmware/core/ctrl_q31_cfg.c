@@ -3,7 +3,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "ctrl_q31.h"
+#include "ctrl_q31_cfg.h"
 #include "iwip_err.h"
 
 int32_t ctrl_q31_from_double(double x, unsigned frac)

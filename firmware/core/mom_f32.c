@@ -31,13 +31,13 @@ void mom_f32_reset(mom_f32_t *m)
     m->sat = 0u;
 }
 
-float mom_f32_step(mom_f32_t *m, float w, float ref_dot)
+float mom_f32_step(mom_f32_t *m, float w, int fresh, float ref_dot)
 {
     const mom_f32_cfg_t *c = &m->cfg;
     if (!(c->lean_max > 0.0f)) {
         return 0.0f;
     }
-    if (isfinite(w) != 0) {
+    if ((fresh != 0) && (isfinite(w) != 0)) {
         m->e = w + (c->k_ff * ref_dot);
     }
     m->ef += c->a * (m->e - m->ef);

@@ -68,8 +68,10 @@ typedef struct {
 int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg);
 void mom_f32_reset(mom_f32_t *m);
 
-/* One period: the wheel speed w [rad/s] (NaN = no sample) and the
- * reference's rate r' at the same time. Returns the lean [rad]. */
-float mom_f32_step(mom_f32_t *m, float w, float ref_dot);
+/* One period: the wheel speed w [rad/s], fresh == 0 = no sample (the last
+ * one stands; a non-finite w too), and the reference's rate r' at the same
+ * time. Returns the lean [rad]. The arguments of mom_q31_step (red_f32.h
+ * says why a flag). */
+float mom_f32_step(mom_f32_t *m, float w, int fresh, float ref_dot);
 
 #endif /* MOM_F32_H */

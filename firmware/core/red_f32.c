@@ -212,21 +212,21 @@ static void step_implicit(red_f32_t *d, float y, float b, int fresh)
     predict(d, b);
 }
 
-void red_f32_step(red_f32_t *d, float y, float u)
+void red_f32_step(red_f32_t *d, float y, int fresh, float u)
 {
     const float eps = d->cfg.eps;
     const float tau = d->tau;
     float z0 = d->z[0], z1 = d->z[1], z2 = d->z[2];
 
-    const int fresh = isfinite(y);
-    if (fresh == 0) {
+    const int have = ((fresh != 0) && (isfinite(y) != 0)) ? 1 : 0;
+    if (have == 0) {
         y = z0; /* missing sample: zero innovation, pure prediction */
     }
     if (!isfinite(u)) {
         u = 0.0f;
     }
     if (d->cfg.disc == (uint8_t)RED_DISC_IMPLICIT) {
-        step_implicit(d, y, known_accel(d, y, u), fresh);
+        step_implicit(d, y, known_accel(d, y, u), have);
         d->sin_z0 = fm_sinf(d->z[0]);
         return;
     }

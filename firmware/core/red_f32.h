@@ -70,10 +70,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-enum red_mode { RED_MODE_PLAIN = 0, RED_MODE_OBSERVER = 1 };
-
-/* How the differential inclusion is discretised (README "Discretisation"). */
-enum red_disc { RED_DISC_EXPLICIT = 0, RED_DISC_IMPLICIT = 1 };
+#include "red_mode.h"
 
 typedef struct {
     float dt;          /* sampling period [s], > 0 */
@@ -121,9 +118,16 @@ int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg);
 void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);
 
 /* Advance one period with measurement y and known input u (observer mode; ignored
- * in plain mode).  A non-finite y is treated as a missing sample: the estimate
- * is propagated with zero innovation. */
-void red_f32_step(red_f32_t *d, float y, float u);
+ * in plain mode).  fresh == 0: missing sample, y is ignored and the estimate
+ * is propagated with zero innovation (y = z0).
+ *
+ * The argument order and the missing-sample convention are red_q31_step's,
+ * and every core step's (ctrl, mom, red; f32 and q31): the state, then each
+ * measurement followed by its fresh flag, then the known inputs.  An explicit
+ * flag works in both arithmetics (an integer has no NaN to spare, and a flag
+ * does not make a NaN in the data path mean something); the float step also
+ * takes a non-finite y as missing, for robustness, as it always has. */
+void red_f32_step(red_f32_t *d, float y, int fresh, float u);
 
 /* Estimate of y'' : z2 in plain mode, z2 + a*sin(z0) + u in observer mode. */
 static inline float red_f32_accel(const red_f32_t *d, float u)

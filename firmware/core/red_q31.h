@@ -37,7 +37,7 @@
 #include <stdint.h>
 
 #include "qmath_q31.h"
-#include "red_f32.h" /* enum red_mode only (no float code is used) */
+#include "red_mode.h"
 
 #define RED_Q31_ANG_FRAC 28  /* Q3.28 rad */
 #define RED_Q31_RATE_FRAC 24 /* Q7.24 rad/s */
@@ -92,7 +92,8 @@ void red_q31_reset(red_q31_t *d, int32_t y0, int32_t y1, int32_t y2);
 
 /* Advance one period with measurement y (Q3.28) and known input u (Q8.23,
  * observer mode only).  fresh == 0: missing sample, y is ignored and the
- * estimate is propagated with zero innovation (y = z0). */
+ * estimate is propagated with zero innovation (y = z0).  Same arguments, in
+ * the same order, as red_f32_step (whose header says why a flag). */
 void red_q31_step(red_q31_t *d, int32_t y, int fresh, int32_t u);
 
 /* Estimate of y'' (Q8.23): z2 (plain), z2 + a sin(z0) + u (observer). */

@@ -57,7 +57,7 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     if (isfinite(w) != 0) {
         c->w = w;
     }
-    const float lean = mom_f32_step(&c->mom, w, r[1]);
+    const float lean = mom_f32_step(&c->mom, w, 1, r[1]); /* a NaN w: none */
     const int fresh = isfinite(y);
     if (fresh != 0) {
         c->y = y;

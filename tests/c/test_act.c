@@ -13,7 +13,7 @@
 #include "../../firmware/core/act_f32.h"
 #include "../../firmware/core/act_q31.h"
 #include "../../firmware/core/ctrl_f32.h"
-#include "../../firmware/core/ctrl_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "../../firmware/core/mom_f32.h"
 #include "../../firmware/core/mom_q31.h"
@@ -651,7 +651,7 @@ START_TEST(test_mom_engage_latch_reset)
     for (int k = 0; k < 2000; k++) {
         const double rd = 2.5 * sin(0.01 * k);
         const double w = -(double)cfg.k_ff * rd;
-        ck_assert_float_eq(mom_f32_step(&m, (float)w, (float)rd), 0.0f);
+        ck_assert_float_eq(mom_f32_step(&m, (float)w, 1, (float)rd), 0.0f);
         ck_assert_int_eq(mom_q31_step(&q, qw(w), 1, ctrl_q31_from_double(rd, 24u)), 0);
     }
     ck_assert_uint_eq(m.on, 0u);
@@ -659,7 +659,7 @@ START_TEST(test_mom_engage_latch_reset)
     ck_assert_float_le(fabsf(m.ef), 1.0f);
     /* a steady error of 140 rad/s: below e_on for ever */
     for (int k = 0; k < 4000; k++) {
-        ck_assert_float_eq(mom_f32_step(&m, 140.0f, 0.0f), 0.0f);
+        ck_assert_float_eq(mom_f32_step(&m, 140.0f, 1, 0.0f), 0.0f);
         ck_assert_int_eq(mom_q31_step(&q, qw(140.0), 1, 0), 0);
     }
     ck_assert_uint_eq(m.on, 0u);
@@ -677,7 +677,7 @@ START_TEST(test_mom_engage_latch_reset)
     float lean_f = 0.0f;
     int32_t lean_q = 0;
     for (int k = 1; k <= 400 && (n_f == 0 || n_q == 0); k++) {
-        const float l = mom_f32_step(&m, 200.0f, 0.0f);
+        const float l = mom_f32_step(&m, 200.0f, 1, 0.0f);
         const int32_t lq = mom_q31_step(&q, qw(200.0), 1, 0);
         if (n_f == 0 && m.on) {
             n_f = k;
@@ -703,7 +703,7 @@ START_TEST(test_mom_engage_latch_reset)
     float prev = lean_f;
     const double step_max = 2.0 * ((double)cfg.kp * a * 200.0 + kidt_e);
     for (int k = 0; k < 100; k++) {
-        const float l = mom_f32_step(&m, 200.0f, 0.0f);
+        const float l = mom_f32_step(&m, 200.0f, 1, 0.0f);
         ck_assert_msg(l < prev && fabs(l - prev) <= step_max, "lean %g after %g", l, prev);
         prev = l;
         (void)mom_q31_step(&q, qw(200.0), 1, 0);
@@ -711,7 +711,7 @@ START_TEST(test_mom_engage_latch_reset)
     /* latched: with the error back below e_on (0, then 100 rad/s) it still
      * acts: its lean answers the error (off, it would stay 0) */
     for (int k = 0; k < 2000; k++) {
-        (void)mom_f32_step(&m, 0.0f, 0.0f);
+        (void)mom_f32_step(&m, 0.0f, 1, 0.0f);
         (void)mom_q31_step(&q, qw(0.0), 1, 0);
     }
     ck_assert_uint_eq(m.on, 1u);
@@ -720,7 +720,7 @@ START_TEST(test_mom_engage_latch_reset)
     const float l0 = m.lean;
     const int32_t lq0 = q.lean;
     for (int k = 0; k < 400; k++) {
-        (void)mom_f32_step(&m, 100.0f, 0.0f);
+        (void)mom_f32_step(&m, 100.0f, 1, 0.0f);
         (void)mom_q31_step(&q, qw(100.0), 1, 0);
     }
     ck_assert_float_lt(m.lean, l0 - 0.01f); /* 2 s of +100 rad/s: leans the other way */
@@ -730,7 +730,7 @@ START_TEST(test_mom_engage_latch_reset)
     mom_f32_reset(&m);
     mom_q31_reset(&q);
     for (int k = 0; k < 4000; k++) {
-        ck_assert_float_eq(mom_f32_step(&m, 140.0f, 0.0f), 0.0f);
+        ck_assert_float_eq(mom_f32_step(&m, 140.0f, 1, 0.0f), 0.0f);
         ck_assert_int_eq(mom_q31_step(&q, qw(140.0), 1, 0), 0);
     }
 }
@@ -744,19 +744,19 @@ START_TEST(test_mom_e_on_zero_and_off)
     mom_f32_cfg_t cfg = mom_cfg(0.0f, 0.0873f);
     ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
     mom_q31_from(&cfg, &q);
-    ck_assert_float_lt(mom_f32_step(&m, 10.0f, 0.0f), 0.0f);
+    ck_assert_float_lt(mom_f32_step(&m, 10.0f, 1, 0.0f), 0.0f);
     ck_assert_int_lt(mom_q31_step(&q, qw(10.0), 1, 0), 0);
     ck_assert_uint_eq(m.on, 1u);
     ck_assert_uint_eq(q.on, 1u);
     /* the loop engages even at e = 0 with e_on = 0 (|0| >= 0) */
     ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
-    (void)mom_f32_step(&m, 0.0f, 0.0f);
+    (void)mom_f32_step(&m, 0.0f, 1, 0.0f);
     ck_assert_uint_eq(m.on, 1u);
     cfg = mom_cfg(0.0f, 0.0f);
     ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
     mom_q31_from(&cfg, &q);
     for (int k = 0; k < 3000; k++) {
-        ck_assert_float_eq(mom_f32_step(&m, 3000.0f, 1.0f), 0.0f);
+        ck_assert_float_eq(mom_f32_step(&m, 3000.0f, 1, 1.0f), 0.0f);
         ck_assert_int_eq(mom_q31_step(&q, qw(3000.0), 1, 0), 0);
     }
     ck_assert_uint_eq(m.on, 0u);
@@ -783,7 +783,7 @@ static int leave_steps(int sat_steps, int q31)
             const int32_t l = mom_q31_step(&q, qw(400.0), 1, 0);
             ck_assert_int_ge(l, -lmq);
         } else {
-            const float l = mom_f32_step(&m, 400.0f, 0.0f);
+            const float l = mom_f32_step(&m, 400.0f, 1, 0.0f);
             ck_assert_float_ge(l, -lm);
         }
     }
@@ -800,7 +800,7 @@ static int leave_steps(int sat_steps, int q31)
                 ck_assert_uint_eq(q.sat, 0u);
                 return k;
             }
-        } else if (mom_f32_step(&m, -400.0f, 0.0f) > -lm) {
+        } else if (mom_f32_step(&m, -400.0f, 1, 0.0f) > -lm) {
             ck_assert_uint_eq(m.sat, 0u);
             return k;
         }
@@ -823,7 +823,7 @@ START_TEST(test_mom_clamp_no_windup)
     static mom_f32_t m;
     ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
     for (int k = 0; k < 3000; k++) {
-        ck_assert_float_le(mom_f32_step(&m, -400.0f, 0.0f), 0.0873f);
+        ck_assert_float_le(mom_f32_step(&m, -400.0f, 1, 0.0f), 0.0873f);
     }
     ck_assert_float_eq(m.lean, 0.0873f);
     ck_assert_uint_eq(m.sat, 1u);
@@ -851,8 +851,8 @@ START_TEST(test_mom_missing_sample_repeats)
         const int32_t wq = qw(w), rdq = ctrl_q31_from_double(rd, 24u);
         const int gap = (k % 7) >= 4; /* 3 of every 7 missing */
         /* a: the gap as the cores see it; b: the last sample given again */
-        const float la = mom_f32_step(&a, gap ? NAN : w, rd);
-        const float lb = gap ? mom_f32_step(&b, w_last, rd_last) : mom_f32_step(&b, w, rd);
+        const float la = mom_f32_step(&a, gap ? 1234.5f : w, !gap, rd);
+        const float lb = gap ? mom_f32_step(&b, w_last, 1, rd_last) : mom_f32_step(&b, w, 1, rd);
         const int32_t lqa = mom_q31_step(&qa, gap ? 123456 : wq, !gap, rdq);
         const int32_t lqb = gap ? mom_q31_step(&qb, wq_last, 1, rdq_last)
                                 : mom_q31_step(&qb, wq, 1, rdq);
@@ -891,7 +891,7 @@ START_TEST(test_mom_closed_loop)
     int on_f = -1, on_q = -1;
     const int n = (int)(60.0 / DT);
     for (int k = 0; k < n; k++) {
-        lf = mom_f32_step(&m, (float)ef, 0.0f);
+        lf = mom_f32_step(&m, (float)ef, 1, 0.0f);
         lq = ctrl_q31_to_double(mom_q31_step(&q, qw(eq), 1, 0), 28u);
         if (on_f < 0 && m.on) {
             on_f = k;
@@ -958,7 +958,7 @@ START_TEST(test_ctrl_f32_within_bounds)
         if (isfinite(w)) {
             w_last = w;
         }
-        const float c2 = ctrl_f32_step(&k, y, w);
+        const float c2 = ctrl_f32_step(&k, y, 1, w, 1);
         const ctrl_f32_tlm_t *t = ctrl_f32_telemetry(&k);
         float lo, hi;
         act_f32_bounds(&c.act, w_last, &lo, &hi);
@@ -1055,7 +1055,7 @@ START_TEST(test_ctrl_warmup_beyond_no_load)
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&qc, &c), IWIP_OK);
     ck_assert_int_eq(ctrl_q31_init(&kq, &qc), IWIP_OK);
     for (int i = 0; i < 5; i++) {
-        const float cf = ctrl_f32_step(&kf, 0.0f, 700.0f);
+        const float cf = ctrl_f32_step(&kf, 0.0f, 1, 700.0f, 1);
         const int32_t cq = ctrl_q31_step(&kq, 0, 1, ctrl_q31_from_double(700.0, 19u), 1);
         ck_assert_uint_eq(kf.tlm.running, 0u);
         ck_assert_float_eq(kf.tlm.u, 0.0f);
@@ -1088,7 +1088,7 @@ static int ctrl_leave_steps(int q31, int sat_steps)
         if (q31) {
             (void)ctrl_q31_step(&kq, ctrl_q31_from_double(0.3, 28u), 1, w, 1);
         } else {
-            (void)ctrl_f32_step(&kf, 0.3f, 600.0f);
+            (void)ctrl_f32_step(&kf, 0.3f, 1, 600.0f, 1);
         }
     }
     if (q31) {
@@ -1099,7 +1099,7 @@ static int ctrl_leave_steps(int q31, int sat_steps)
     for (int i = 1; i <= 2000; i++) {
         const int at = q31 ? (ctrl_q31_step(&kq, ctrl_q31_from_double(-0.3, 28u), 1, w, 1),
                               (kq.tlm.sat & 1u) != 0u)
-                           : (ctrl_f32_step(&kf, -0.3f, 600.0f), (kf.tlm.sat & 1u) != 0u);
+                           : (ctrl_f32_step(&kf, -0.3f, 1, 600.0f, 1), (kf.tlm.sat & 1u) != 0u);
         if (!at) {
             return i;
         }

@@ -6,6 +6,7 @@
 #include "../../firmware/app/app.h"
 #include "../../firmware/app/law_f32.h"
 #include "../../firmware/app/law_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "../../firmware/port/loopback/can_loopback.h"
 #include "../../firmware/protocol/e2e.h"

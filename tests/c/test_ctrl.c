@@ -48,12 +48,12 @@ START_TEST(test_warmup_then_runs_and_saturates)
     ck_assert_int_eq(ctrl_f32_init(&k, &c), IWIP_OK);
     ctrl_f32_reset(&k, 0.2f);
     for (int i = 0; i < 9; i++) { /* steps k = 0..8: (k+1) dt <= 0.05 s */
-        ck_assert_float_eq(ctrl_f32_step(&k, 0.2f, NAN), 0.0f);
+        ck_assert_float_eq(ctrl_f32_step(&k, 0.2f, 1, 0.0f, 0), 0.0f);
         ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 0);
     }
     float c2 = 0.0f;
     for (int i = 0; i < 400; i++) {
-        c2 = ctrl_f32_step(&k, (i % 7 == 3) ? NAN : 0.2f, NAN);
+        c2 = ctrl_f32_step(&k, (i % 7 == 3) ? 1e3f : 0.2f, i % 7 != 3, 0.0f, 0); /* 1e3: ignored */
         ck_assert(isfinite(c2) && fabsf(c2) <= 0.05f);
     }
     ck_assert_uint_eq(ctrl_f32_telemetry(&k)->running, 1);

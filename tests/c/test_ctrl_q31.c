@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "../../firmware/core/ctrl_f32.h"
-#include "../../firmware/core/ctrl_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "../../firmware/core/qc3_f32.h"
 #include "../../firmware/core/qc3_q31.h"
@@ -192,10 +192,10 @@ static void red_compare(enum red_mode mode, double *e)
         const double y = A * sin(w * t) + 0.02 * sin(3.0 * t);
         const double u = 0.5 * cos(2.0 * t); /* a known input (observer) */
         if (k == 600) { /* a missing sample: both predict */
-            red_f32_step(&rf, NAN, (float)u);
+            red_f32_step(&rf, 12345.0f, 0, (float)u);
             red_q31_step(&rq, 12345, 0, ctrl_q31_from_double(u, 23));
         } else {
-            red_f32_step(&rf, (float)y, (float)u);
+            red_f32_step(&rf, (float)y, 1, (float)u);
             red_q31_step(&rq, ctrl_q31_from_double(y, 28), 1, ctrl_q31_from_double(u, 23));
         }
         const double t1 = t + 0.005;
@@ -270,7 +270,7 @@ static double closed_loop(const scenario_t *sc, int fixed, double *max_th1)
             if (k == 0) {
                 ctrl_f32_reset(&cf, (float)y);
             }
-            c2 = ctrl_f32_step(&cf, (float)y, NAN);
+            c2 = ctrl_f32_step(&cf, (float)y, 1, 0.0f, 0);
         }
         c2 = (double)llround(c2 * 1e8) * 1e-8; /* the bus command, 1e-8 N m */
         const double ref = cal->offset_deg * deg +
@@ -328,7 +328,7 @@ START_TEST(test_step_fresh_and_tlm)
         const double y = y0 + 0.5 * 77.6 * 0.03 * (k * 0.005) * (k * 0.005);
         const int fresh = (k % 7) != 3;
         const int32_t c2q = ctrl_q31_step(&cq, ctrl_q31_from_double(y, 28), fresh, 0, 0);
-        const float c2f = ctrl_f32_step(&cf, fresh ? (float)y : NAN, NAN);
+        const float c2f = ctrl_f32_step(&cf, (float)y, fresh, 0.0f, 0);
         const ctrl_q31_tlm_t *tq = ctrl_q31_telemetry(&cq);
         const ctrl_f32_tlm_t *tf = ctrl_f32_telemetry(&cf);
         ck_assert_uint_eq(tq->k, (uint32_t)k);

@@ -7,6 +7,7 @@
 
 #include "../../firmware/app/law_f32.h"
 #include "../../firmware/app/law_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "suites.h"
 

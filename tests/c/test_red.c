@@ -36,7 +36,7 @@ static void max_errors_cfg(double tau, double noise, bool taylor, uint16_t subst
     const long n = lround(40.0 / tau);
     for (long k = 0; k < n; k++) {
         const double t = (double)k * tau;
-        red_f32_step(&d, (float)(sig(t, 0) + noise * sin(300.0 * t)), 0.0f);
+        red_f32_step(&d, (float)(sig(t, 0) + noise * sin(300.0 * t)), 1, 0.0f);
         const double t1 = (double)(k + 1) * tau;
         if (t1 >= 20.0) {
             for (int i = 0; i < 3; i++) {
@@ -165,7 +165,7 @@ START_TEST(test_implicit_inclusion)
         const double y = (double)d.z[0] + h * d.z[1] + r1 * pow(10.0, -8.0 + 7.0 * (r2 + 0.5));
         const double u = 3.0 * r2;
         const double z0 = d.zp[0], z1 = d.zp[1], z2 = d.zp[2];
-        red_f32_step(&d, (float)y, (float)u);
+        red_f32_step(&d, (float)y, 1, (float)u);
         const double b = 99.4 * sin((double)(float)y) + (double)(float)u;
         const double e = (double)d.zp[0] - (double)(float)y, s = d.is;
         ck_assert(s >= -1.0 && s <= 1.0);
@@ -236,17 +236,21 @@ END_TEST
 START_TEST(test_nan_sample_is_prediction)
 {
     red_f32_cfg_t c;
-    red_f32_t a, b;
+    red_f32_t a, b, f;
     red_f32_cfg_default(&c, 0.005f);
     ck_assert_int_eq(red_f32_init(&a, &c), IWIP_OK);
     ck_assert_int_eq(red_f32_init(&b, &c), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&f, &c), IWIP_OK);
     red_f32_reset(&a, 0.1f, 0.2f, 0.3f);
     red_f32_reset(&b, 0.1f, 0.2f, 0.3f);
-    red_f32_step(&a, NAN, 0.0f);
-    red_f32_step(&b, 0.1f, 0.0f);
+    red_f32_reset(&f, 0.1f, 0.2f, 0.3f);
+    red_f32_step(&a, NAN, 1, 0.0f); /* a NaN flagged fresh: still missing */
+    red_f32_step(&f, 5.0f, 0, 0.0f); /* not fresh: the value is ignored */
+    red_f32_step(&b, 0.1f, 1, 0.0f); /* y = z0: zero innovation */
     for (int i = 0; i < 3; i++) {
         ck_assert(isfinite(a.z[i]));
         ck_assert_float_eq(a.z[i], b.z[i]);
+        ck_assert_float_eq(f.z[i], b.z[i]);
     }
 }
 END_TEST
@@ -271,7 +275,7 @@ START_TEST(test_observer_estimates_zeta)
     for (int k = 0; k < 2000; k++) {
         const double t = k * tau;
         const double u = -a * sin(th) - zeta + 0.5 * cos(t);
-        red_f32_step(&d, (float)th, (float)u);
+        red_f32_step(&d, (float)th, 1, (float)u);
         for (int s = 0; s < 10; s++) { /* fine Euler for the test signal */
             const double acc = a * sin(th) + u + zeta;
             th += tau / 10 * thd;

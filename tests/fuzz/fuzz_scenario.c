@@ -32,7 +32,7 @@
 #include <unistd.h>
 
 #include "../../firmware/core/ctrl_f32.h"
-#include "../../firmware/core/ctrl_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "../../host_sim/scenario.h"
 #include "fuzz.h"
@@ -127,7 +127,7 @@ static void run_cores(const scenario_t *s)
         /* a missing angle at k = 3, a missing wheel speed at k = 5 */
         const float y = (k == 3) ? NAN : (float)s->th1_0;
         const float w = (k == 5) ? NAN : (float)s->th2d_0;
-        check_c2(ctrl_f32_step(&cf, y, w), fc.act.c2_max, "ctrl_f32");
+        check_c2(ctrl_f32_step(&cf, y, k != 3, w, k != 5), fc.act.c2_max, "ctrl_f32");
     }
 
     ctrl_q31_cfg_t qc;

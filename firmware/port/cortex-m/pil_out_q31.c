@@ -3,6 +3,7 @@
  * (host and target), then the record of a step is the command as sent and
  * the core's Q-format telemetry. */
 #include "../../app/law_q31.h"
+#include "../../core/ctrl_q31_cfg.h"
 #include "pil_vec.h"
 
 const uint32_t pil_law_arithmetic = 1u;
