@@ -46,7 +46,7 @@ void calib_ctrl_f32_cfg(const calib_t *c, ctrl_f32_cfg_t *o)
 {
     ctrl_f32_cfg_default(o, (float)c->te_s);
     o->inertia = (float)c->inertia_kgm2;
-    o->model_a = (float)(c->mlg_nm / c->inertia_kgm2);
+    o->diff.model_a = (float)(c->mlg_nm / c->inertia_kgm2);
     o->act.mode = (uint8_t)(c->drive + 1);
     o->act.c2_max = (float)c->c2_max_nm;
     if (c->drive != CALIB_DRIVE_TORQUE) {

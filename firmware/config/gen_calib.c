@@ -28,7 +28,7 @@
 /* X(member path, kind): F float, U unsigned, L int64, B bool, E enum red_mode, I int32; the
  * float core's list is CTRL_F32_CFG_FIELDS (ctrl_f32.h, shared with the PIL vector) */
 #define Q31_FIELDS(X)                                                                             \
-    X(dt, I) X(inertia, I) X(model_a, I)                                                         \
+    X(dt, I) X(inertia, I)                                                                       \
     X(act.mode, U) X(act.a_cap, I) X(act.a_lim, I) X(act.a0, I) X(act.a1, I) X(act.inv_kt, I)     \
     X(act.d_c2, I) X(act.d_w, I) X(act.tc, I) X(act.b, I) X(act.w_c, I) X(act.inv_i, I)          \
     X(diff.tau, I) X(diff.half_tau2, I) X(diff.l13, I) X(diff.l12, I) X(diff.tl1, I)              \

@@ -13,36 +13,29 @@ void ctrl_f32_cfg_default(ctrl_f32_cfg_t *cfg, float dt)
     cfg->dt = dt;
     cfg->inertia = 1.0f;
     cfg->act.mode = (uint8_t)ACT_MODE_TORQUE;
-    red_f32_cfg_default(&cfg->diff, dt);
-    cfg->qc.dt = dt;
+    red_f32_cfg_default(&cfg->diff);
     cfg->qc.kappa = 1.0f;
-    cfg->mom.dt = dt;
     cfg->mom.a = 1.0f;
 }
 
 int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg)
 {
-    ctrl_f32_cfg_t k = *cfg;
-    if (!isfinite(k.dt) || !(k.dt > 0.0f) || !isfinite(k.inertia) || !(k.inertia > 0.0f) ||
-        !isfinite(k.model_a)) {
+    const ctrl_f32_cfg_t k = *cfg;
+    if (!isfinite(k.dt) || !(k.dt > 0.0f) || !isfinite(k.inertia) || !(k.inertia > 0.0f)) {
         return IWIP_EINVAL;
     }
-    k.diff.dt = k.dt;
-    k.diff.model_a = k.model_a;
-    k.qc.dt = k.dt;
-    k.mom.dt = k.dt;
     int rc = act_f32_check(&k.act);
     if (rc == (int)IWIP_OK) {
-        rc = red_f32_init(&c->diff, &k.diff);
+        rc = red_f32_init(&c->diff, &k.diff, k.dt); /* checks model_a too */
     }
     if (rc == (int)IWIP_OK) {
-        rc = qc3_f32_init(&c->qc, &k.qc);
+        rc = qc3_f32_init(&c->qc, &k.qc, k.dt);
     }
     if (rc == (int)IWIP_OK) {
         rc = refgen_f32_init(&c->ref, &k.ref, k.dt);
     }
     if (rc == (int)IWIP_OK) {
-        rc = mom_f32_init(&c->mom, &k.mom);
+        rc = mom_f32_init(&c->mom, &k.mom, k.dt);
     }
     if (rc != (int)IWIP_OK) {
         return rc;

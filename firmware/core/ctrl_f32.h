@@ -30,15 +30,17 @@
 #include "red_f32.h"
 #include "refgen_f32.h"
 
+/* One field per fact: the period is dt alone (the sub-configs hold none; each
+ * sub-init is given it) and the model's mlg/I is diff.model_a alone (the
+ * observer's term and the zeta estimate are the differentiator's). */
 typedef struct {
-    float dt;               /* [s] */
+    float dt;               /* sampling period [s], > 0 */
     float inertia;          /* model I [kg m^2]: C2 = -I u */
-    float model_a;          /* model mlg/I [1/s^2]: observer and zeta estimate */
     act_f32_cfg_t act;      /* the drive: its mode, its limits (act.c2_max: |C2| cap) */
-    red_f32_cfg_t diff;
-    qc3_f32_cfg_t qc;       /* qc.dt is set from dt */
+    red_f32_cfg_t diff;     /* diff.model_a: model mlg/I [1/s^2] */
+    qc3_f32_cfg_t qc;
     refgen_f32_cfg_t ref;
-    mom_f32_cfg_t mom;      /* mom.dt is set from dt; mom.lean_max 0 = no momentum loop */
+    mom_f32_cfg_t mom;      /* mom.lean_max 0 = no momentum loop */
 } ctrl_f32_cfg_t;
 
 /* Every member of ctrl_f32_cfg_t, in a fixed order, with its kind:
@@ -46,17 +48,16 @@ typedef struct {
  * the configuration is serialised (the PIL vector, pil_vec.h) and printed as
  * C (gen_calib); both check that it names every member. */
 #define CTRL_F32_CFG_FIELDS(X)                                                                     \
-    X(dt, F) X(inertia, F) X(model_a, F)                                                           \
+    X(dt, F) X(inertia, F)                                                                         \
     X(act.mode, U8) X(act.c2_max, F) X(act.kt, F) X(act.r, F) X(act.vbus, F) X(act.i_max, F)      \
     X(act.tc, F) X(act.b, F) X(act.w_c, F)                                                        \
-    X(diff.dt, F) X(diff.L, F) X(diff.lambda0, F) X(diff.lambda1, F) X(diff.lambda2, F)            \
+    X(diff.L, F) X(diff.lambda0, F) X(diff.lambda1, F) X(diff.lambda2, F)                          \
     X(diff.eps, F) X(diff.substeps, U16) X(diff.taylor, B) X(diff.mode, E) X(diff.model_a, F)      \
     X(diff.filter, U8) X(diff.k[0], F) X(diff.k[1], F) X(diff.k[2], F) X(diff.k[3], F)             \
-    X(diff.disc, U8) X(qc.dt, F) X(qc.alpha, F) X(qc.t0, F) X(qc.implicit, U8) X(qc.kappa, F)                     \
+    X(diff.disc, U8) X(qc.alpha, F) X(qc.t0, F) X(qc.implicit, U8) X(qc.kappa, F)                  \
     X(ref.offset, F) X(ref.amplitude, F) X(ref.freq, F) X(ref.phase, F) X(ref.step_time, F)        \
     X(ref.step, F)                                                                                 \
-    X(mom.dt, F) X(mom.k_ff, F) X(mom.kp, F) X(mom.ki, F) X(mom.a, F) X(mom.lean_max, F)       \
-    X(mom.e_on, F)
+    X(mom.k_ff, F) X(mom.kp, F) X(mom.ki, F) X(mom.a, F) X(mom.lean_max, F) X(mom.e_on, F)
 
 typedef struct {
     float t;                /* time of the sample this step consumed [s] */

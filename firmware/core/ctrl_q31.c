@@ -15,11 +15,10 @@
 
 int ctrl_q31_init(ctrl_q31_t *c, const ctrl_q31_cfg_t *cfg)
 {
-    ctrl_q31_cfg_t k = *cfg;
+    const ctrl_q31_cfg_t k = *cfg;
     if ((k.dt <= 0) || (k.inertia <= 0)) {
         return IWIP_EINVAL;
     }
-    k.diff.model_a = k.model_a;
     int rc = act_q31_init(&c->act, &k.act);
     if (rc == (int)IWIP_OK) {
         rc = red_q31_init(&c->diff, &k.diff);

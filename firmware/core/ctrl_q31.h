@@ -32,9 +32,8 @@
 typedef struct {
     int32_t dt;             /* [s] Q0.31 (informative; the derived constants carry it) */
     int32_t inertia;        /* model I [kg m^2] Q0.31, > 0: C2 = -I u */
-    int32_t model_a;        /* model mlg/I [1/s^2] Q8.23: copied into diff.model_a */
     act_q31_cfg_t act;
-    red_q31_cfg_t diff;
+    red_q31_cfg_t diff;     /* diff.model_a: model mlg/I [1/s^2] Q8.23 (the one copy) */
     qc3_q31_cfg_t qc;
     refgen_q31_cfg_t ref;
     mom_q31_cfg_t mom;

@@ -62,7 +62,7 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
         (m->lean_max < 0.0f) || !isfinite(m->e_on) || (m->e_on < 0.0f)) {
         return IWIP_EINVAL;
     }
-    if (!finite_pos(f->dt) || !finite_pos(f->inertia) || !isfinite(f->model_a) ||
+    if (!finite_pos(f->dt) || !finite_pos(f->inertia) || !isfinite(d->model_a) ||
         !finite_pos(d->L) || !finite_pos(d->lambda0) ||
         !finite_pos(d->lambda1) || !finite_pos(d->lambda2) || !isfinite(d->eps) ||
         (d->eps < 0.0f) || (d->substeps == 0u) ||
@@ -82,7 +82,6 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     int bad = 0;
     bad |= fit(dt, 31u, &o.dt, 1);
     bad |= fit(f->inertia, CTRL_Q31_INERTIA_FRAC, &o.inertia, 1);
-    bad |= fit(f->model_a, RED_Q31_ACC_FRAC, &o.model_a, 0);
     {
         /* the actuator in u = -C2 / I units (act_q31.h) */
         const act_f32_cfg_t *a = &f->act;
@@ -124,7 +123,7 @@ int ctrl_q31_cfg_from_f32(ctrl_q31_cfg_t *q, const ctrl_f32_cfg_t *f)
     o.diff.substeps = d->substeps;
     o.diff.taylor = d->taylor;
     o.diff.mode = d->mode;
-    o.diff.model_a = o.model_a;
+    bad |= fit(d->model_a, RED_Q31_ACC_FRAC, &o.diff.model_a, 0);
     o.diff.filter = 0u;
 
     bad |= fit(dt * (double)f->qc.alpha, RED_Q31_ACC_FRAC, &o.qc.dta, 0);

@@ -6,17 +6,17 @@
 #include "fmath_f32.h"
 #include "iwip_err.h"
 
-int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg)
+int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg, float dt)
 {
     const mom_f32_cfg_t *c = cfg;
-    if (!isfinite(c->dt) || !(c->dt > 0.0f) || !isfinite(c->k_ff) || (c->k_ff < 0.0f) ||
+    if (!isfinite(dt) || !(dt > 0.0f) || !isfinite(c->k_ff) || (c->k_ff < 0.0f) ||
         !isfinite(c->kp) || (c->kp < 0.0f) || !isfinite(c->ki) || (c->ki < 0.0f) ||
         !isfinite(c->a) || !(c->a > 0.0f) || (c->a > 1.0f) || !isfinite(c->lean_max) ||
         (c->lean_max < 0.0f) || !isfinite(c->e_on) || (c->e_on < 0.0f)) {
         return IWIP_EINVAL;
     }
     m->cfg = *cfg;
-    m->kidt = c->ki * c->dt;
+    m->kidt = c->ki * dt;
     mom_f32_reset(m);
     return IWIP_OK;
 }

@@ -43,8 +43,8 @@
 
 #include <stdint.h>
 
+/* The period dt is given to mom_f32_init, not held here (red_f32.h). */
 typedef struct {
-    float dt;        /* [s], > 0 */
     float k_ff;      /* reference feedforward: w_ff = -k_ff r' [1], >= 0 */
     float kp;        /* [rad per rad/s], >= 0 */
     float ki;        /* [rad per rad], >= 0 */
@@ -65,7 +65,7 @@ typedef struct {
 } mom_f32_t;
 
 /* @retval IWIP_OK  @retval IWIP_EINVAL a value out of its range or non-finite. */
-int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg);
+int mom_f32_init(mom_f32_t *m, const mom_f32_cfg_t *cfg, float dt);
 void mom_f32_reset(mom_f32_t *m);
 
 /* One period: the wheel speed w [rad/s], fresh == 0 = no sample (the last

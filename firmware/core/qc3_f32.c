@@ -66,28 +66,29 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha)
     return sg * fm_clampf(psi, -1.0f, 1.0f);
 }
 
-int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg)
+int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg, float dt)
 {
-    if (!isfinite(cfg->dt) || !(cfg->dt > 0.0f) || !isfinite(cfg->alpha) ||
+    if (!isfinite(dt) || !(dt > 0.0f) || !isfinite(cfg->alpha) ||
         !isfinite(cfg->t0) || (cfg->t0 < 0.0f) || (cfg->implicit > 1u) ||
         !isfinite(cfg->kappa) || !(cfg->kappa > 0.0f) ||
         ((cfg->implicit == 1u) && !(cfg->alpha > 0.0f))) {
         return IWIP_EINVAL;
     }
     c->cfg = *cfg;
+    c->dt = dt;
     /* k_hold: the last k with k*dt <= t0 as the step evaluates it in float,
      * so the step compares integers (same decisions, no conversion per step) */
-    const float kf = cfg->t0 / cfg->dt;
+    const float kf = cfg->t0 / dt;
     uint32_t k = (kf >= 4.0e9f) ? 4000000000u : (uint32_t)kf;
-    while ((k > 0u) && (((float)k * cfg->dt) > cfg->t0)) {
+    while ((k > 0u) && (((float)k * dt) > cfg->t0)) {
         k--;
     }
-    while ((k < 4000000000u) && (((float)(k + 1u) * cfg->dt) <= cfg->t0)) {
+    while ((k < 4000000000u) && (((float)(k + 1u) * dt) <= cfg->t0)) {
         k++;
     }
     c->k_hold = k;
     c->k2 = cfg->kappa * cfg->kappa;
-    c->hak = (cfg->dt * cfg->alpha) / c->k2; /* as the step would compute it: same bits */
+    c->hak = (dt * cfg->alpha) / c->k2; /* as the step would compute it: same bits */
     qc3_f32_reset(c);
     return IWIP_OK;
 }
@@ -113,7 +114,7 @@ float qc3_f32_step(qc3_f32_t *c, float s0, float s1, float s2, float u_lo, float
         c->u = 0.0f;
         return 0.0f;
     }
-    const float u = fm_clampf(c->u - (c->cfg.dt * c->cfg.alpha * c->psi), u_lo, u_hi);
+    const float u = fm_clampf(c->u - (c->dt * c->cfg.alpha * c->psi), u_lo, u_hi);
     c->u = u;
     return u;
 }

@@ -37,8 +37,8 @@
 
 #include <stdint.h>
 
+/* The control period dt is given to qc3_f32_init, not held here (red_f32.h). */
 typedef struct {
-    float dt;     /* control period [s], > 0 */
     float alpha;  /* gain on u' [rad/s^3]; > 0 stabilises in this sign convention */
     float t0;     /* u is held at 0 while t <= t0 [s], >= 0 */
     uint8_t implicit; /* 0 explicit (the paper), 1 implicit in u (above); alpha > 0 */
@@ -47,6 +47,7 @@ typedef struct {
 
 typedef struct {
     qc3_f32_cfg_t cfg;
+    float dt;     /* control period [s] */
     uint32_t k;   /* steps taken since reset */
     uint32_t k_hold; /* u is held at 0 while k <= k_hold, i.e. k*dt <= t0 */
     float u;      /* integrated control */
@@ -67,7 +68,7 @@ float qc3_f32_psi_implicit(float s0, float s1, float s2, float ha);
 /* @retval IWIP_OK
  * @retval IWIP_EINVAL dt <= 0, t0 < 0, a non-finite value, implicit > 1, or
  *         implicit with alpha <= 0. */
-int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg);
+int qc3_f32_init(qc3_f32_t *c, const qc3_f32_cfg_t *cfg, float dt);
 
 void qc3_f32_reset(qc3_f32_t *c);
 

@@ -6,9 +6,8 @@
 #include "fmath_f32.h"
 #include "iwip_err.h"
 
-void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt)
+void red_f32_cfg_default(red_f32_cfg_t *cfg)
 {
-    cfg->dt = dt;
     cfg->L = 100.0f;
     cfg->lambda0 = 1.1f;
     cfg->lambda1 = 1.5f;
@@ -31,9 +30,9 @@ static int finite_pos(float x)
     return isfinite(x) && (x > 0.0f);
 }
 
-int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
+int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg, float dt)
 {
-    if (!finite_pos(cfg->dt) || !finite_pos(cfg->L) || !finite_pos(cfg->lambda0) ||
+    if (!finite_pos(dt) || !finite_pos(cfg->L) || !finite_pos(cfg->lambda0) ||
         !finite_pos(cfg->lambda1) || !finite_pos(cfg->lambda2) || !isfinite(cfg->eps) ||
         (cfg->eps < 0.0f) || (cfg->substeps == 0u) || !isfinite(cfg->model_a) ||
         ((cfg->mode != RED_MODE_PLAIN) && (cfg->mode != RED_MODE_OBSERVER)) ||
@@ -53,7 +52,7 @@ int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg)
     d->l13 = cfg->lambda2 * fm_cbrtf(cfg->L);
     d->l12 = cfg->lambda1 * sqrtf(cfg->L);
     d->l1 = cfg->lambda0 * cfg->L;
-    d->tau = cfg->dt / (float)cfg->substeps;
+    d->tau = dt / (float)cfg->substeps;
     {
         const float q = sqrtf(sqrtf(cfg->L)); /* L^(1/4) */
         d->g[0] = cfg->k[0] * cfg->L;

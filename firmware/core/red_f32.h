@@ -72,8 +72,10 @@
 
 #include "red_mode.h"
 
+/* The sampling period dt is not in the config: it is the loop's, given to
+ * red_f32_init (as to qc3_f32_init, mom_f32_init and refgen_f32_init), so a
+ * config that embeds these (ctrl_f32_cfg_t) holds it once. */
 typedef struct {
-    float dt;          /* sampling period [s], > 0 */
     float L;           /* Lipschitz constant: bound of |y'''| (plain) or |zeta'| (observer) */
     float lambda0;     /* 1.1 (Levant) */
     float lambda1;     /* 1.5 */
@@ -106,13 +108,14 @@ typedef struct {
 
 /* Fill the paper's values: lambda = (1.1, 1.5, 2), L = 100, eps = 1e-4,
  * one plain Euler step per period. */
-void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt);
+void red_f32_cfg_default(red_f32_cfg_t *cfg);
 
-/* @retval IWIP_OK
+/* dt: the sampling period [s], > 0.
+ * @retval IWIP_OK
  * @retval IWIP_EINVAL a value is non-finite or out of range (dt, L, lambdas,
  *         eps < 0, substeps == 0, unknown mode or disc, implicit with filter != 0
  *         or substeps != 1). The state is left untouched. */
-int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg);
+int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg, float dt);
 
 /* Restart the estimate at z = (y0, y1, y2). */
 void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);

@@ -21,10 +21,9 @@ int sta_f32_init(sta_f32_t *c, const sta_f32_cfg_t *cfg)
         return IWIP_EINVAL;
     }
     (void)memset(c, 0, sizeof(*c));
-    sta_f32_cfg_t k = *cfg;
-    k.mom.dt = k.dt;
+    const sta_f32_cfg_t k = *cfg;
     if ((refgen_f32_init(&c->ref, &k.ref, k.dt) != (int)IWIP_OK) ||
-        (mom_f32_init(&c->mom, &k.mom) != (int)IWIP_OK)) {
+        (mom_f32_init(&c->mom, &k.mom, k.dt) != (int)IWIP_OK)) {
         return IWIP_EINVAL;
     }
     c->cfg = k;

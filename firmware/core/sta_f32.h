@@ -42,7 +42,7 @@ typedef struct {
     uint16_t substeps;   /* differentiator steps per period, >= 1 */
     act_f32_cfg_t act;
     refgen_f32_cfg_t ref;
-    mom_f32_cfg_t mom;   /* mom.dt is set from dt; mom.lean_max 0 = no momentum loop */
+    mom_f32_cfg_t mom;   /* mom.lean_max 0 = no momentum loop */
 } sta_f32_cfg_t;
 
 typedef struct {

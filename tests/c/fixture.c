@@ -22,3 +22,8 @@ void fixture_app_cfg(app_cfg_t *cfg)
 {
     calib_app_cfg(fixture_paper(), cfg);
 }
+
+void fixture_ctrl_cfg(ctrl_f32_cfg_t *cfg)
+{
+    calib_ctrl_f32_cfg(fixture_paper(), cfg);
+}

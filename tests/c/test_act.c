@@ -570,7 +570,6 @@ static mom_f32_cfg_t mom_cfg(float e_on, float lean_max)
 {
     const double wn = 0.5, zeta = 1.0, w_ref = 2.0 * M_PI / 3.0;
     mom_f32_cfg_t m;
-    m.dt = (float)DT;
     m.k_ff = (float)(MLG / (I2 * w_ref * w_ref) + INERTIA / I2 + 1.0);
     m.kp = (float)(2.0 * zeta * wn * I2 / MLG);
     m.ki = (float)(wn * wn * I2 / MLG);
@@ -600,26 +599,25 @@ START_TEST(test_mom_init_rejects)
 {
     const mom_f32_cfg_t good = mom_cfg(150.0f, 0.0873f);
     static mom_f32_t m;
-    ck_assert_int_eq(mom_f32_init(&m, &good), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &good, (float)DT), IWIP_OK);
     mom_f32_cfg_t b = good;
-    b.dt = 0.0f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, 0.0f), IWIP_EINVAL); /* dt */
     b = good; b.a = 0.0f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.a = 1.0001f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.a = 1.0f; /* no filter: fine */
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_OK);
     b = good; b.kp = -1e-6f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.ki = NAN;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.k_ff = -1.0f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.lean_max = -0.1f;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     b = good; b.e_on = INFINITY;
-    ck_assert_int_eq(mom_f32_init(&m, &b), IWIP_EINVAL);
+    ck_assert_int_eq(mom_f32_init(&m, &b, (float)DT), IWIP_EINVAL);
     static mom_q31_t q;
     mom_q31_from(&good, &q);
     mom_q31_cfg_t k = q.cfg;
@@ -645,7 +643,7 @@ START_TEST(test_mom_engage_latch_reset)
     const mom_f32_cfg_t cfg = mom_cfg(150.0f, 0.0873f);
     static mom_f32_t m;
     static mom_q31_t q;
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &q);
     /* a wheel swing of 500 rad/s that is all the reference's: e = 0 */
     for (int k = 0; k < 2000; k++) {
@@ -742,18 +740,18 @@ START_TEST(test_mom_e_on_zero_and_off)
     static mom_f32_t m;
     static mom_q31_t q;
     mom_f32_cfg_t cfg = mom_cfg(0.0f, 0.0873f);
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &q);
     ck_assert_float_lt(mom_f32_step(&m, 10.0f, 1, 0.0f), 0.0f);
     ck_assert_int_lt(mom_q31_step(&q, qw(10.0), 1, 0), 0);
     ck_assert_uint_eq(m.on, 1u);
     ck_assert_uint_eq(q.on, 1u);
     /* the loop engages even at e = 0 with e_on = 0 (|0| >= 0) */
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     (void)mom_f32_step(&m, 0.0f, 1, 0.0f);
     ck_assert_uint_eq(m.on, 1u);
     cfg = mom_cfg(0.0f, 0.0f);
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &q);
     for (int k = 0; k < 3000; k++) {
         ck_assert_float_eq(mom_f32_step(&m, 3000.0f, 1, 1.0f), 0.0f);
@@ -775,7 +773,7 @@ static int leave_steps(int sat_steps, int q31)
     const mom_f32_cfg_t cfg = mom_cfg(0.0f, lm);
     static mom_f32_t m;
     static mom_q31_t q;
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &q);
     const int32_t lmq = q.cfg.lean_max;
     for (int k = 0; k < sat_steps; k++) {
@@ -821,7 +819,7 @@ START_TEST(test_mom_clamp_no_windup)
     /* and the positive side, exactly at +lean_max */
     const mom_f32_cfg_t cfg = mom_cfg(0.0f, 0.0873f);
     static mom_f32_t m;
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     for (int k = 0; k < 3000; k++) {
         ck_assert_float_le(mom_f32_step(&m, -400.0f, 1, 0.0f), 0.0873f);
     }
@@ -837,8 +835,8 @@ START_TEST(test_mom_missing_sample_repeats)
     const mom_f32_cfg_t cfg = mom_cfg(20.0f, 0.0873f);
     static mom_f32_t a, b;
     static mom_q31_t qa, qb;
-    ck_assert_int_eq(mom_f32_init(&a, &cfg), IWIP_OK);
-    ck_assert_int_eq(mom_f32_init(&b, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&a, &cfg, (float)DT), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&b, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &qa);
     mom_q31_from(&cfg, &qb);
     /* the last sample actually given (w, r') */
@@ -885,7 +883,7 @@ START_TEST(test_mom_closed_loop)
     const mom_f32_cfg_t cfg = mom_cfg(150.0f, 0.0873f);
     static mom_f32_t m;
     static mom_q31_t q;
-    ck_assert_int_eq(mom_f32_init(&m, &cfg), IWIP_OK);
+    ck_assert_int_eq(mom_f32_init(&m, &cfg, (float)DT), IWIP_OK);
     mom_q31_from(&cfg, &q);
     double ef = 0.0, eq = 0.0, lf = 0.0, lq = 0.0, peak = 0.0, dl_max = 0.0;
     int on_f = -1, on_q = -1;
@@ -922,7 +920,7 @@ static void ctrl_cfg_current(ctrl_f32_cfg_t *c)
 {
     ctrl_f32_cfg_default(c, (float)DT);
     c->inertia = (float)INERTIA;
-    c->model_a = (float)(MLG / INERTIA);
+    c->diff.model_a = (float)(MLG / INERTIA);
     c->diff.mode = RED_MODE_OBSERVER;
     c->diff.L = 12.0f;
     c->qc.alpha = 1300.0f;

@@ -65,7 +65,7 @@ static void rig_ctrl_cfg(ctrl_f32_cfg_t *c)
 {
     ctrl_f32_cfg_default(c, 0.005f);
     c->inertia = 4.572e-3f;
-    c->model_a = 77.6f;
+    c->diff.model_a = 77.6f;
     c->diff.mode = RED_MODE_OBSERVER;
     c->diff.L = 20.0f;
     c->qc.alpha = 750.0f;
@@ -1394,7 +1394,7 @@ START_TEST(test_real_cores_current_mode)
     ctrl_f32_cfg_t c;
     rig_ctrl_cfg(&c);
     c.inertia = 4.81e-3f;
-    c.model_a = 0.478f / 4.81e-3f;
+    c.diff.model_a = 0.478f / 4.81e-3f;
     c.act.mode = ACT_MODE_CURRENT;
     c.act.kt = 0.036f;
     c.act.r = 0.942f;

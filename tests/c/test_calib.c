@@ -66,7 +66,7 @@ START_TEST(test_conversions)
     ctrl_f32_cfg_t f;
     calib_ctrl_f32_cfg(p, &f);
     ck_assert_float_eq(f.dt, 0.005f);
-    ck_assert_float_eq(f.model_a, (float)(0.3549 / 4.572e-3));
+    ck_assert_float_eq(f.diff.model_a, (float)(0.3549 / 4.572e-3));
     ck_assert_float_eq(f.ref.amplitude, (float)(5.0 * M_PI / 180.0));
     ck_assert_float_eq(f.ref.freq, (float)(1.0 / 3.0));
     ck_assert_float_eq(f.qc.alpha, 900.0f);
@@ -242,9 +242,7 @@ START_TEST(test_cfg_field_list_is_complete)
     ctrl_f32_cfg_t a, b;
     memset(&a, 0, sizeof a);
     calib_ctrl_f32_cfg(fixture_paper(), &a);
-    /* members init derives, and the motor's, set here so that each one is non-zero */
-    a.diff.model_a = 77.0f;
-    a.qc.dt = a.diff.dt = a.mom.dt = 0.005f;
+    /* the motor's members, set here so that each one is non-zero */
     a.act.mode = 2u;
     a.act.c2_max = 0.2f;
     a.act.kt = 0.036f;
@@ -267,7 +265,7 @@ START_TEST(test_cfg_field_list_is_complete)
     pil_cfg_put(w, &a);
     pil_cfg_get(&b, w);
     ck_assert(memcmp(&a, &b, sizeof a) == 0);
-    ck_assert_uint_eq(PIL_CFG_WORDS, 46u);
+    ck_assert_uint_eq(PIL_CFG_WORDS, 42u);
 }
 END_TEST
 

@@ -4,20 +4,15 @@
 
 #include "../../firmware/core/ctrl_f32.h"
 #include "../../firmware/core/iwip_err.h"
+#include "fixture.h"
 #include "suites.h"
 
+/* the paper calibration (fixture.h) with a torque cap: the tests below check
+ * that the command stays within it and is pinned at it */
 static void cfg_paperlike(ctrl_f32_cfg_t *c)
 {
-    ctrl_f32_cfg_default(c, 0.005f);
-    c->inertia = 4.572e-3f;
-    c->model_a = 77.6f;
+    fixture_ctrl_cfg(c);
     c->act.c2_max = 0.05f;
-    c->diff.mode = RED_MODE_OBSERVER;
-    c->diff.L = 20.0f;
-    c->qc.alpha = 800.0f;
-    c->qc.t0 = 0.05f;
-    c->ref.amplitude = 0.0873f;
-    c->ref.freq = 1.0f / 3.0f;
 }
 
 START_TEST(test_init_rejects_bad_config)

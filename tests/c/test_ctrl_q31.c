@@ -15,6 +15,7 @@
 #include "../../host_sim/plant.h"
 #include "../../host_sim/rng.h"
 #include "../../host_sim/scenario.h"
+#include "fixture.h"
 #include "suites.h"
 
 static uint32_t lcg_state;
@@ -24,19 +25,10 @@ static uint32_t lcg(void)
     return lcg_state;
 }
 
+/* the paper calibration (fixture.h) */
 static void paper_cfg(ctrl_f32_cfg_t *f)
 {
-    ctrl_f32_cfg_default(f, 0.005f);
-    f->inertia = 4.572e-3f;
-    f->model_a = 0.3549f / 4.572e-3f;
-    f->diff.L = 15.0f;
-    f->diff.substeps = 4u;
-    f->diff.taylor = true;
-    f->diff.mode = RED_MODE_OBSERVER;
-    f->qc.alpha = 900.0f;
-    f->qc.t0 = 0.05f;
-    f->ref.amplitude = 5.0f * 3.14159265f / 180.0f;
-    f->ref.freq = 1.0f / 3.0f;
+    fixture_ctrl_cfg(f);
 }
 
 START_TEST(test_cfg_rejects)
@@ -64,7 +56,7 @@ START_TEST(test_cfg_rejects)
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
     b = f; b.inertia = 2.0f; /* does not fit Q0.31 */
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
-    b = f; b.model_a = 1000.0f; /* does not fit Q8.23 */
+    b = f; b.diff.model_a = 1000.0f; /* does not fit Q8.23 */
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
     b = f; b.ref.amplitude = -1.0f;
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &b), IWIP_EINVAL);
@@ -175,15 +167,12 @@ static void red_compare(enum red_mode mode, double *e)
     f.diff.mode = mode;
     f.diff.L = 100.0f; /* bounds |y'''| and |zeta'| (about a |y'| = 25) of this signal */
     ck_assert_int_eq(ctrl_q31_cfg_from_f32(&q, &f), IWIP_OK);
-    red_f32_cfg_t fd = f.diff;
-    fd.dt = f.dt;
-    fd.model_a = f.model_a;
-    q.diff.model_a = q.model_a;
+    const red_f32_cfg_t fd = f.diff;
     red_f32_t rf;
     red_q31_t rq;
-    ck_assert_int_eq(red_f32_init(&rf, &fd), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&rf, &fd, f.dt), IWIP_OK);
     ck_assert_int_eq(red_q31_init(&rq, &q.diff), IWIP_OK);
-    const double w = 2.0 * M_PI * 0.5, A = 0.1, a = f.model_a;
+    const double w = 2.0 * M_PI * 0.5, A = 0.1, a = f.diff.model_a;
     for (int i = 0; i < 6; i++) {
         e[i] = 0.0;
     }

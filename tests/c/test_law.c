@@ -9,6 +9,7 @@
 #include "../../firmware/app/law_q31.h"
 #include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
+#include "fixture.h"
 #include "suites.h"
 
 START_TEST(test_f32_rounding_and_saturation)
@@ -83,18 +84,13 @@ START_TEST(test_q31_rescale_exact)
 }
 END_TEST
 
+/* the paper calibration (fixture.h) with a 0.5 Hz reference: the angle fed
+ * below is open loop and tracks no reference; against the paper's 1/3 Hz the
+ * two cores' estimates part by 0.5 mrad (measured: the loop's own error, not
+ * the conversions this file tests), at 0.5 Hz they stay within 1e-5 rad */
 static void paper_cfg(ctrl_f32_cfg_t *c)
 {
-    ctrl_f32_cfg_default(c, 0.005f);
-    c->inertia = 4.572e-3f;
-    c->model_a = 77.6f;
-    c->diff.mode = RED_MODE_OBSERVER;
-    c->diff.L = 15.0f;
-    c->diff.taylor = true;
-    c->diff.substeps = 4;
-    c->qc.alpha = 900.0f;
-    c->qc.t0 = 0.05f;
-    c->ref.amplitude = 0.0873f;
+    fixture_ctrl_cfg(c);
     c->ref.freq = 0.5f;
 }
 

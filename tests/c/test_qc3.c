@@ -106,10 +106,10 @@ START_TEST(test_implicit_step_chatters_less)
     double tv[2] = {0.0, 0.0};
     double err[2] = {0.0, 0.0};
     for (int imp = 0; imp < 2; imp++) {
-        qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 3000.0f, .t0 = 0.0f, .kappa = 5.5f,
+        qc3_f32_cfg_t c = {.alpha = 3000.0f, .t0 = 0.0f, .kappa = 5.5f,
                            .implicit = (uint8_t)imp};
         qc3_f32_t q;
-        ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
+        ck_assert_int_eq(qc3_f32_init(&q, &c, 0.005f), IWIP_OK);
         double x = 0.02, xd = 0.0, xdd = 0.0, u = 0.0;
         for (int k = 0; k < 2000; k++) {
             const double d = 2.0 * sin(0.005 * k); /* a slow perturbation in sigma'' */
@@ -137,10 +137,10 @@ END_TEST
 /* A positive sigma (at rest) drives u' negative, a negative one positive. */
 START_TEST(test_sign)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 10.0f, .t0 = 0.0f, .kappa = 1.0f};
+    qc3_f32_cfg_t c = {.alpha = 10.0f, .t0 = 0.0f, .kappa = 1.0f};
     const float big = 1e30f;
     qc3_f32_t q;
-    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
+    ck_assert_int_eq(qc3_f32_init(&q, &c, 0.005f), IWIP_OK);
     ck_assert(qc3_f32_psi(0.01f, 0.0f, 0.0f) > 0.0f);
     ck_assert(qc3_f32_step(&q, 0.01f, 0.0f, 0.0f, -big, big) < 0.0f);
     qc3_f32_reset(&q);
@@ -157,9 +157,9 @@ END_TEST
 
 START_TEST(test_warmup_and_clamp)
 {
-    qc3_f32_cfg_t c = {.dt = 0.005f, .alpha = 1000.0f, .t0 = 0.1f, .kappa = 1.0f};
+    qc3_f32_cfg_t c = {.alpha = 1000.0f, .t0 = 0.1f, .kappa = 1.0f};
     qc3_f32_t q;
-    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_OK);
+    ck_assert_int_eq(qc3_f32_init(&q, &c, 0.005f), IWIP_OK);
     int k;
     for (k = 1; k <= 19; k++) { /* t = k dt <= t0: 0 even outside the bounds */
         ck_assert_float_eq(qc3_f32_step(&q, 1.0f, 0.0f, 0.0f, 1.0f, 3.0f), 0.0f);
@@ -175,10 +175,9 @@ START_TEST(test_warmup_and_clamp)
     }
     ck_assert(qc3_f32_step(&q, -1.0f, 0.0f, 0.0f, -0.5f, 4.0f) > -0.5f);
     c.t0 = -1.0f;
-    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_EINVAL);
+    ck_assert_int_eq(qc3_f32_init(&q, &c, 0.005f), IWIP_EINVAL);
     c.t0 = 0.0f;
-    c.dt = 0.0f;
-    ck_assert_int_eq(qc3_f32_init(&q, &c), IWIP_EINVAL);
+    ck_assert_int_eq(qc3_f32_init(&q, &c, 0.0f), IWIP_EINVAL); /* dt */
 }
 END_TEST
 

@@ -23,14 +23,14 @@ static void max_errors_cfg(double tau, double noise, bool taylor, uint16_t subst
                            uint8_t disc, double err[3])
 {
     red_f32_cfg_t c;
-    red_f32_cfg_default(&c, (float)tau);
+    red_f32_cfg_default(&c);
     c.L = 5.0f;
     c.eps = 0.0f; /* exact sign: the theory's differentiator */
     c.taylor = taylor;
     c.substeps = substeps;
     c.disc = disc;
     red_f32_t d;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&d, &c, (float)tau), IWIP_OK);
     red_f32_reset(&d, (float)sig(0, 0), (float)sig(0, 1), (float)sig(0, 2));
     err[0] = err[1] = err[2] = 0.0;
     const long n = lround(40.0 / tau);
@@ -143,14 +143,14 @@ END_TEST
 START_TEST(test_implicit_inclusion)
 {
     red_f32_cfg_t c;
-    red_f32_cfg_default(&c, 0.005f);
+    red_f32_cfg_default(&c);
     c.disc = RED_DISC_IMPLICIT;
     c.eps = 0.0f;
     c.L = 50.0f;
     c.mode = RED_MODE_OBSERVER;
     c.model_a = 99.4f;
     red_f32_t d;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_OK);
     const double h = 0.005, L = 50.0, k1 = 2.0, k2 = 1.5 * sqrt(2.0), k3 = 1.1;
     unsigned st = 99u;
     int inside = 0;
@@ -204,31 +204,32 @@ START_TEST(test_init_rejects)
 {
     red_f32_cfg_t c;
     red_f32_t d;
-    red_f32_cfg_default(&c, 0.005f);
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    red_f32_cfg_default(&c);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_OK);
     c.L = 0.0f;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
-    red_f32_cfg_default(&c, NAN);
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
-    red_f32_cfg_default(&c, 0.005f);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
+    red_f32_cfg_default(&c);
+    ck_assert_int_eq(red_f32_init(&d, &c, NAN), IWIP_EINVAL); /* dt */
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.0f), IWIP_EINVAL);
+    red_f32_cfg_default(&c);
     c.substeps = 0;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
-    red_f32_cfg_default(&c, 0.005f);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
+    red_f32_cfg_default(&c);
     c.eps = -1.0f;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
-    red_f32_cfg_default(&c, 0.005f);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
+    red_f32_cfg_default(&c);
     c.mode = (enum red_mode)7;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
-    red_f32_cfg_default(&c, 0.005f); /* implicit: no smoothing, no sub-steps, no filter */
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
+    red_f32_cfg_default(&c); /* implicit: no smoothing, no sub-steps, no filter */
     c.disc = RED_DISC_IMPLICIT;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL); /* eps 1e-4 */
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL); /* eps 1e-4 */
     c.eps = 0.0f;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_OK);
     c.substeps = 2;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
     c.substeps = 1;
     c.disc = 2;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_EINVAL);
+    ck_assert_int_eq(red_f32_init(&d, &c, 0.005f), IWIP_EINVAL);
 }
 END_TEST
 
@@ -237,10 +238,10 @@ START_TEST(test_nan_sample_is_prediction)
 {
     red_f32_cfg_t c;
     red_f32_t a, b, f;
-    red_f32_cfg_default(&c, 0.005f);
-    ck_assert_int_eq(red_f32_init(&a, &c), IWIP_OK);
-    ck_assert_int_eq(red_f32_init(&b, &c), IWIP_OK);
-    ck_assert_int_eq(red_f32_init(&f, &c), IWIP_OK);
+    red_f32_cfg_default(&c);
+    ck_assert_int_eq(red_f32_init(&a, &c, 0.005f), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&b, &c, 0.005f), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&f, &c, 0.005f), IWIP_OK);
     red_f32_reset(&a, 0.1f, 0.2f, 0.3f);
     red_f32_reset(&b, 0.1f, 0.2f, 0.3f);
     red_f32_reset(&f, 0.1f, 0.2f, 0.3f);
@@ -262,13 +263,13 @@ START_TEST(test_observer_estimates_zeta)
     const double a = 77.6, zeta = 0.7, tau = 0.005;
     red_f32_cfg_t c;
     red_f32_t d;
-    red_f32_cfg_default(&c, (float)tau);
+    red_f32_cfg_default(&c);
     c.mode = RED_MODE_OBSERVER;
     c.model_a = (float)a;
     c.L = 20.0f;
     c.taylor = true;
     c.substeps = 4;
-    ck_assert_int_eq(red_f32_init(&d, &c), IWIP_OK);
+    ck_assert_int_eq(red_f32_init(&d, &c, (float)tau), IWIP_OK);
     /* theta'' = a sin theta + u + zeta with u = -a sin theta - zeta + 0.5 cos t */
     double th = 0.0, thd = 0.0;
     red_f32_reset(&d, 0.0f, 0.0f, 0.0f);

@@ -19,7 +19,7 @@ def _define(name):
 
 HDR_WORDS, VERSION = _define("PIL_HDR_WORDS"), _define("PIL_VEC_VERSION")
 EV_WORDS, OUT_WORDS = _define("PIL_EV_WORDS"), _define("PIL_OUT_WORDS")
-CFG_WORDS = 46  # CTRL_F32_CFG_FIELDS (firmware/core/ctrl_f32.h); also checked by test_calib.c
+CFG_WORDS = 42  # CTRL_F32_CFG_FIELDS (firmware/core/ctrl_f32.h); also checked by test_calib.c
 
 
 def host(name):
