@@ -78,8 +78,9 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, int y_fresh, float w, int w_fresh)
 
     red_f32_step(&c->diff, y, 1, u_prev);
 
-    const int w_ok = ((w_fresh != 0) && (isfinite(w) != 0)) ? 1 : 0;
-    if (w_ok != 0) {
+    int w_ok = 0;
+    if ((w_fresh != 0) && (isfinite(w) != 0)) {
+        w_ok = 1;
         c->w = w;
     }
     const float lean = mom_f32_step(&c->mom, w, w_ok, tl->ref[1]);

@@ -217,7 +217,10 @@ void red_f32_step(red_f32_t *d, float y, int fresh, float u)
     const float tau = d->tau;
     float z0 = d->z[0], z1 = d->z[1], z2 = d->z[2];
 
-    const int have = ((fresh != 0) && (isfinite(y) != 0)) ? 1 : 0;
+    int have = fresh;
+    if (isfinite(y) == 0) {
+        have = 0;
+    }
     if (have == 0) {
         y = z0; /* missing sample: zero innovation, pure prediction */
     }
