@@ -61,17 +61,10 @@ static uint8_t fake_telemetry(const void *self, msg_tlm_t *t)
 }
 static const law_ops_t k_fake_ops = {fake_reset, fake_step, fake_telemetry};
 
+/* the paper calibration (fixture.h) */
 static void rig_ctrl_cfg(ctrl_f32_cfg_t *c)
 {
-    ctrl_f32_cfg_default(c, 0.005f);
-    c->inertia = 4.572e-3f;
-    c->diff.model_a = 77.6f;
-    c->diff.mode = RED_MODE_OBSERVER;
-    c->diff.L = 20.0f;
-    c->qc.alpha = 750.0f;
-    c->qc.t0 = 0.05f;
-    c->ref.amplitude = 0.0873f;
-    c->ref.freq = 1.0f / 3.0f;
+    fixture_ctrl_cfg(c);
 }
 
 /* kind: LAW_*; tweak may change the app config (the paper calibration's) and

@@ -49,6 +49,8 @@
 #include "../../firmware/protocol/gen/iwip.h"
 #include "../../firmware/protocol/iwip_msg.h"
 #include "../../firmware/config/calib.h"
+#include "../../firmware/config/calib_ini.h"
+#include "../c/fixture.h" /* FIXTURE_PAPER only: fixture.c needs Check */
 #include "fuzz.h"
 
 #define N_DBC_IDS 20u
@@ -81,19 +83,21 @@ typedef struct {
 
 static rig_t g;
 
+/* the law of tests/c/test_app.c: the paper calibration (FIXTURE_PAPER, read
+ * once through the product's loader, from the repository root as run.sh and
+ * make run the fuzzers), with the input's torque cap */
 static void rig_ctrl_cfg(ctrl_f32_cfg_t *c, float c2_max)
 {
-    /* the tuning of tests/c/test_app.c (paper plant set A) */
-    ctrl_f32_cfg_default(c, 0.005f);
-    c->inertia = 4.572e-3f;
-    c->model_a = 77.6f;
+    static calib_file_t paper;
+    static int loaded;
+    if (!loaded) {
+        char err[INI_KEYS_ERR_LEN];
+        FUZZ_CHECK(calib_ini_load(&paper, FIXTURE_PAPER, err) == 0, "%s", err);
+        FUZZ_CHECK(calib_ini_check(&paper, err) == 0, "%s", err);
+        loaded = 1;
+    }
+    calib_ctrl_f32_cfg(&paper.c, c);
     c->act.c2_max = c2_max;
-    c->diff.mode = RED_MODE_OBSERVER;
-    c->diff.L = 20.0f;
-    c->qc.alpha = 750.0f;
-    c->qc.t0 = 0.05f;
-    c->ref.amplitude = 0.0873f;
-    c->ref.freq = 1.0f / 3.0f;
 }
 
 static void counters(const app_t *a, uint32_t out[N_COUNTERS])
