@@ -13,36 +13,29 @@ void ctrl_f32_cfg_default(ctrl_f32_cfg_t *cfg, float dt)
     cfg->dt = dt;
     cfg->inertia = 1.0f;
     cfg->act.mode = (uint8_t)ACT_MODE_TORQUE;
-    red_f32_cfg_default(&cfg->diff, dt);
-    cfg->qc.dt = dt;
+    red_f32_cfg_default(&cfg->diff);
     cfg->qc.kappa = 1.0f;
-    cfg->mom.dt = dt;
     cfg->mom.a = 1.0f;
 }
 
 int ctrl_f32_init(ctrl_f32_t *c, const ctrl_f32_cfg_t *cfg)
 {
-    ctrl_f32_cfg_t k = *cfg;
-    if (!isfinite(k.dt) || !(k.dt > 0.0f) || !isfinite(k.inertia) || !(k.inertia > 0.0f) ||
-        !isfinite(k.model_a)) {
+    const ctrl_f32_cfg_t k = *cfg;
+    if (!isfinite(k.dt) || !(k.dt > 0.0f) || !isfinite(k.inertia) || !(k.inertia > 0.0f)) {
         return IWIP_EINVAL;
     }
-    k.diff.dt = k.dt;
-    k.diff.model_a = k.model_a;
-    k.qc.dt = k.dt;
-    k.mom.dt = k.dt;
     int rc = act_f32_check(&k.act);
     if (rc == (int)IWIP_OK) {
-        rc = red_f32_init(&c->diff, &k.diff);
+        rc = red_f32_init(&c->diff, &k.diff, k.dt); /* checks model_a too */
     }
     if (rc == (int)IWIP_OK) {
-        rc = qc3_f32_init(&c->qc, &k.qc);
+        rc = qc3_f32_init(&c->qc, &k.qc, k.dt);
     }
     if (rc == (int)IWIP_OK) {
         rc = refgen_f32_init(&c->ref, &k.ref, k.dt);
     }
     if (rc == (int)IWIP_OK) {
-        rc = mom_f32_init(&c->mom, &k.mom);
+        rc = mom_f32_init(&c->mom, &k.mom, k.dt);
     }
     if (rc != (int)IWIP_OK) {
         return rc;
@@ -64,14 +57,14 @@ void ctrl_f32_reset(ctrl_f32_t *c, float y0)
     refgen_f32_eval(&c->ref, 0u, c->ref_next);
 }
 
-float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
+float ctrl_f32_step(ctrl_f32_t *c, float y, int y_fresh, float w, int w_fresh)
 {
     ctrl_f32_tlm_t *tl = &c->tlm;
     const float dt = c->cfg.dt;
     const float u_prev = c->qc.u;
 
     tl->t = (float)c->k * dt;
-    if (!isfinite(y)) {
+    if ((y_fresh == 0) || (isfinite(y) == 0)) {
         y = c->diff.z[0];
     }
     tl->y = y;
@@ -83,12 +76,14 @@ float ctrl_f32_step(ctrl_f32_t *c, float y, float w)
     tl->ref[1] = c->ref_next[1];
     tl->ref[2] = c->ref_next[2];
 
-    red_f32_step(&c->diff, y, u_prev);
+    red_f32_step(&c->diff, y, 1, u_prev);
 
-    if (isfinite(w) != 0) {
+    int w_ok = 0;
+    if ((w_fresh != 0) && (isfinite(w) != 0)) {
+        w_ok = 1;
         c->w = w;
     }
-    const float lean = mom_f32_step(&c->mom, w, tl->ref[1]);
+    const float lean = mom_f32_step(&c->mom, w, w_ok, tl->ref[1]);
 
     float *r1 = c->ref_next;
     refgen_f32_eval(&c->ref, c->k + 1u, r1);

@@ -70,13 +70,12 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-enum red_mode { RED_MODE_PLAIN = 0, RED_MODE_OBSERVER = 1 };
+#include "red_mode.h"
 
-/* How the differential inclusion is discretised (README "Discretisation"). */
-enum red_disc { RED_DISC_EXPLICIT = 0, RED_DISC_IMPLICIT = 1 };
-
+/* The sampling period dt is not in the config: it is the loop's, given to
+ * red_f32_init (as to qc3_f32_init, mom_f32_init and refgen_f32_init), so a
+ * config that embeds these (ctrl_f32_cfg_t) holds it once. */
 typedef struct {
-    float dt;          /* sampling period [s], > 0 */
     float L;           /* Lipschitz constant: bound of |y'''| (plain) or |zeta'| (observer) */
     float lambda0;     /* 1.1 (Levant) */
     float lambda1;     /* 1.5 */
@@ -109,21 +108,29 @@ typedef struct {
 
 /* Fill the paper's values: lambda = (1.1, 1.5, 2), L = 100, eps = 1e-4,
  * one plain Euler step per period. */
-void red_f32_cfg_default(red_f32_cfg_t *cfg, float dt);
+void red_f32_cfg_default(red_f32_cfg_t *cfg);
 
-/* @retval IWIP_OK
+/* dt: the sampling period [s], > 0.
+ * @retval IWIP_OK
  * @retval IWIP_EINVAL a value is non-finite or out of range (dt, L, lambdas,
  *         eps < 0, substeps == 0, unknown mode or disc, implicit with filter != 0
  *         or substeps != 1). The state is left untouched. */
-int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg);
+int red_f32_init(red_f32_t *d, const red_f32_cfg_t *cfg, float dt);
 
 /* Restart the estimate at z = (y0, y1, y2). */
 void red_f32_reset(red_f32_t *d, float y0, float y1, float y2);
 
 /* Advance one period with measurement y and known input u (observer mode; ignored
- * in plain mode).  A non-finite y is treated as a missing sample: the estimate
- * is propagated with zero innovation. */
-void red_f32_step(red_f32_t *d, float y, float u);
+ * in plain mode).  fresh == 0: missing sample, y is ignored and the estimate
+ * is propagated with zero innovation (y = z0).
+ *
+ * The argument order and the missing-sample convention are red_q31_step's,
+ * and every core step's (ctrl, mom, red; f32 and q31): the state, then each
+ * measurement followed by its fresh flag, then the known inputs.  An explicit
+ * flag works in both arithmetics (an integer has no NaN to spare, and a flag
+ * does not make a NaN in the data path mean something); the float step also
+ * takes a non-finite y as missing, for robustness, as it always has. */
+void red_f32_step(red_f32_t *d, float y, int fresh, float u);
 
 /* Estimate of y'' : z2 in plain mode, z2 + a*sin(z0) + u in observer mode. */
 static inline float red_f32_accel(const red_f32_t *d, float u)

@@ -21,10 +21,9 @@ int sta_f32_init(sta_f32_t *c, const sta_f32_cfg_t *cfg)
         return IWIP_EINVAL;
     }
     (void)memset(c, 0, sizeof(*c));
-    sta_f32_cfg_t k = *cfg;
-    k.mom.dt = k.dt;
+    const sta_f32_cfg_t k = *cfg;
     if ((refgen_f32_init(&c->ref, &k.ref, k.dt) != (int)IWIP_OK) ||
-        (mom_f32_init(&c->mom, &k.mom) != (int)IWIP_OK)) {
+        (mom_f32_init(&c->mom, &k.mom, k.dt) != (int)IWIP_OK)) {
         return IWIP_EINVAL;
     }
     c->cfg = k;
@@ -57,7 +56,7 @@ float sta_f32_step(sta_f32_t *c, float y, float w)
     if (isfinite(w) != 0) {
         c->w = w;
     }
-    const float lean = mom_f32_step(&c->mom, w, r[1]);
+    const float lean = mom_f32_step(&c->mom, w, 1, r[1]); /* a NaN w: none */
     const int fresh = isfinite(y);
     if (fresh != 0) {
         c->y = y;

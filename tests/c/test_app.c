@@ -6,6 +6,7 @@
 #include "../../firmware/app/app.h"
 #include "../../firmware/app/law_f32.h"
 #include "../../firmware/app/law_q31.h"
+#include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
 #include "../../firmware/port/loopback/can_loopback.h"
 #include "../../firmware/protocol/e2e.h"
@@ -60,17 +61,10 @@ static uint8_t fake_telemetry(const void *self, msg_tlm_t *t)
 }
 static const law_ops_t k_fake_ops = {fake_reset, fake_step, fake_telemetry};
 
+/* the paper calibration (fixture.h) */
 static void rig_ctrl_cfg(ctrl_f32_cfg_t *c)
 {
-    ctrl_f32_cfg_default(c, 0.005f);
-    c->inertia = 4.572e-3f;
-    c->model_a = 77.6f;
-    c->diff.mode = RED_MODE_OBSERVER;
-    c->diff.L = 20.0f;
-    c->qc.alpha = 750.0f;
-    c->qc.t0 = 0.05f;
-    c->ref.amplitude = 0.0873f;
-    c->ref.freq = 1.0f / 3.0f;
+    fixture_ctrl_cfg(c);
 }
 
 /* kind: LAW_*; tweak may change the app config (the paper calibration's) and
@@ -1393,7 +1387,7 @@ START_TEST(test_real_cores_current_mode)
     ctrl_f32_cfg_t c;
     rig_ctrl_cfg(&c);
     c.inertia = 4.81e-3f;
-    c.model_a = 0.478f / 4.81e-3f;
+    c.diff.model_a = 0.478f / 4.81e-3f;
     c.act.mode = ACT_MODE_CURRENT;
     c.act.kt = 0.036f;
     c.act.r = 0.942f;
