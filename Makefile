@@ -55,7 +55,7 @@ CHECK_LIBS  = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck)
 CORE_SRC   := $(wildcard firmware/core/*.c)
 PROTO_SRC  := firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
               firmware/protocol/iwip_msg.c
-APP_SRC    := firmware/app/app.c firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
+APP_SRC    := firmware/app/app.c firmware/app/app_rx.c firmware/app/app_sm.c firmware/app/app_emcy.c firmware/app/app_nmt.c firmware/app/law_f32.c firmware/app/law_lqg_f32.c firmware/app/law_sta_f32.c firmware/app/law_q31.c firmware/port/loopback/can_loopback.c
 # the firmware, and its calibration on the host (config.mk: CONFIG_SRC)
 FW_SRC      = $(CORE_SRC) $(PROTO_SRC) $(APP_SRC) $(CONFIG_SRC)
 HOST_SRC   := host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c host_sim/scenario.c host_sim/trace.c \

@@ -77,6 +77,7 @@
 
 #include "../hal/can_port.h"
 #include "../protocol/e2e.h"
+#include "app_faults.h"
 #include "law.h"
 
 enum app_state { APP_INIT = 0, APP_WARMUP = 1, APP_RUN = 2, APP_FAULT = 3 };
@@ -92,33 +93,18 @@ enum app_rx_kind {
 };
 
 /* Fault flags (TlmFaults, EmcyFaultFlags, 16 bits): why the firmware left RUN.
- * EMCY error codes (CiA 301 / CiA 402 numbering) and error register:
- *   ENC_STALE    0x8100 communication, generic          reg 0x11
- *   ENC_INVALID  0x7300 sensor (CiA 402)                reg 0x21
- *   WHEEL_SPEED  0x8400 velocity/speed monitoring (402) reg 0x21
- *   MOTOR_STALE  0x8250 RPDO timeout (CiA 301)          reg 0x11
- *   LAW          0x6100 internal software               reg 0x01
- *   TILT         0x8611 following error (CiA 402)       reg 0x21
- *   DRIVE_MODE   0x6320 parameter error                 reg 0x21
- *   BUS_FLOOD    0x8110 CAN overrun (CiA 301)           reg 0x11
- *   SCHEDULE     0x8200 protocol error, generic (301)   reg 0x11
- *   ID_CLASH     0x8150 CAN-ID collision (CiA 301)      reg 0x11
- * If several are detected in the same step, the EMCY carries the code of the
- * first in this list and all flags. */
-enum {
-    APP_FAULT_ENC_STALE = 1u << 0,   /* no usable encoder sample (nothing, E2E, EncSync) */
-    APP_FAULT_ENC_INVALID = 1u << 1, /* encoder samples arrive but are implausible */
-    APP_FAULT_WHEEL_SPEED = 1u << 2, /* |WheelSpeed| >= wheel_speed_max */
-    APP_FAULT_MOTOR_STALE = 1u << 3, /* no valid SIM_MotorStatus for > mot_timeout periods */
-    APP_FAULT_LAW = 1u << 4,         /* law command non-finite or absurd */
-    APP_FAULT_TILT = 1u << 5,        /* |Theta1| beyond the abort angle */
-    APP_FAULT_DRIVE_MODE = 1u << 6,  /* the drive reports another mode than the calibration's */
-    APP_FAULT_BUS_FLOOD = 1u << 7,   /* more than APP_RX_MAX_PER_PERIOD frames for the firmware
-                                      * in each of two periods in a row (a babbling node) */
-    APP_FAULT_SCHEDULE = 0x100u,     /* (1 << 8) the step schedule broke: a SYNC refused, SYNCs
-                                      * missing, or the port's watchdog (app_watchdog) */
-    APP_FAULT_ID_CLASH = 0x200u      /* (1 << 9) another node sends the firmware's own ids */
-};
+ * One table, app_faults.h, gives each its bit, EMCY error code (CiA 301 /
+ * CiA 402 numbering), error register and description; if several are
+ * detected in the same step, the EMCY carries the code of the first in that
+ * table and all flags. APP_FAULT_ENC_STALE = 1 << 0 ... APP_FAULT_ID_CLASH =
+ * 1 << 9. */
+#define APP_FAULT_ENUM(name, bit, emcy, reg, text) APP_FAULT_##name = APP_FAULT_BIT(bit),
+enum { APP_FAULT_TABLE(APP_FAULT_ENUM) };
+
+/* The EMCY of the flag set why: its error code and register, and the flag
+ * that gives them (the first of app_faults.h's table that is set; a set with
+ * none: APP_EMCY_GENERIC, APP_EMCY_GENERIC_REG, *cause = why). */
+void app_emcy_lookup(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *cause);
 
 /* A SYNC may advance by at most this much on the last one accepted (lost
  * SYNC frames); TOOL_FwControl's FwCtlSync may be this many periods old. */

@@ -1686,11 +1686,49 @@ START_TEST(test_sync_gap_bounds_and_a_new_sequence)
 }
 END_TEST
 
+/* The fault table (app_faults.h): each flag's bit, and its EMCY code and error
+ * register as CiA 301 / CiA 402 number them (written out here, not taken from
+ * the table); the first flag of the table wins; a set no row names is the
+ * generic error. */
+START_TEST(test_emcy_table)
+{
+    static const struct {
+        uint16_t flag, bit, code;
+        uint8_t reg;
+    } k[] = {{APP_FAULT_ENC_STALE, 0u, 0x8100u, 0x11u},  {APP_FAULT_ENC_INVALID, 1u, 0x7300u, 0x21u},
+             {APP_FAULT_WHEEL_SPEED, 2u, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 3u, 0x8250u, 0x11u},
+             {APP_FAULT_LAW, 4u, 0x6100u, 0x01u},          {APP_FAULT_TILT, 5u, 0x8611u, 0x21u},
+             {APP_FAULT_DRIVE_MODE, 6u, 0x6320u, 0x21u},   {APP_FAULT_BUS_FLOOD, 7u, 0x8110u, 0x11u},
+             {APP_FAULT_SCHEDULE, 8u, 0x8200u, 0x11u},     {APP_FAULT_ID_CLASH, 9u, 0x8150u, 0x11u}};
+    uint16_t code, cause;
+    uint8_t reg;
+    for (unsigned i = 0; i < sizeof k / sizeof k[0]; i++) {
+        ck_assert_uint_eq(k[i].flag, 1u << k[i].bit);
+        app_emcy_lookup(k[i].flag, &code, &reg, &cause);
+        ck_assert_uint_eq(code, k[i].code);
+        ck_assert_uint_eq(reg, k[i].reg);
+        ck_assert_uint_eq(cause, k[i].flag);
+        /* with every later flag also set, this one still gives the code */
+        const uint16_t later = (uint16_t)(0x3FFu & ~((2u << k[i].bit) - 1u));
+        app_emcy_lookup((uint16_t)(k[i].flag | later), &code, &reg, &cause);
+        ck_assert_uint_eq(code, k[i].code);
+        ck_assert_uint_eq(cause, k[i].flag);
+    }
+    app_emcy_lookup(0x8000u, &code, &reg, &cause); /* no row */
+    ck_assert_uint_eq(code, 0x1000u);
+    ck_assert_uint_eq(reg, 0x01u);
+    ck_assert_uint_eq(cause, 0x8000u);
+    app_emcy_lookup((uint16_t)(0x8000u | APP_FAULT_TILT), &code, &reg, &cause);
+    ck_assert_uint_eq(code, 0x8611u);
+}
+END_TEST
+
 Suite *app_suite(void)
 {
     Suite *s = suite_create("app");
     TCase *tc = tcase_create("loopback");
     tcase_add_test(tc, test_state_machine_and_one_command_per_step);
+    tcase_add_test(tc, test_emcy_table);
     tcase_add_test(tc, test_encoder_silence_faults_after_three_periods);
     tcase_add_loop_test(tc, test_gap_n_minus_1_n_n_plus_1, 0, 6);
     tcase_add_test(tc, test_heartbeat_stopped_then_periodic);

@@ -47,7 +47,7 @@ FUZZ_HDRS    := $(wildcard firmware/*/*.h firmware/port/*/*.h firmware/protocol/
                 host_sim/*.h tests/fuzz/*.h)
 FUZZ_COMMON  := tests/fuzz/fuzz_known.c
 
-FUZZ_frames_SRC   := tests/fuzz/fuzz_frames.c $(FUZZ_CORE) $(FUZZ_PROTO) firmware/app/app.c \
+FUZZ_frames_SRC   := tests/fuzz/fuzz_frames.c $(FUZZ_CORE) $(FUZZ_PROTO) firmware/app/app.c firmware/app/app_rx.c firmware/app/app_sm.c firmware/app/app_emcy.c firmware/app/app_nmt.c \
                      $(FUZZ_CONFIG) firmware/port/loopback/can_loopback.c
 FUZZ_frames_LIBS  := -linih -lm
 FUZZ_scenario_SRC := tests/fuzz/fuzz_scenario.c host_sim/scenario.c host_sim/plant.c host_sim/motor.c host_sim/feasible.c host_sim/rng.c \

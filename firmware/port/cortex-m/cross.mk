@@ -86,7 +86,7 @@ $(CROSS_DIR)/m0/pil_q31.elf: $(PIL_Q31_SRC) $(PIL_COMMON) $(CM_PORT)/startup_m0.
 # --- firmware images: app + law + codec, the period in the SysTick ISR ---------
 FW_CALIB     ?= cubli
 FW_CALIB_SET ?=
-FW_COMMON   := $(CM_PORT)/fw_main.c $(CM_PORT)/fw_stub.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c firmware/app/app.c \
+FW_COMMON   := $(CM_PORT)/fw_main.c $(CM_PORT)/fw_stub.c $(CM_PORT)/semihost.c $(CM_PORT)/crt0.c firmware/app/app.c firmware/app/app_rx.c firmware/app/app_sm.c firmware/app/app_emcy.c firmware/app/app_nmt.c \
                firmware/protocol/e2e.c firmware/protocol/crc32.c firmware/protocol/gen/iwip.c \
                firmware/protocol/iwip_msg.c firmware/port/loopback/can_loopback.c
 FW_F32_SRC  := $(F32_CORE) firmware/app/law_f32.c $(CM_PORT)/fw_law_f32.c

@@ -46,7 +46,7 @@ STM32_LIBS   := -lm
 STM32_CORE_SRC  = $(wildcard firmware/core/*_f32.c)
 STM32_PROTO_SRC = firmware/protocol/e2e.c firmware/protocol/gen/iwip.c firmware/protocol/iwip_msg.c
 # app.c and the float law binding
-STM32_APP_SRC   = firmware/app/app.c firmware/app/law_f32.c
+STM32_APP_SRC   = firmware/app/app.c firmware/app/app_rx.c firmware/app/app_sm.c firmware/app/app_emcy.c firmware/app/app_nmt.c firmware/app/law_f32.c
 STM32_PORT_SRC  = $(STM32_PORT)/startup_stm32f446.c $(STM32_PORT)/clock.c \
                   $(STM32_PORT)/can_bxcan.c $(STM32_PORT)/bxcan_timing.c
 STM32_SRC       = $(STM32_CORE_SRC) $(STM32_PROTO_SRC) $(STM32_APP_SRC) $(STM32_PORT_SRC)
