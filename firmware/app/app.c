@@ -44,6 +44,24 @@ void app_send(app_t *a, const can_frame_t *f)
     }
 }
 
+/* The port's bus state (app.h: counted, not a fault). */
+static void bus_state(app_t *a)
+{
+    can_port_bus_t b;
+    if (can_port_get_state(&a->port, &b) == (int)IWIP_OK) {
+        if (b.state != a->bus.state) {
+            if (b.state == (uint8_t)CAN_PORT_BUS_OFF) {
+                a->n.bus_off++;
+            } else if (b.state == (uint8_t)CAN_PORT_ERROR_PASSIVE) {
+                a->n.bus_passive++;
+            } else {
+                /* error-active or error-warning: nothing to count */
+            }
+        }
+        a->bus = b;
+    }
+}
+
 /* The period's frames: the command first (the latency-critical one), on a
  * fault entry the EMCY and the NMT state at once, the telemetry, and the
  * periodic heartbeat with one FW_CalibInfo entry. */
@@ -53,6 +71,7 @@ void app_step(app_t *a)
     uint8_t mode = 0u;
     msg_tlm_t tlm;
     can_frame_t f[IWIP_TLM_FRAMES];
+    bus_state(a);
     const uint8_t entered = app_sm_step(a, &cmd, &mode, &tlm);
     msg_cmd_pack(&f[0], mode, cmd, a->sync, &a->cmd_alive);
     app_send(a, &f[0]);

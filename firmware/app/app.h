@@ -66,6 +66,19 @@
  *        fresh in-limit motor status in the right mode)--> INIT --same
  *        step--> WARMUP (law restarted from that sample, u = 0 until t0
  *        again). A reset in any other case is refused (reset_rejected).
+ * The bus state: each step reads the port's (can_port_get_state) into bus and
+ * counts the entries into bus-off and error-passive (bus_off, bus_passive;
+ * a state shorter than a period can be missed: the bxCAN driver counts every
+ * edge in its own status). Bus-off is not a fault of its own: a controller in
+ * bus-off neither sends nor receives, so the firmware's commands stop reaching
+ * the drive (whose command timeout is its safety) and its encoder samples stop
+ * arriving, which is ENC_STALE after enc_timeout periods; a bus-off shorter
+ * than that (automatic recovery takes 128 x 11 recessive bits, 1.4 ms at
+ * 1 Mbit/s) costs at most the frames of a period or two, which the monitors
+ * already bound, and latching FAULT for it would stop a pendulum that the law
+ * still holds. An EMCY in bus-off would not be sent anyway (tx_errors).
+ * Error-passive and error-warning are counted and reported, not acted on
+ * (CANopenNode's CO_EM_CAN_BUS_WARNING / CAN_TX_BUS_PASSIVE are warnings too).
  * In INIT and FAULT the command is drive off (CmdMode 0, no value). Entering
  * FAULT sends one FW_Emcy (code per cause, below) and at once a heartbeat
  * NMT stopped (then every heartbeat_steps). Each periodic heartbeat is
@@ -195,6 +208,8 @@ typedef struct {
     uint32_t id_clash;          /* frames received with the firmware's own ids */
     uint32_t fwctl_refused;     /* TOOL_FwControl refused: E2E or stale FwCtlSync */
     uint32_t watchdog;          /* app_watchdog calls */
+    uint32_t bus_off;           /* steps that found the port newly in bus-off */
+    uint32_t bus_passive;       /* ... newly error-passive */
 } app_counters_t;
 
 typedef struct {
@@ -241,6 +256,8 @@ typedef struct {
     uint8_t info_index;        /* the FW_CalibInfo entry sent with the next heartbeat */
     int64_t safe_state_step;   /* 0-based step index of the last FAULT entry; -1 never */
     uint16_t fault_cause;      /* the flag that caused it (0 never); kept across a reset */
+    can_port_bus_t bus;        /* the port's bus state at the last step (can_port_get_state;
+                                * error-active with a port that does not know it) */
     app_counters_t n;
 } app_t;
 

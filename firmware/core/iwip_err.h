@@ -11,7 +11,8 @@ enum iwip_err {
     IWIP_ERANGE  = -34,  /* a value cannot be represented (e.g. fixed-point format) */
     IWIP_EIO     = -5,   /* transport or device error (ports) */
     IWIP_EAGAIN  = -11,  /* nothing available now; try again (ports, never blocks) */
-    IWIP_EBADMSG = -74   /* a frame failed its length, counter or CRC check */
+    IWIP_EBADMSG = -74,  /* a frame failed its length, counter or CRC check */
+    IWIP_ENOSYS  = -38   /* an optional operation the port does not have (hal/can_port.h) */
 };
 
 #endif /* IWIP_ERR_H */

@@ -1077,7 +1077,7 @@ START_TEST(test_loopback_full_queue)
     }
     ck_assert_int_eq(can_port_send(&a, &f), IWIP_EAGAIN);
     can_port_stats_t st;
-    a.ops->get_stats(a.ctx, &st);
+    ck_assert_int_eq(can_port_get_stats(&a, &st), IWIP_OK);
     ck_assert_uint_eq(st.tx_dropped, 1u);
     can_frame_t g2;
     unsigned n = 0;
@@ -1087,6 +1087,128 @@ START_TEST(test_loopback_full_queue)
     ck_assert_uint_eq(n, CAN_LOOPBACK_DEPTH);
     const can_frame_t bad = {0x100u, 9u, {0}};
     ck_assert_int_eq(can_port_send(&a, &bad), IWIP_EINVAL);
+}
+END_TEST
+
+/* The HAL wrappers (hal/can_port.h): an optional op a port lacks is
+ * IWIP_ENOSYS, not a call through NULL; set_filters' bounds are checked before
+ * the port sees them. A recording port stands in for one with filters. */
+static unsigned g_flt_calls, g_flt_n;
+static uint32_t g_flt_ids[CAN_PORT_MAX_FILTERS];
+static int rec_filters(void *ctx, const uint32_t *ids, unsigned n)
+{
+    (void)ctx;
+    g_flt_calls++;
+    g_flt_n = n;
+    memcpy(g_flt_ids, ids, n * sizeof ids[0]);
+    return IWIP_OK;
+}
+START_TEST(test_port_wrappers)
+{
+    can_loopback_t lb;
+    can_loopback_init(&lb);
+    const can_port_t a = can_loopback_port(&lb.a);
+    const uint32_t ids[CAN_PORT_MAX_FILTERS + 1u] = {0x080u, 0x181u, 0x7FFu};
+    /* the loopback has no filters */
+    ck_assert_int_eq(can_port_set_filters(&a, ids, 3u), IWIP_ENOSYS);
+    /* a port with only the mandatory ops: every optional wrapper says so */
+    const can_port_ops_t *lops = a.ops;
+    const can_port_ops_t bare = {lops->send, lops->recv, NULL, NULL, NULL};
+    const can_port_t pb = {&bare, &lb.a};
+    can_port_stats_t st;
+    memset(&st, 0xA5, sizeof st);
+    ck_assert_int_eq(can_port_get_stats(&pb, &st), IWIP_ENOSYS);
+    ck_assert_uint_eq(st.tx_frames + st.rx_frames + st.tx_dropped + st.rx_dropped +
+                          st.rx_malformed, 0u);
+    can_port_bus_t bus = {0xEEu, 1u, 2u};
+    ck_assert_int_eq(can_port_get_state(&pb, &bus), IWIP_ENOSYS);
+    ck_assert_uint_eq(bus.state, 0xEEu); /* untouched */
+    ck_assert_int_eq(can_port_set_filters(&pb, ids, 3u), IWIP_ENOSYS);
+    const can_port_t none = {NULL, NULL};
+    ck_assert_int_eq(can_port_get_state(&none, &bus), IWIP_ENOSYS);
+    ck_assert_int_eq(can_port_set_filters(&none, ids, 1u), IWIP_ENOSYS);
+    /* bounds: n 0 or above CAN_PORT_MAX_FILTERS, NULL, an id beyond 11 bits */
+    const can_port_ops_t fops = {lops->send, lops->recv, rec_filters, NULL, NULL};
+    const can_port_t pf = {&fops, &lb.a};
+    g_flt_calls = 0u;
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, 0u), IWIP_EINVAL);
+    ck_assert_int_eq(can_port_set_filters(&pf, NULL, 1u), IWIP_EINVAL);
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, CAN_PORT_MAX_FILTERS + 1u), IWIP_EINVAL);
+    const uint32_t wide[2] = {0x080u, 0x800u};
+    ck_assert_int_eq(can_port_set_filters(&pf, wide, 2u), IWIP_EINVAL);
+    ck_assert_uint_eq(g_flt_calls, 0u); /* none reached the port */
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, 3u), IWIP_OK);
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, CAN_PORT_MAX_FILTERS), IWIP_OK);
+    ck_assert_uint_eq(g_flt_calls, 2u);
+    ck_assert_uint_eq(g_flt_n, CAN_PORT_MAX_FILTERS);
+    ck_assert_uint_eq(g_flt_ids[2], 0x7FFu);
+    /* the loopback's bus state: error-active, then what a test sets; in
+     * bus-off it sends nothing */
+    ck_assert_int_eq(can_port_get_state(&a, &bus), IWIP_OK);
+    ck_assert_uint_eq(bus.state, CAN_PORT_ERROR_ACTIVE);
+    ck_assert_uint_eq(bus.tx_err, 0u);
+    can_loopback_set_state(&lb.a, CAN_PORT_ERROR_PASSIVE, 130u, 7u);
+    ck_assert_int_eq(can_port_get_state(&a, &bus), IWIP_OK);
+    ck_assert_uint_eq(bus.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(bus.tx_err, 130u);
+    ck_assert_uint_eq(bus.rx_err, 7u);
+    const can_frame_t f = {0x100u, 1u, {7}};
+    ck_assert_int_eq(can_port_send(&a, &f), IWIP_OK);
+    can_loopback_set_state(&lb.a, CAN_PORT_BUS_OFF, 255u, 0u);
+    ck_assert_int_eq(can_port_send(&a, &f), IWIP_EIO);
+    ck_assert_int_eq(can_port_get_stats(&a, &st), IWIP_OK);
+    ck_assert_uint_eq(st.tx_frames, 1u);
+    ck_assert_uint_eq(st.tx_dropped, 1u);
+}
+END_TEST
+
+/* The bus state in the app (app.h): each step reads it into app.bus and
+ * counts the entries into error-passive and bus-off; neither is a fault.
+ * In bus-off the period's frames are refused (tx_errors); the loop runs on
+ * while samples arrive, and resumes sending on recovery. */
+START_TEST(test_bus_state_counted_not_a_fault)
+{
+    rig_init();
+    run_to_run(0.02f);
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_ACTIVE);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_PASSIVE, 128u, 0u);
+    uint8_t st = 0u;
+    for (int i = 0; i < 3; i++) {
+        (void)period(1, 0.02f, &st);
+        ck_assert_uint_eq(st, APP_RUN);
+    }
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(g.app.bus.tx_err, 128u);
+    ck_assert_uint_eq(g.app.n.bus_passive, 1u); /* entries, not periods */
+    ck_assert_uint_eq(g.app.n.bus_off, 0u);
+    ck_assert_uint_eq(g.app.n.tx_errors, 0u);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_BUS_OFF, 255u, 0u);
+    const can_frame_t e = encoder_frame(0.02f);
+    send(&e);
+    sync_frame();
+    ck_assert_uint_eq(app_poll(&g.app), 1u);
+    app_step(&g.app);
+    g.k++;
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_BUS_OFF);
+    ck_assert_uint_eq(g.app.n.bus_off, 1u);
+    ck_assert_uint_eq(g.app.n.tx_errors, 1u + IWIP_TLM_FRAMES); /* command and telemetry */
+    ck_assert_uint_eq(g.app.state, APP_RUN);
+    ck_assert_uint_eq(g.app.faults, 0u);
+    can_frame_t f;
+    ck_assert_int_eq(can_port_recv(&g.sim, &f), IWIP_EAGAIN); /* nothing reached the bus */
+    /* recovered: error-active, the commands flow again */
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_ACTIVE, 0u, 0u);
+    const unsigned txe = g.app.n.tx_errors;
+    const struct iwip_fw_motor_cmd_t c = period(1, 0.02f, &st);
+    ck_assert_uint_eq(st, APP_RUN);
+    ck_assert_uint_eq(c.cmd_mode, 1u);
+    ck_assert_uint_eq(g.app.n.tx_errors, txe);
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_ACTIVE);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_PASSIVE, 140u, 0u);
+    (void)period(1, 0.02f, &st);
+    ck_assert_uint_eq(g.app.n.bus_passive, 2u);
+    ck_assert_uint_eq(g.app.n.bus_off, 1u);
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
 }
 END_TEST
 
@@ -1753,6 +1875,8 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_law_fault_real_cores);
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_loopback_full_queue);
+    tcase_add_test(tc, test_port_wrappers);
+    tcase_add_test(tc, test_bus_state_counted_not_a_fault);
     tcase_add_loop_test(tc, test_engage_angle, 0, 2);
     tcase_add_loop_test(tc, test_abort_angle_tilt_and_reset, 0, 2);
     tcase_add_test(tc, test_abort_off_by_default);

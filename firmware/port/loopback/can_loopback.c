@@ -9,9 +9,13 @@ static int lb_send(void *ctx, const can_frame_t *f)
 {
     can_loopback_end_t *e = ctx;
     can_ring_t *r = e->tx;
-    if (f->dlc > CAN_PORT_MAX_DLC || f->id > CAN_PORT_SFF_MASK) {
+    if ((f->dlc > CAN_PORT_MAX_DLC) || (f->id > CAN_PORT_SFF_MASK)) {
         e->st.tx_dropped++;
         return IWIP_EINVAL;
+    }
+    if (e->bus.state == (uint8_t)CAN_PORT_BUS_OFF) {
+        e->st.tx_dropped++;
+        return IWIP_EIO;
     }
     if (r->count == CAN_LOOPBACK_DEPTH) {
         e->st.tx_dropped++;
@@ -43,11 +47,17 @@ static void lb_stats(void *ctx, can_port_stats_t *st)
     *st = ((const can_loopback_end_t *)ctx)->st;
 }
 
-static const can_port_ops_t k_ops = {lb_send, lb_recv, NULL, lb_stats};
+static int lb_state(void *ctx, can_port_bus_t *bus)
+{
+    *bus = ((const can_loopback_end_t *)ctx)->bus;
+    return IWIP_OK;
+}
+
+static const can_port_ops_t k_ops = {lb_send, lb_recv, NULL, lb_stats, lb_state};
 
 void can_loopback_init(can_loopback_t *lb)
 {
-    memset(lb, 0, sizeof(*lb));
+    (void)memset(lb, 0, sizeof(*lb));
     lb->a.tx = &lb->ab;
     lb->a.rx = &lb->ba;
     lb->a.peer = &lb->b;
@@ -60,4 +70,12 @@ can_port_t can_loopback_port(can_loopback_end_t *end)
 {
     can_port_t p = {&k_ops, end};
     return p;
+}
+
+void can_loopback_set_state(can_loopback_end_t *end, enum can_port_state state, uint8_t tx_err,
+                            uint8_t rx_err)
+{
+    end->bus.state = (uint8_t)state;
+    end->bus.tx_err = tx_err;
+    end->bus.rx_err = rx_err;
 }
