@@ -47,6 +47,7 @@ void app_send(app_t *a, const can_frame_t *f)
 /* The port's bus state (app.h: counted, not a fault). */
 static void bus_state(app_t *a)
 {
+#if IWIP_BUS_STATE
     can_port_bus_t b;
     if (can_port_get_state(&a->port, &b) == (int)IWIP_OK) {
         if (b.state != a->bus.state) {
@@ -60,6 +61,9 @@ static void bus_state(app_t *a)
         }
         a->bus = b;
     }
+#else
+    (void)a;
+#endif
 }
 
 /* The period's frames: the command first (the latency-critical one), on a

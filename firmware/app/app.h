@@ -208,8 +208,10 @@ typedef struct {
     uint32_t id_clash;          /* frames received with the firmware's own ids */
     uint32_t fwctl_refused;     /* TOOL_FwControl refused: E2E or stale FwCtlSync */
     uint32_t watchdog;          /* app_watchdog calls */
+#if IWIP_BUS_STATE
     uint32_t bus_off;           /* steps that found the port newly in bus-off */
     uint32_t bus_passive;       /* ... newly error-passive */
+#endif
 } app_counters_t;
 
 typedef struct {
@@ -256,9 +258,11 @@ typedef struct {
     uint8_t info_index;        /* the FW_CalibInfo entry sent with the next heartbeat */
     int64_t safe_state_step;   /* 0-based step index of the last FAULT entry; -1 never */
     uint16_t fault_cause;      /* the flag that caused it (0 never); kept across a reset */
+    app_counters_t n;
+#if IWIP_BUS_STATE
     can_port_bus_t bus;        /* the port's bus state at the last step (can_port_get_state;
                                 * error-active with a port that does not know it) */
-    app_counters_t n;
+#endif
 } app_t;
 
 /* Start the app with its configuration, a bound control law (law_f32_init,

@@ -15,6 +15,13 @@
 
 #define CAN_PORT_MAX_DLC 8u
 #define CAN_PORT_SFF_MASK 0x7FFu
+/* IWIP_BUS_STATE 0: the app does not read the bus state and the loopback port
+ * has none (the M0 stand-in image, whose bus is an in-memory ring: 144 B of
+ * its 16 KiB flash, cross.mk); 1 (default) everywhere else. */
+#ifndef IWIP_BUS_STATE
+#define IWIP_BUS_STATE 1
+#endif
+
 /* the most ids can_port_set_filters takes (a port may take fewer: bxCAN 56,
  * SocketCAN 32) */
 #define CAN_PORT_MAX_FILTERS 32u

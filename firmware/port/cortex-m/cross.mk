@@ -98,6 +98,8 @@ FW_M0_BUDGET := -Wl,--defsym=__flash_budget=16384 -Wl,--defsym=__ram_budget=4096
 # the stand-in's in-memory bus: 16 frames a direction hold a period's worth
 # (the app sends at most 12, the stand-in 3); a CAN controller has fewer
 FW_BUS_DEPTH := -DCAN_LOOPBACK_DEPTH=16u
+# ... and no bus state on the M0 (its ring never leaves error-active): 144 B (can_port.h)
+FW_M0_BUS    := -DIWIP_BUS_STATE=0
 
 .PHONY: cross-calib-refresh
 cross-calib-refresh: $(GEN_CALIB)
@@ -117,7 +119,7 @@ $(CROSS_DIR)/m0/fw_q31.elf: $(FW_Q31_SRC) $(FW_COMMON) $(CROSS_DIR)/calib_q31.c 
                             $(CM_PORT)/board_microbit.c $(CM_PORT)/mem_small.c $(CROSS_HDRS) \
                             $(CM_PORT)/microbit.ld
 	@mkdir -p $(dir $@)fw
-	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
+	cd $(dir $@)fw && $(CROSS_CC) $(M0_CFLAGS:-I%=-I$(CURDIR)/%) $(FW_BUS_DEPTH) $(FW_M0_BUS) $(addprefix $(CURDIR)/,$(filter %.c,$^)) \
 	  $(M0_LDFLAGS:$(CM_PORT)/%=$(CURDIR)/$(CM_PORT)/%) $(FW_M0_BUDGET) -Wl,-Map=../$(notdir $@).map -o ../$(notdir $@)
 
 # the M3 image: the M0's sources, start-up and memory layout (the microbit's

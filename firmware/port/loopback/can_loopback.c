@@ -13,10 +13,12 @@ static int lb_send(void *ctx, const can_frame_t *f)
         e->st.tx_dropped++;
         return IWIP_EINVAL;
     }
+#if IWIP_BUS_STATE
     if (e->bus.state == (uint8_t)CAN_PORT_BUS_OFF) {
         e->st.tx_dropped++;
         return IWIP_EIO;
     }
+#endif
     if (r->count == CAN_LOOPBACK_DEPTH) {
         e->st.tx_dropped++;
         e->peer->st.rx_dropped++;
@@ -47,6 +49,7 @@ static void lb_stats(void *ctx, can_port_stats_t *st)
     *st = ((const can_loopback_end_t *)ctx)->st;
 }
 
+#if IWIP_BUS_STATE
 static int lb_state(void *ctx, can_port_bus_t *bus)
 {
     *bus = ((const can_loopback_end_t *)ctx)->bus;
@@ -54,6 +57,9 @@ static int lb_state(void *ctx, can_port_bus_t *bus)
 }
 
 static const can_port_ops_t k_ops = {lb_send, lb_recv, NULL, lb_stats, lb_state};
+#else
+static const can_port_ops_t k_ops = {lb_send, lb_recv, NULL, lb_stats, NULL};
+#endif
 
 void can_loopback_init(can_loopback_t *lb)
 {
@@ -72,6 +78,7 @@ can_port_t can_loopback_port(can_loopback_end_t *end)
     return p;
 }
 
+#if IWIP_BUS_STATE
 void can_loopback_set_state(can_loopback_end_t *end, enum can_port_state state, uint8_t tx_err,
                             uint8_t rx_err)
 {
@@ -79,3 +86,4 @@ void can_loopback_set_state(can_loopback_end_t *end, enum can_port_state state, 
     end->bus.tx_err = tx_err;
     end->bus.rx_err = rx_err;
 }
+#endif
