@@ -101,14 +101,14 @@ $(BUILD)/asan/iwip-sim: host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(H
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(SAN) host_sim/sim_main.c $(FW_SRC) $(SIL_SRC) $(HOST_SRC) $(LIBS) -o $@
 
-$(BUILD)/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
 	$(CC) $(CFLAGS_ALL) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(SIL_SRC) $(CHECK_LIBS) $(LIBS) -o $@
 
-$(BUILD)/asan/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(HDRS) | $(BUILD)
+$(BUILD)/asan/check_all: $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(SIL_SRC) $(HDRS) | $(BUILD)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(SAN) -Wno-missing-prototypes -Wno-double-promotion $(shell pkg-config --cflags check 2>/dev/null) \
-	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(CHECK_LIBS) $(LIBS) -o $@
+	  $(TEST_SRC) $(FW_SRC) $(HOST_SRC) $(SIL_SRC) $(CHECK_LIBS) $(LIBS) -o $@
 
 $(BUILD):
 	@mkdir -p $@ $@/traces $@/figures

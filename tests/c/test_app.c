@@ -7,6 +7,7 @@
 #include "../../firmware/app/law_f32.h"
 #include "../../firmware/app/law_q31.h"
 #include "../../firmware/core/iwip_err.h"
+#include "../../firmware/port/linux-socketcan/can_socketcan.h"
 #include "../../firmware/port/loopback/can_loopback.h"
 #include "../../firmware/protocol/e2e.h"
 #include "../../firmware/protocol/gen/iwip.h"
@@ -1162,6 +1163,42 @@ START_TEST(test_port_wrappers)
 }
 END_TEST
 
+/* The SocketCAN port's bus state from the kernel's error frames (values of
+ * linux/can/error.h written out: CAN_ERR_FLAG 0x20000000, CRTL 0x4, BUSOFF
+ * 0x40, RESTARTED 0x100, CNT 0x200; data[1] RX/TX_WARNING 0x04/0x08,
+ * RX/TX_PASSIVE 0x10/0x20, ACTIVE 0x40). */
+START_TEST(test_socketcan_error_frames)
+{
+    can_port_bus_t b = {CAN_PORT_ERROR_ACTIVE, 0u, 0u};
+    uint8_t d[8] = {0};
+    d[1] = 0x08u; /* TX warning */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_WARNING);
+    d[1] = 0x10u; /* RX passive */
+    d[6] = 131u;
+    d[7] = 5u;
+    can_socketcan_err_state(&b, 0x20000204u, d); /* with the counters */
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(b.tx_err, 131u);
+    ck_assert_uint_eq(b.rx_err, 5u);
+    memset(d, 0, sizeof d);
+    can_socketcan_err_state(&b, 0x20000040u, d); /* bus-off */
+    ck_assert_uint_eq(b.state, CAN_PORT_BUS_OFF);
+    ck_assert_uint_eq(b.tx_err, 131u);           /* no CAN_ERR_CNT: kept */
+    d[1] = 0x01u;                                /* RX overflow: no state */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_BUS_OFF);
+    can_socketcan_err_state(&b, 0x20000100u, d); /* restarted */
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_ACTIVE);
+    d[1] = 0x20u;
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_PASSIVE);
+    d[1] = 0x40u; /* back to error-active */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_ACTIVE);
+}
+END_TEST
+
 /* The bus state in the app (app.h): each step reads it into app.bus and
  * counts the entries into error-passive and bus-off; neither is a fault.
  * In bus-off the period's frames are refused (tx_errors); the loop runs on
@@ -1876,6 +1913,7 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_loopback_full_queue);
     tcase_add_test(tc, test_port_wrappers);
+    tcase_add_test(tc, test_socketcan_error_frames);
     tcase_add_test(tc, test_bus_state_counted_not_a_fault);
     tcase_add_loop_test(tc, test_engage_angle, 0, 2);
     tcase_add_loop_test(tc, test_abort_angle_tilt_and_reset, 0, 2);

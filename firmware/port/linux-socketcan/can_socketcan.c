@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <linux/can.h>
+#include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <stdio.h>
@@ -47,6 +48,9 @@ int can_socketcan_open(can_socketcan_t *s, const char *ifname)
     /* a large receive buffer: a lockstep peer may burst a whole step at once */
     const int rcvbuf = 1 << 20;
     (void)setsockopt(s->fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    /* the controller's state changes as error frames (get_state) */
+    const can_err_mask_t err_mask = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_RESTARTED;
+    (void)setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask);
     struct sockaddr_can addr;
     memset(&addr, 0, sizeof addr);
     addr.can_family = AF_CAN;
@@ -138,8 +142,13 @@ static int sc_recv(void *ctx, can_frame_t *f)
                 s->ovfl_last = ovfl;
             }
         }
-        if (n != (ssize_t)CAN_MTU || cf.can_dlc > CAN_PORT_MAX_DLC ||
-            (cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0u) {
+        if ((n == (ssize_t)CAN_MTU) && ((cf.can_id & CAN_ERR_FLAG) != 0u)) {
+            s->err_frames++;
+            can_socketcan_err_state(&s->bus, cf.can_id, cf.data);
+            continue;
+        }
+        if ((n != (ssize_t)CAN_MTU) || (cf.can_dlc > CAN_PORT_MAX_DLC) ||
+            ((cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG)) != 0u)) {
             s->st.rx_malformed++;
             continue;
         }
@@ -175,7 +184,39 @@ static void sc_stats(void *ctx, can_port_stats_t *st)
     *st = ((const can_socketcan_t *)ctx)->st;
 }
 
-static const can_port_ops_t k_ops = {sc_send, sc_recv, sc_filters, sc_stats};
+void can_socketcan_err_state(can_port_bus_t *bus, uint32_t can_id, const uint8_t data[8])
+{
+    if ((can_id & CAN_ERR_BUSOFF) != 0u) {
+        bus->state = (uint8_t)CAN_PORT_BUS_OFF;
+    } else if ((can_id & CAN_ERR_CRTL) != 0u) {
+        const uint8_t c = data[1];
+        if ((c & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) != 0u) {
+            bus->state = (uint8_t)CAN_PORT_ERROR_PASSIVE;
+        } else if ((c & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING)) != 0u) {
+            bus->state = (uint8_t)CAN_PORT_ERROR_WARNING;
+        } else if ((c & CAN_ERR_CRTL_ACTIVE) != 0u) {
+            bus->state = (uint8_t)CAN_PORT_ERROR_ACTIVE;
+        } else {
+            /* an overflow report: no state change */
+        }
+    } else if ((can_id & CAN_ERR_RESTARTED) != 0u) {
+        bus->state = (uint8_t)CAN_PORT_ERROR_ACTIVE;
+    } else {
+        /* another error class: no state change */
+    }
+    if ((can_id & CAN_ERR_CNT) != 0u) { /* data[6] TEC, data[7] REC */
+        bus->tx_err = data[6];
+        bus->rx_err = data[7];
+    }
+}
+
+static int sc_state(void *ctx, can_port_bus_t *bus)
+{
+    *bus = ((const can_socketcan_t *)ctx)->bus;
+    return IWIP_OK;
+}
+
+static const can_port_ops_t k_ops = {sc_send, sc_recv, sc_filters, sc_stats, sc_state};
 
 can_port_t can_socketcan_port(can_socketcan_t *s)
 {

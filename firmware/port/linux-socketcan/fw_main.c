@@ -116,6 +116,13 @@ static int read_firmware_section(const char *arg, const char *dir, const char *c
     return rc;
 }
 
+static const char *bus_state_name(uint8_t st)
+{
+    static const char *const k_names[] = {"error-active", "error-warning", "error-passive",
+                                          "bus-off"};
+    return (st < 4u) ? k_names[st] : "unknown";
+}
+
 static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
 {
     fprintf(f,
@@ -136,8 +143,10 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
         fprintf(f, " (safe state at step %lld, cause 0x%x)", (long long)a->safe_state_step,
                 (unsigned)a->fault_cause);
     }
-    fprintf(f, "; port: rx %u, dropped %u, malformed %u, tx %u, tx errors %u\n", s->st.rx_frames,
-            s->st.rx_dropped, s->st.rx_malformed, s->st.tx_frames, s->st.tx_dropped);
+    fprintf(f, "; port: rx %u, dropped %u, malformed %u, tx %u, tx errors %u; bus %s, bus-off %u, "
+            "error-passive %u, error frames %u\n", s->st.rx_frames, s->st.rx_dropped,
+            s->st.rx_malformed, s->st.tx_frames, s->st.tx_dropped, bus_state_name(a->bus.state),
+            a->n.bus_off, a->n.bus_passive, s->err_frames);
 }
 
 /* @retval 0  @retval -1 the file could not be written (said on stderr) */
@@ -180,6 +189,11 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             (long long)a->safe_state_step,
             (unsigned)a->fault_cause, a->n.sync_bad, a->n.sync_missing, a->n.id_clash,
             a->n.fwctl_refused, a->n.watchdog);
+    /* the bus state (hal/can_port.h; counted, not a fault: app.h) */
+    fprintf(f, ", \"bus_state\": \"%s\", \"bus_off\": %u, \"bus_passive\": %u, "
+            "\"bus_tx_err\": %u, \"bus_rx_err\": %u, \"port_err_frames\": %u",
+            bus_state_name(a->bus.state), a->n.bus_off, a->n.bus_passive,
+            (unsigned)a->bus.tx_err, (unsigned)a->bus.rx_err, s->err_frames);
     if (rt != NULL) {
         fprintf(f, ", ");
         rt_stats_json(rt, f);
@@ -387,193 +401,277 @@ static int schedule_watchdog(app_t *app, const opts_t *o, watchdog_t *w, bool ch
     return 1;
 }
 
-int main(int argc, char **argv)
+/* The process: its options, calibration, socket, app and scheduler state. */
+typedef struct {
+    opts_t o;
+    calib_file_t cal;
+    can_socketcan_t sock;
+    can_port_t port;
+    app_t app;
+    rt_stats_t rt;
+    double te;            /* the calibration's period [s] */
+    int tfd;              /* realtime: the period's timerfd (-1 lockstep) */
+    uint64_t last_heard;  /* the last SYNC or encoder frame */
+    uint64_t last_hb;     /* the last pre-operational heartbeat */
+    uint64_t last_step;   /* realtime: the last timer step */
+    watchdog_t wd;
+    int done;             /* stop: the simulator stopped, or the step limit */
+    int rearmed;          /* realtime: a SYNC re-armed the timer since the last step */
+    int tripped;          /* the schedule watchdog tripped */
+} fw_t;
+
+/* The kernel filters: the app's ids and the simulator's heartbeat (its
+ * Stopped ends the run). The list is bounded: a longer one is refused
+ * (exit 2); a port that cannot filter receives everything (said once). */
+static int set_filters(fw_t *fw)
 {
-    static args_t args;
-    int prc = parse_args(&args, argc, argv);
-    if (prc >= 0) {
-        return prc;
+    const uint32_t *ids;
+    const unsigned nids = app_rx_ids(&ids);
+    uint32_t flt[CAN_PORT_MAX_FILTERS];
+    if (nids >= CAN_PORT_MAX_FILTERS) {
+        (void)fprintf(stderr, "iwip-fw: %u receive ids do not fit the filter table (%u)\n",
+                      nids + 1u, CAN_PORT_MAX_FILTERS);
+        return 2;
     }
-    const opts_t o = args.o;
+    (void)memcpy(flt, ids, nids * sizeof ids[0]);
+    flt[nids] = IWIP_SIM_HEARTBEAT_FRAME_ID;
+    const int rc = can_port_set_filters(&fw->port, flt, nids + 1u);
+    if (rc != (int)IWIP_OK) {
+        (void)fprintf(stderr, "iwip-fw: %s: kernel filters not set (%s); receiving every id\n",
+                      fw->o.iface, (rc == (int)IWIP_EIO) ? can_socketcan_strerror(&fw->sock)
+                                                          : "refused");
+    }
+    return -1;
+}
+
+/* realtime: SCHED_FIFO if asked, and the period's timer */
+static void timer_start(fw_t *fw)
+{
+    if (fw->o.fifo > 0) {
+        struct sched_param sp = {.sched_priority = fw->o.fifo};
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            (void)fprintf(stderr, "iwip-fw: SCHED_FIFO %d: %s (continuing without)\n", fw->o.fifo,
+                          strerror(errno));
+        }
+    }
+    fw->tfd = timerfd_create(CLOCK_MONOTONIC, 0);
+    const long ns = (long)(fw->te * 1e9);
+    struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L},
+                             {ns / 1000000000L, ns % 1000000000L}};
+    (void)timerfd_settime(fw->tfd, 0, &its, NULL);
+    rt_stats_init(&fw->rt, fw->te);
+}
+
+/* Calibration, law, socket, filters, app, signals, timer.
+ * @retval -1 go on  @retval >= 0 exit with it */
+static int setup(fw_t *fw, const args_t *args)
+{
     char err[INI_KEYS_ERR_LEN];
-    static calib_file_t cal;
-    if (load_calibration(&args, &cal, err) != 0) {
-        fprintf(stderr, "iwip-fw: %s\n", err);
+    fw->o = args->o;
+    fw->tfd = -1;
+    if (load_calibration(args, &fw->cal, err) != 0) {
+        (void)fprintf(stderr, "iwip-fw: %s\n", err);
         return 2;
     }
     app_cfg_t cfg;
-    calib_app_cfg(&cal.c, &cfg);
+    calib_app_cfg(&fw->cal.c, &cfg);
     law_t law;
     static calib_law_storage_t store;
-    if (calib_law_bind(&cal.c, &law, &store) != 0) {
-        fprintf(stderr, "iwip-fw: %s: the calibration is rejected by its core\n", cal.path);
+    if (calib_law_bind(&fw->cal.c, &law, &store) != 0) {
+        (void)fprintf(stderr, "iwip-fw: %s: the calibration is rejected by its core\n",
+                      fw->cal.path);
         return 2;
     }
-    const double te = cal.c.te_s;
-
-    static can_socketcan_t sock;
-    if (can_socketcan_open(&sock, o.iface) != 0) {
-        fprintf(stderr, "iwip-fw: %s: %s\n", o.iface, can_socketcan_strerror(&sock));
+    fw->te = fw->cal.c.te_s;
+    if (can_socketcan_open(&fw->sock, fw->o.iface) != 0) {
+        (void)fprintf(stderr, "iwip-fw: %s: %s\n", fw->o.iface, can_socketcan_strerror(&fw->sock));
         return 3;
     }
-    const can_port_t port = can_socketcan_port(&sock);
-    const uint32_t *ids;
-    const unsigned nids = app_rx_ids(&ids);
-    uint32_t flt[8];
-    if ((nids + 1u) > ((sizeof flt) / (sizeof flt[0]))) {
-        (void)fprintf(stderr, "iwip-fw: %u receive ids do not fit the filter table\n", nids + 1u);
-        return 2;
+    fw->port = can_socketcan_port(&fw->sock);
+    const int frc = set_filters(fw);
+    if (frc >= 0) {
+        return frc;
     }
-    memcpy(flt, ids, nids * sizeof ids[0]);
-    flt[nids] = IWIP_SIM_HEARTBEAT_FRAME_ID;
-    (void)port.ops->set_filters(port.ctx, flt, nids + 1u);
-
-    static app_t app;
-    if (app_init(&app, &cfg, law, port) != 0) {
-        fprintf(stderr, "iwip-fw: %s: app configuration rejected\n", cal.path);
+    if (app_init(&fw->app, &cfg, law, fw->port) != 0) {
+        (void)fprintf(stderr, "iwip-fw: %s: app configuration rejected\n", fw->cal.path);
         return 2;
     }
     struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
+    (void)memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-
-    int rc = 0;
-    static rt_stats_t rt;
-    int tfd = -1;
-    if (o.realtime) {
-        if (o.fifo > 0) {
-            struct sched_param sp = {.sched_priority = o.fifo};
-            if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-                fprintf(stderr, "iwip-fw: SCHED_FIFO %d: %s (continuing without)\n", o.fifo,
-                        strerror(errno));
-            }
-        }
-        tfd = timerfd_create(CLOCK_MONOTONIC, 0);
-        const long ns = (long)(te * 1e9);
-        struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L},
-                                 {ns / 1000000000L, ns % 1000000000L}};
-        timerfd_settime(tfd, 0, &its, NULL);
-        rt_stats_init(&rt, te);
+    (void)sigaction(SIGINT, &sa, NULL);
+    (void)sigaction(SIGTERM, &sa, NULL);
+    if (fw->o.realtime != 0) {
+        timer_start(fw);
     }
-    uint64_t last_heard = rt_now_ns(), last_hb = 0, last_step = 0;
-    watchdog_t wd = {rt_now_ns(), 0u, 0, 0};
-    int done = 0, rearmed = 0, tripped = 0;
-    while (!g_stop && !done) {
-        struct pollfd p[2] = {{sock.fd, POLLIN, 0}, {tfd, POLLIN, 0}};
-        const int np = poll(p, o.realtime ? 2 : 1, 100);
-        if (np < 0 && errno != EINTR) {
-            fprintf(stderr, "iwip-fw: poll: %s\n", strerror(errno));
-            rc = 3;
+    fw->last_heard = rt_now_ns();
+    fw->last_hb = 0u;
+    fw->last_step = 0u;
+    fw->wd.last_pass = rt_now_ns();
+    return -1;
+}
+
+/* realtime: the te_s clock is disciplined by the bus SYNC, as a CANopen
+ * synchronous device's is: a SYNC re-arms it to fire half a period later;
+ * without SYNCs it free-runs at Te. A SYNC less than half a period after the
+ * last step is early and ignored, and only the first SYNC of a period re-arms
+ * it, so that SYNCs faster than Te cannot keep re-arming the timer and starve
+ * the step */
+static void timer_rephase(fw_t *fw)
+{
+    if ((fw->rearmed == 0) && ((rt_now_ns() - fw->last_step) >= (uint64_t)(fw->te * 0.5e9))) {
+        const long ns = (long)(fw->te * 1e9);
+        struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
+        (void)timerfd_settime(fw->tfd, 0, &its, NULL);
+        fw->rearmed = 1;
+    }
+}
+
+/* One pass's frames: at most APP_RX_MAX_PER_PERIOD + 1 (one more than a
+ * period may bring, so that a flood is seen as one): then the timer and the
+ * step run whatever the bus does (a flood livelocked this loop). In lockstep
+ * each SYNC is a step. */
+static void drain(fw_t *fw)
+{
+    can_frame_t f;
+    unsigned budget = APP_RX_MAX_PER_PERIOD + 1u;
+    while ((budget > 0u) && (can_port_recv(&fw->port, &f) == 0)) {
+        budget--;
+        if (sim_stopped(&f) != 0) {
+            fw->done = 1;
             break;
         }
-        if (schedule_watchdog(&app, &o, &wd, true, false) != 0) {
-            tripped = 1;
+        const enum app_rx_kind k = app_rx(&fw->app, &f);
+        if (k == APP_RX_SYNC) {
+            fw->wd.last_sync = rt_now_ns();
+            fw->wd.armed = 1;
         }
-        can_frame_t f;
-        /* at most APP_RX_MAX_PER_PERIOD + 1 frames per pass (one more than a
-         * period may bring, so that a flood is seen as one): then the timer and
-         * the step run whatever the bus does (a flood livelocked this loop) */
-        unsigned budget = APP_RX_MAX_PER_PERIOD + 1u;
-        while ((budget > 0u) && (can_port_recv(&port, &f) == 0)) {
-            budget--;
-            if (sim_stopped(&f)) {
-                done = 1;
+        if ((k == APP_RX_SYNC) || (k == APP_RX_ENCODER)) {
+            fw->last_heard = rt_now_ns();
+            if ((fw->o.realtime != 0) && (k == APP_RX_SYNC)) {
+                timer_rephase(fw);
+            }
+            fw->wd.started = 1;
+        }
+        if ((fw->o.realtime == 0) && (k == APP_RX_SYNC)) {
+            app_step(&fw->app);
+            if ((fw->o.steps > 0) && ((long)fw->app.n.steps >= fw->o.steps)) {
+                fw->done = 1;
                 break;
             }
-            const enum app_rx_kind k = app_rx(&app, &f);
-            if (k == APP_RX_SYNC) {
-                wd.last_sync = rt_now_ns();
-                wd.armed = 1;
-            }
-            if (k == APP_RX_SYNC || k == APP_RX_ENCODER) {
-                last_heard = rt_now_ns();
-                if (o.realtime && (k == APP_RX_SYNC) && !rearmed &&
-                    ((rt_now_ns() - last_step) >= (uint64_t)(te * 0.5e9))) {
-                    /* the te_s clock is disciplined by the bus SYNC, as a CANopen
-                     * synchronous device's is: a SYNC re-arms it to fire half a
-                     * period later; without SYNCs it free-runs at Te.  A SYNC less
-                     * than half a period after the last step is early and ignored,
-                     * and only the first SYNC of a period re-arms it, so that
-                     * SYNCs faster than Te cannot keep re-arming the timer and
-                     * starve the step */
-                    const long ns = (long)(te * 1e9);
-                    struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
-                    timerfd_settime(tfd, 0, &its, NULL);
-                    rearmed = 1;
-                }
-                wd.started = 1;
-            }
-            if (!o.realtime && k == APP_RX_SYNC) {
-                app_step(&app);
-                if (o.steps > 0 && (long)app.n.steps >= o.steps) {
-                    done = 1;
-                    break;
-                }
-            }
-        }
-        /* no SYNC for the timeout, counted after the queue is drained (a SYNC
-         * already waiting is not a silence) */
-        if (!done && (schedule_watchdog(&app, &o, &wd, false, true) != 0)) {
-            tripped = 1;
-        }
-        if (o.realtime && (p[1].revents & POLLIN)) {
-            uint64_t exp = 0;
-            if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp) {
-                rt_stats_wake(&rt, exp);
-                app_step(&app);
-                last_step = rt_now_ns();
-                rearmed = 0;
-                if (o.steps > 0 && (long)app.n.steps >= o.steps) {
-                    done = 1;
-                }
-            }
-        }
-        const uint64_t now = rt_now_ns();
-        if ((wd.started == 0) && (now - last_hb > 100000000ull)) {
-            /* waiting for the simulator: announce ourselves (pre-operational) */
-            msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_PREOPERATIONAL);
-            (void)can_port_send(&port, &f);
-            last_hb = now;
-        }
-        if (!done && now - last_heard > (uint64_t)o.idle_ms * 1000000ull) {
-            fprintf(stderr, "iwip-fw: no %s from the simulator for %ld ms on %s: it is not running "
-                    "or died; torque off, exiting (status 4)\n",
-                    o.realtime ? "encoder sample" : "SYNC", o.idle_ms, o.iface);
-            rc = 4;
-            break;
         }
     }
+}
+
+/* realtime: the timer's step, if it fired in this pass */
+static void timer_step(fw_t *fw, const struct pollfd *pt)
+{
+    if ((pt->revents & POLLIN) != 0) {
+        uint64_t exp = 0;
+        if (read(fw->tfd, &exp, sizeof exp) == (ssize_t)sizeof exp) {
+            rt_stats_wake(&fw->rt, exp);
+            app_step(&fw->app);
+            fw->last_step = rt_now_ns();
+            fw->rearmed = 0;
+            if ((fw->o.steps > 0) && ((long)fw->app.n.steps >= fw->o.steps)) {
+                fw->done = 1;
+            }
+        }
+    }
+}
+
+/* Until the simulator stops, the step limit, a signal, a silence or a poll
+ * error. @retval 0, 3 (poll), 4 (simulator silent) */
+static int loop(fw_t *fw)
+{
+    const opts_t *o = &fw->o;
+    while ((g_stop == 0) && (fw->done == 0)) {
+        struct pollfd p[2] = {{fw->sock.fd, POLLIN, 0}, {fw->tfd, POLLIN, 0}};
+        const int np = poll(p, (o->realtime != 0) ? 2 : 1, 100);
+        if ((np < 0) && (errno != EINTR)) {
+            (void)fprintf(stderr, "iwip-fw: poll: %s\n", strerror(errno));
+            return 3;
+        }
+        if (schedule_watchdog(&fw->app, o, &fw->wd, true, false) != 0) {
+            fw->tripped = 1;
+        }
+        drain(fw);
+        /* no SYNC for the timeout, counted after the queue is drained (a SYNC
+         * already waiting is not a silence) */
+        if ((fw->done == 0) && (schedule_watchdog(&fw->app, o, &fw->wd, false, true) != 0)) {
+            fw->tripped = 1;
+        }
+        if (o->realtime != 0) {
+            timer_step(fw, &p[1]);
+        }
+        const uint64_t now = rt_now_ns();
+        if ((fw->wd.started == 0) && ((now - fw->last_hb) > 100000000ull)) {
+            /* waiting for the simulator: announce ourselves (pre-operational) */
+            can_frame_t f;
+            msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_PREOPERATIONAL);
+            (void)can_port_send(&fw->port, &f);
+            fw->last_hb = now;
+        }
+        if ((fw->done == 0) && ((now - fw->last_heard) > ((uint64_t)o->idle_ms * 1000000ull))) {
+            (void)fprintf(stderr, "iwip-fw: no %s from the simulator for %ld ms on %s: it is not "
+                          "running or died; torque off, exiting (status 4)\n",
+                          (o->realtime != 0) ? "encoder sample" : "SYNC", o->idle_ms, o->iface);
+            return 4;
+        }
+    }
+    return 0;
+}
+
+/* The drive left with a zero command, the reports, the exit status. */
+static int finish(fw_t *fw, int rc)
+{
+    const opts_t *o = &fw->o;
+    int status = rc;
     /* a stall inside the last pass (stopped while draining, then the
      * simulator's Stopped heartbeat in the queue) is a stall all the same */
-    if (schedule_watchdog(&app, &o, &wd, true, false) != 0) {
-        tripped = 1;
+    if (schedule_watchdog(&fw->app, o, &fw->wd, true, false) != 0) {
+        fw->tripped = 1;
     }
     /* leave the drive with a zero command: it answers the last step again,
      * with the next alive counter, which the drive takes as the firmware's
      * latest command (as a second answer in real time) */
-    {
-        can_frame_t f;
-        msg_cmd_pack(&f, 0, 0u, app.sync, &app.cmd_alive);
-        (void)can_port_send(&port, &f);
-        msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_STOPPED);
-        (void)can_port_send(&port, &f);
+    can_frame_t f;
+    msg_cmd_pack(&f, 0, 0u, fw->app.sync, &fw->app.cmd_alive);
+    (void)can_port_send(&fw->port, &f);
+    msg_heartbeat_pack(&f, IWIP_FW_HEARTBEAT_FRAME_ID, NMT_STOPPED);
+    (void)can_port_send(&fw->port, &f);
+    if (o->realtime != 0) {
+        rt_stats_report(&fw->rt, stderr, "iwip-fw");
     }
-    if (o.realtime) {
-        rt_stats_report(&rt, stderr, "iwip-fw");
+    if (o->quiet == 0) {
+        summary(&fw->app, &fw->sock, stderr);
     }
-    if (!o.quiet) {
-        summary(&app, &sock, stderr);
+    if ((o->json != NULL) &&
+        (json(o, &fw->cal, &fw->app, &fw->sock, (o->realtime != 0) ? &fw->rt : NULL) != 0) &&
+        (status == 0)) {
+        status = 3;
     }
-    if (o.json != NULL) {
-        if (json(&o, &cal, &app, &sock, o.realtime ? &rt : NULL) != 0 && rc == 0) {
-            rc = 3;
-        }
-    }
-    can_socketcan_close(&sock);
+    can_socketcan_close(&fw->sock);
     if (g_stop == SIGINT) {
-        return 130;
+        status = 130;
+    } else if ((status == 0) && (fw->tripped != 0)) {
+        status = 5;
+    } else {
+        /* the status as it is */
     }
-    return ((rc == 0) && (tripped != 0)) ? 5 : rc;
+    return status;
+}
+
+int main(int argc, char **argv)
+{
+    static args_t args;
+    static fw_t fw;
+    int rc = parse_args(&args, argc, argv);
+    if (rc < 0) {
+        rc = setup(&fw, &args);
+    }
+    if (rc < 0) {
+        rc = finish(&fw, loop(&fw));
+    }
+    return rc;
 }

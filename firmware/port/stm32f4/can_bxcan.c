@@ -292,7 +292,29 @@ static void bx_get_stats(void *ctx, can_port_stats_t *st)
     st->rx_malformed = c->st.rx_malformed;
 }
 
-static const can_port_ops_t k_ops = {bx_send, bx_recv, bx_set_filters, bx_get_stats};
+/* ESR (RM "Error management"): BOFF, EPVF, EWGF, TEC [23:16], REC [31:24] */
+static int bx_get_state(void *ctx, can_port_bus_t *bus)
+{
+    (void)ctx;
+    const uint32_t esr = CAN_ESR;
+    uint8_t st = (uint8_t)CAN_PORT_ERROR_ACTIVE;
+    if ((esr & CAN_ESR_BOFF) != 0u) {
+        st = (uint8_t)CAN_PORT_BUS_OFF;
+    } else if ((esr & CAN_ESR_EPVF) != 0u) {
+        st = (uint8_t)CAN_PORT_ERROR_PASSIVE;
+    } else if ((esr & CAN_ESR_EWGF) != 0u) {
+        st = (uint8_t)CAN_PORT_ERROR_WARNING;
+    } else {
+        /* error-active */
+    }
+    bus->state = st;
+    bus->tx_err = (uint8_t)CAN_ESR_TEC(esr);
+    bus->rx_err = (uint8_t)CAN_ESR_REC(esr);
+    return IWIP_OK;
+}
+
+static const can_port_ops_t k_ops = {bx_send, bx_recv, bx_set_filters, bx_get_stats,
+                                     bx_get_state};
 
 can_port_t can_bxcan_port(can_bxcan_t *c)
 {

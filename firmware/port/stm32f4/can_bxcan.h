@@ -11,6 +11,8 @@
  *     IWIP_EAGAIN (tx_dropped). Bus-off (ESR.BOFF): IWIP_EIO.
  * SCE: the CAN1_SCE ISR counts entries into error-warning, error-passive and
  *     bus-off (edges of ESR); automatic bus-off recovery (MCR.ABOM) is on.
+ *     get_state (can_port_get_state) reads ESR: bus-off, error-passive,
+ *     error-warning or error-active, and TEC/REC.
  *
  * Everything is static: no malloc. One instance (CAN1). */
 #ifndef CAN_BXCAN_H

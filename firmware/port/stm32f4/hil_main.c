@@ -253,7 +253,13 @@ int main(void)
     /* only now: the app is ready for what the filters let in */
     const uint32_t *ids;
     const unsigned nids = app_rx_ids(&ids);
-    (void)port.ops->set_filters(port.ctx, ids, nids);
+    if (can_port_set_filters(&port, ids, nids) != (int)IWIP_OK) {
+        /* the app's ids are fixed: only a broken build ends here (LED steady) */
+        led_set(1);
+        for (;;) {
+            __asm__ volatile("wfi");
+        }
+    }
 
     systick_start();
     for (;;) {
