@@ -54,7 +54,7 @@ typedef struct {
     uint32_t tx_dropped;    /* send refused: queue full (-EAGAIN) or error */
     uint32_t rx_frames;     /* well-formed frames delivered */
     uint32_t rx_dropped;    /* lost before we read them (kernel/queue overflow) */
-    uint32_t rx_malformed;  /* wrong size, DLC > 8, extended/RTR/error frames */
+    uint32_t rx_malformed;  /* wrong size, DLC > 8, extended/RTR frames */
 } can_port_stats_t;
 
 typedef struct can_port_ops {

@@ -21,25 +21,25 @@
 
 int can_socketcan_open(can_socketcan_t *s, const char *ifname)
 {
-    memset(s, 0, sizeof(*s));
+    (void)memset(s, 0, sizeof(*s));
     s->fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
     if (s->fd < 0) {
         s->last_errno = errno;
         return IWIP_EIO;
     }
     struct ifreq ifr;
-    memset(&ifr, 0, sizeof ifr);
+    (void)memset(&ifr, 0, sizeof ifr);
     (void)snprintf(s->ifname, sizeof s->ifname, "%s", ifname);
-    if (strlen(ifname) >= sizeof ifr.ifr_name) {
+    if (strlen(ifname) >= (sizeof ifr.ifr_name)) {
         s->last_errno = ENAMETOOLONG;
-        close(s->fd);
+        (void)close(s->fd);
         s->fd = -1;
         return IWIP_EIO;
     }
-    strncpy(ifr.ifr_name, ifname, sizeof ifr.ifr_name - 1);
+    (void)strncpy(ifr.ifr_name, ifname, sizeof ifr.ifr_name - 1);
     if (ioctl(s->fd, SIOCGIFINDEX, &ifr) < 0) {
         s->last_errno = errno;
-        close(s->fd);
+        (void)close(s->fd);
         s->fd = -1;
         return IWIP_EIO;
     }
@@ -52,12 +52,12 @@ int can_socketcan_open(can_socketcan_t *s, const char *ifname)
     const can_err_mask_t err_mask = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_RESTARTED;
     (void)setsockopt(s->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask);
     struct sockaddr_can addr;
-    memset(&addr, 0, sizeof addr);
+    (void)memset(&addr, 0, sizeof addr);
     addr.can_family = AF_CAN;
     addr.can_ifindex = ifr.ifr_ifindex;
     if (bind(s->fd, (struct sockaddr *)&addr, sizeof addr) < 0) {
         s->last_errno = errno;
-        close(s->fd);
+        (void)close(s->fd);
         s->fd = -1;
         return IWIP_EIO;
     }
@@ -69,7 +69,7 @@ int can_socketcan_open(can_socketcan_t *s, const char *ifname)
 void can_socketcan_close(can_socketcan_t *s)
 {
     if (s->fd >= 0) {
-        close(s->fd);
+        (void)close(s->fd);
     }
     s->fd = -1;
 }
@@ -94,15 +94,15 @@ const char *can_socketcan_strerror(can_socketcan_t *s)
 static int sc_send(void *ctx, const can_frame_t *f)
 {
     can_socketcan_t *s = ctx;
-    if (f->dlc > CAN_PORT_MAX_DLC || f->id > CAN_PORT_SFF_MASK) {
+    if ((f->dlc > CAN_PORT_MAX_DLC) || (f->id > CAN_PORT_SFF_MASK)) {
         s->st.tx_dropped++;
         return IWIP_EINVAL;
     }
     struct can_frame cf;
-    memset(&cf, 0, sizeof cf);
+    (void)memset(&cf, 0, sizeof cf);
     cf.can_id = f->id;
     cf.can_dlc = f->dlc;
-    memcpy(cf.data, f->data, f->dlc);
+    (void)memcpy(cf.data, f->data, f->dlc);
     const ssize_t n = write(s->fd, &cf, sizeof cf);
     if (n == (ssize_t)sizeof cf) {
         s->st.tx_frames++;
@@ -110,7 +110,7 @@ static int sc_send(void *ctx, const can_frame_t *f)
     }
     s->st.tx_dropped++;
     s->last_errno = errno;
-    return (n < 0 && (errno == EAGAIN || errno == ENOBUFS)) ? IWIP_EAGAIN : IWIP_EIO;
+    return ((n < 0) && ((errno == EAGAIN) || (errno == ENOBUFS))) ? IWIP_EAGAIN : IWIP_EIO;
 }
 
 static int sc_recv(void *ctx, can_frame_t *f)
@@ -121,23 +121,23 @@ static int sc_recv(void *ctx, can_frame_t *f)
         struct iovec iov = {&cf, sizeof cf};
         char ctrl[CMSG_SPACE(sizeof(uint32_t))];
         struct msghdr msg;
-        memset(&msg, 0, sizeof msg);
+        (void)memset(&msg, 0, sizeof msg);
         msg.msg_iov = &iov;
         msg.msg_iovlen = 1;
         msg.msg_control = ctrl;
         msg.msg_controllen = sizeof ctrl;
         const ssize_t n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
         if (n < 0) {
-            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
+            if ((errno == EAGAIN) || (errno == EWOULDBLOCK) || (errno == EINTR)) {
                 return IWIP_EAGAIN;
             }
             s->last_errno = errno;
             return IWIP_EIO;
         }
         for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c != NULL; c = CMSG_NXTHDR(&msg, c)) {
-            if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+            if ((c->cmsg_level == SOL_SOCKET) && (c->cmsg_type == SO_RXQ_OVFL)) {
                 uint32_t ovfl;
-                memcpy(&ovfl, CMSG_DATA(c), sizeof ovfl);
+                (void)memcpy(&ovfl, CMSG_DATA(c), sizeof ovfl);
                 s->st.rx_dropped += ovfl - s->ovfl_last;
                 s->ovfl_last = ovfl;
             }
@@ -154,8 +154,8 @@ static int sc_recv(void *ctx, can_frame_t *f)
         }
         f->id = cf.can_id & CAN_SFF_MASK;
         f->dlc = cf.can_dlc;
-        memset(f->data, 0, sizeof f->data);
-        memcpy(f->data, cf.data, cf.can_dlc);
+        (void)memset(f->data, 0, sizeof f->data);
+        (void)memcpy(f->data, cf.data, cf.can_dlc);
         s->st.rx_frames++;
         return IWIP_OK;
     }

@@ -38,7 +38,7 @@ static void on_signal(int sig)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
+    (void)fprintf(f,
             "usage: iwip-fw [options] [SCENARIO]\n"
             "\n"
             "The IWIP controller firmware as a SIL process on a SocketCAN bus. Its calibration\n"
@@ -84,9 +84,17 @@ static void usage(FILE *f)
 }
 
 typedef struct {
-    const char *iface, *json, *dir, *calib, *calib_dir;
-    int realtime, fifo, quiet;
-    long idle_ms, steps, sync_ms;
+    const char *iface;
+    const char *json;
+    const char *dir;
+    const char *calib;
+    const char *calib_dir;
+    int realtime;
+    int fifo;
+    int quiet;
+    long idle_ms;
+    long steps;
+    long sync_ms;
 } opts_t;
 
 /* The part of a scenario the firmware reads: [firmware] calibration. */
@@ -108,7 +116,7 @@ static int read_firmware_section(const char *arg, const char *dir, const char *c
     if (rc == 0) {
         rc = ini_keys_load(&t, path, err);
     }
-    for (int i = 0; rc == 0 && i < nsets; i++) {
+    for (int i = 0; (rc == 0) && (i < nsets); i++) {
         if (strncmp(sets[i], "firmware.calibration=", 21) == 0) {
             rc = ini_keys_set(&t, 0, sets[i] + 21, "--set", err);
         }
@@ -125,7 +133,7 @@ static const char *bus_state_name(uint8_t st)
 
 static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
 {
-    fprintf(f,
+    (void)fprintf(f,
             "iwip-fw: %u steps, state %d; rx sync %u encoder %u motor %u control %u other %u; "
             "rejected: unknown id %u, bad dlc %u, bad crc %u, repeated %u, wrong sequence %u; "
             "lost (counter gaps) %u; encoder: missing %u, stale max %u, invalid %u, "
@@ -140,10 +148,10 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
             a->n.sync_missing, a->n.id_clash, a->n.fwctl_refused, a->n.watchdog,
             (unsigned)a->faults);
     if (a->safe_state_step >= 0) {
-        fprintf(f, " (safe state at step %lld, cause 0x%x)", (long long)a->safe_state_step,
+        (void)fprintf(f, " (safe state at step %lld, cause 0x%x)", (long long)a->safe_state_step,
                 (unsigned)a->fault_cause);
     }
-    fprintf(f, "; port: rx %u, dropped %u, malformed %u, tx %u, tx errors %u; bus %s, bus-off %u, "
+    (void)fprintf(f, "; port: rx %u, dropped %u, malformed %u, tx %u, tx errors %u; bus %s, bus-off %u, "
             "error-passive %u, error frames %u\n", s->st.rx_frames, s->st.rx_dropped,
             s->st.rx_malformed, s->st.tx_frames, s->st.tx_dropped, bus_state_name(a->bus.state),
             a->n.bus_off, a->n.bus_passive, s->err_frames);
@@ -153,16 +161,16 @@ static void summary(const app_t *a, const can_socketcan_t *s, FILE *f)
 static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
                 const can_socketcan_t *s, rt_stats_t *rt)
 {
-    const bool to_stdout = strcmp(o->json, "-") == 0;
+    const bool to_stdout = (strcmp(o->json, "-") == 0);
     FILE *f = to_stdout ? stdout : fopen(o->json, "w");
     if (f == NULL) {
-        fprintf(stderr, "iwip-fw: %s: %s\n", o->json, strerror(errno));
+        (void)fprintf(stderr, "iwip-fw: %s: %s\n", o->json, strerror(errno));
         return -1;
     }
-    fprintf(f, "{\"calibration\": ");
+    (void)fprintf(f, "{\"calibration\": ");
     json_str(f, cal->path);
-    fprintf(f, ", \"calibration_cvn\": \"0x%08x\", ", (unsigned)calib_cvn(&cal->c));
-    fprintf(f,
+    (void)fprintf(f, ", \"calibration_cvn\": \"0x%08x\", ", (unsigned)calib_cvn(&cal->c));
+    (void)fprintf(f,
             "\"steps\": %u, \"state\": %d, \"faults\": %u, \"rx_sync\": %u, \"rx_encoder\": %u, "
             "\"rx_motor\": %u, \"rx_unknown\": %u, \"rx_bad_dlc\": %u, \"rx_bad_crc\": %u, "
             "\"rx_repeated\": %u, \"rx_wrong_seq\": %u, \"rx_lost\": %u, \"port_rx\": %u, "
@@ -174,7 +182,7 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             s->st.tx_dropped);
     /* receive path and degraded behaviour (firmware/app/app.h); enc_implausible
      * = enc_range + enc_jump */
-    fprintf(f,
+    (void)fprintf(f,
             ", \"enc_missing\": %u, \"enc_stale_max\": %u, \"enc_invalid\": %u, "
             "\"enc_implausible\": %u, \"enc_range\": %u, \"enc_jump\": %u, "
             "\"enc_sync_mismatch\": %u, \"enc_sync_skew\": %u, \"mot_stale_max\": %u, \"torque_clamped\": %u, "
@@ -190,21 +198,21 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
             (unsigned)a->fault_cause, a->n.sync_bad, a->n.sync_missing, a->n.id_clash,
             a->n.fwctl_refused, a->n.watchdog);
     /* the bus state (hal/can_port.h; counted, not a fault: app.h) */
-    fprintf(f, ", \"bus_state\": \"%s\", \"bus_off\": %u, \"bus_passive\": %u, "
+    (void)fprintf(f, ", \"bus_state\": \"%s\", \"bus_off\": %u, \"bus_passive\": %u, "
             "\"bus_tx_err\": %u, \"bus_rx_err\": %u, \"port_err_frames\": %u",
             bus_state_name(a->bus.state), a->n.bus_off, a->n.bus_passive,
             (unsigned)a->bus.tx_err, (unsigned)a->bus.rx_err, s->err_frames);
     if (rt != NULL) {
-        fprintf(f, ", ");
+        (void)fprintf(f, ", ");
         rt_stats_json(rt, f);
     }
-    fprintf(f, "}\n");
+    (void)fprintf(f, "}\n");
     bool bad = (fflush(f) != 0) || (ferror(f) != 0);
     if (!to_stdout && (fclose(f) != 0)) {
         bad = true;
     }
     if (bad) {
-        fprintf(stderr, "iwip-fw: %s: write failed\n", o->json);
+        (void)fprintf(stderr, "iwip-fw: %s: write failed\n", o->json);
         return -1;
     }
     return 0;
@@ -213,7 +221,8 @@ static int json(const opts_t *o, const calib_file_t *cal, const app_t *a,
 /* Returns 1 if the frame says the simulator has stopped. */
 static int sim_stopped(const can_frame_t *f)
 {
-    return f->id == IWIP_SIM_HEARTBEAT_FRAME_ID && f->dlc == 1u && f->data[0] == NMT_STOPPED;
+    return ((f->id == IWIP_SIM_HEARTBEAT_FRAME_ID) && (f->dlc == 1u) &&
+            (f->data[0] == NMT_STOPPED)) ? 1 : 0;
 }
 
 #define FW_MAX_SETS 256
@@ -229,7 +238,7 @@ static int parse_long(const char *arg, long lo, long hi, long *out)
 {
     char *end = NULL;
     const long v = strtol(arg, &end, 10);
-    if (end == arg || *end != '\0' || v < lo || v > hi) {
+    if ((end == arg) || (*end != '\0') || (v < lo) || (v > hi)) {
         return -1;
     }
     *out = v;
@@ -259,21 +268,21 @@ static int parse_args(args_t *a, int argc, char **argv)
         case 'i': o->iface = optarg; break;
         case 'm':
             if (strcmp(optarg, "lockstep") != 0 && strcmp(optarg, "realtime") != 0) {
-                fprintf(stderr, "iwip-fw: --mode: '%s' is not lockstep or realtime\n", optarg);
+                (void)fprintf(stderr, "iwip-fw: --mode: '%s' is not lockstep or realtime\n", optarg);
                 return 2;
             }
             o->realtime = strcmp(optarg, "realtime") == 0;
             break;
         case 'f':
             if (parse_long(optarg, 1, 99, &v) != 0) {
-                fprintf(stderr, "iwip-fw: --fifo: priority must be 1..99\n");
+                (void)fprintf(stderr, "iwip-fw: --fifo: priority must be 1..99\n");
                 return 2;
             }
             o->fifo = (int)v;
             break;
         case 't':
             if (parse_long(optarg, 1, 86400000L, &o->idle_ms) != 0) {
-                fprintf(stderr, "iwip-fw: --idle-timeout: expected milliseconds > 0\n");
+                (void)fprintf(stderr, "iwip-fw: --idle-timeout: expected milliseconds > 0\n");
                 return 2;
             }
             break;
@@ -285,7 +294,7 @@ static int parse_args(args_t *a, int argc, char **argv)
             break;
         case 'n':
             if (parse_long(optarg, 1, 2147483647L, &o->steps) != 0) {
-                fprintf(stderr, "iwip-fw: --steps: expected a count > 0\n");
+                (void)fprintf(stderr, "iwip-fw: --steps: expected a count > 0\n");
                 return 2;
             }
             break;
@@ -294,13 +303,13 @@ static int parse_args(args_t *a, int argc, char **argv)
         case 'S':
             if (!calib_ini_is_override(optarg) &&
                 strncmp(optarg, "firmware.calibration=", 21) != 0) {
-                fprintf(stderr, "iwip-fw: --set %s: the firmware takes only calib.KEY=VALUE and "
+                (void)fprintf(stderr, "iwip-fw: --set %s: the firmware takes only calib.KEY=VALUE and "
                         "firmware.calibration=NAME (the other sections are the simulator's)\n",
                         optarg);
                 return 2;
             }
             if (a->nsets == FW_MAX_SETS) {
-                fprintf(stderr, "iwip-fw: more than %d --set options\n", FW_MAX_SETS);
+                (void)fprintf(stderr, "iwip-fw: more than %d --set options\n", FW_MAX_SETS);
                 return 2;
             }
             a->sets[a->nsets++] = optarg;
@@ -312,8 +321,8 @@ static int parse_args(args_t *a, int argc, char **argv)
         default: usage(stderr); return 2;
         }
     }
-    if (optind < argc - 1 || (optind == argc && o->calib == NULL)) {
-        fprintf(stderr, "iwip-fw: expected a SCENARIO or --calib (try --help)\n");
+    if ((optind < (argc - 1)) || ((optind == argc) && (o->calib == NULL))) {
+        (void)fprintf(stderr, "iwip-fw: expected a SCENARIO or --calib (try --help)\n");
         return 2;
     }
     a->scenario = (optind < argc) ? argv[optind] : NULL;
@@ -337,18 +346,18 @@ static int load_calibration(const args_t *a, calib_file_t *cal, char err[INI_KEY
         if (rc != 0) {
             return rc;
         }
-        if (a->o.calib == NULL && line[0] == 0) {
+        if ((a->o.calib == NULL) && (line[0] == 0)) {
             return ini_keys_errorf(err, "%s: [firmware] calibration: required key is missing "
                                    "(or give --calib NAME)", path);
         }
     }
     ini_keys_dir_of(path, base, sizeof base);
-    const bool from_scenario = a->o.calib == NULL;
+    const bool from_scenario = (a->o.calib == NULL);
     const int rc = calib_ini_open(cal, from_scenario ? sec.calibration : a->o.calib,
                                   a->o.calib_dir, from_scenario ? base : NULL, a->sets, a->nsets,
                                   "--set", e2);
     if (rc == -1) {
-        if (from_scenario && line[0] > 0) {
+        if (from_scenario && (line[0] > 0)) {
             (void)ini_keys_errorf(err, "%s:%d: [firmware] calibration: %s", path, line[0], e2);
         } else if (from_scenario) {
             (void)ini_keys_errorf(err, "--set: [firmware] calibration: %s", e2);
