@@ -114,7 +114,7 @@ static inline int can_port_set_filters(const can_port_t *p, const uint32_t *ids,
                 rc = IWIP_EINVAL;
             }
         }
-        if (rc == IWIP_OK) {
+        if (rc == (int)IWIP_OK) {
             rc = p->ops->set_filters(p->ctx, ids, n);
         }
     }

@@ -110,7 +110,7 @@ static int sc_send(void *ctx, const can_frame_t *f)
     }
     s->st.tx_dropped++;
     s->last_errno = errno;
-    return ((n < 0) && ((errno == EAGAIN) || (errno == ENOBUFS))) ? IWIP_EAGAIN : IWIP_EIO;
+    return (n < 0 && (errno == EAGAIN || errno == ENOBUFS)) ? IWIP_EAGAIN : IWIP_EIO;
 }
 
 static int sc_recv(void *ctx, can_frame_t *f)
@@ -128,7 +128,7 @@ static int sc_recv(void *ctx, can_frame_t *f)
         msg.msg_controllen = sizeof ctrl;
         const ssize_t n = recvmsg(s->fd, &msg, MSG_DONTWAIT);
         if (n < 0) {
-            if ((errno == EAGAIN) || (errno == EWOULDBLOCK) || (errno == EINTR)) {
+            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
                 return IWIP_EAGAIN;
             }
             s->last_errno = errno;
@@ -184,6 +184,7 @@ static void sc_stats(void *ctx, can_port_stats_t *st)
     *st = ((const can_socketcan_t *)ctx)->st;
 }
 
+/* cppcheck-suppress misra-c2012-8.7 ; external for its unit test (tests/c/test_app.c) */
 void can_socketcan_err_state(can_port_bus_t *bus, uint32_t can_id, const uint8_t data[8])
 {
     if ((can_id & CAN_ERR_BUSOFF) != 0u) {

@@ -464,7 +464,8 @@ static void timer_start(fw_t *fw)
         }
     }
     fw->tfd = timerfd_create(CLOCK_MONOTONIC, 0);
-    const long ns = (long)(fw->te * 1e9);
+    const double ns_f = fw->te * 1e9;
+    const long ns = (long)ns_f;
     struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L},
                              {ns / 1000000000L, ns % 1000000000L}};
     (void)timerfd_settime(fw->tfd, 0, &its, NULL);
@@ -528,8 +529,10 @@ static int setup(fw_t *fw, const args_t *args)
  * the step */
 static void timer_rephase(fw_t *fw)
 {
-    if ((fw->rearmed == 0) && ((rt_now_ns() - fw->last_step) >= (uint64_t)(fw->te * 0.5e9))) {
-        const long ns = (long)(fw->te * 1e9);
+    const double half_f = fw->te * 0.5e9;
+    const double ns_f = fw->te * 1e9;
+    if ((fw->rearmed == 0) && ((rt_now_ns() - fw->last_step) >= (uint64_t)half_f)) {
+        const long ns = (long)ns_f;
         struct itimerspec its = {{ns / 1000000000L, ns % 1000000000L}, {0, ns / 2}};
         (void)timerfd_settime(fw->tfd, 0, &its, NULL);
         fw->rearmed = 1;
@@ -597,7 +600,7 @@ static int loop(fw_t *fw)
     while ((g_stop == 0) && (fw->done == 0)) {
         struct pollfd p[2] = {{fw->sock.fd, POLLIN, 0}, {fw->tfd, POLLIN, 0}};
         const int np = poll(p, (o->realtime != 0) ? 2 : 1, 100);
-        if ((np < 0) && (errno != EINTR)) {
+        if (np < 0 && errno != EINTR) {
             (void)fprintf(stderr, "iwip-fw: poll: %s\n", strerror(errno));
             return 3;
         }

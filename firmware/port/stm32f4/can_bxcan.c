@@ -307,9 +307,11 @@ static int bx_get_state(void *ctx, can_port_bus_t *bus)
     } else {
         /* error-active */
     }
+    const uint32_t tec = CAN_ESR_TEC(esr);
+    const uint32_t rec = CAN_ESR_REC(esr);
     bus->state = st;
-    bus->tx_err = (uint8_t)CAN_ESR_TEC(esr);
-    bus->rx_err = (uint8_t)CAN_ESR_REC(esr);
+    bus->tx_err = (uint8_t)tec;
+    bus->rx_err = (uint8_t)rec;
     return IWIP_OK;
 }
 
