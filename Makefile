@@ -102,7 +102,7 @@ define host-programs
 $(eval $(call iwip-program,$(2)/mil,$(1),$(call iwip-obj,$(1),host_sim/mil.c),$(call iwip-libs,$(1),host_sim $(FW_LAYERS)),$(LIBS),| $(BUILD)))
 $(eval $(call iwip-program,$(2)/iwip-fw,$(1),$(call iwip-obj,$(1),firmware/port/linux-socketcan/fw_main.c),$(call iwip-libs,$(1),linux-socketcan $(FW_LAYERS)),$(LIBS),| $(BUILD)))
 $(eval $(call iwip-program,$(2)/iwip-sim,$(1),$(call iwip-obj,$(1),host_sim/sim_main.c),$(call iwip-libs,$(1),host_sim linux-socketcan $(FW_LAYERS)),$(LIBS),| $(BUILD)))
-$(eval $(call iwip-program,$(2)/check_all,$(3),$(call iwip-obj,$(3),$(TEST_SRC)),$(call iwip-libs,$(1),host_sim $(FW_LAYERS)),$(CHECK_LIBS) $(LIBS),| $(BUILD)))
+$(eval $(call iwip-program,$(2)/check_all,$(3),$(call iwip-obj,$(3),$(TEST_SRC)),$(call iwip-libs,$(1),host_sim linux-socketcan $(FW_LAYERS)),$(CHECK_LIBS) $(LIBS),| $(BUILD)))
 endef
 $(call host-programs,host,$(BUILD),check)
 $(call host-programs,asan,$(BUILD)/asan,asan-check)

@@ -66,6 +66,19 @@
  *        fresh in-limit motor status in the right mode)--> INIT --same
  *        step--> WARMUP (law restarted from that sample, u = 0 until t0
  *        again). A reset in any other case is refused (reset_rejected).
+ * The bus state: each step reads the port's (can_port_get_state) into bus and
+ * counts the entries into bus-off and error-passive (bus_off, bus_passive;
+ * a state shorter than a period can be missed: the bxCAN driver counts every
+ * edge in its own status). Bus-off is not a fault of its own: a controller in
+ * bus-off neither sends nor receives, so the firmware's commands stop reaching
+ * the drive (whose command timeout is its safety) and its encoder samples stop
+ * arriving, which is ENC_STALE after enc_timeout periods; a bus-off shorter
+ * than that (automatic recovery takes 128 x 11 recessive bits, 1.4 ms at
+ * 1 Mbit/s) costs at most the frames of a period or two, which the monitors
+ * already bound, and latching FAULT for it would stop a pendulum that the law
+ * still holds. An EMCY in bus-off would not be sent anyway (tx_errors).
+ * Error-passive and error-warning are counted and reported, not acted on
+ * (CANopenNode's CO_EM_CAN_BUS_WARNING / CAN_TX_BUS_PASSIVE are warnings too).
  * In INIT and FAULT the command is drive off (CmdMode 0, no value). Entering
  * FAULT sends one FW_Emcy (code per cause, below) and at once a heartbeat
  * NMT stopped (then every heartbeat_steps). Each periodic heartbeat is
@@ -77,6 +90,7 @@
 
 #include "../hal/can_port.h"
 #include "../protocol/e2e.h"
+#include "app_faults.h"
 #include "law.h"
 
 enum app_state { APP_INIT = 0, APP_WARMUP = 1, APP_RUN = 2, APP_FAULT = 3 };
@@ -92,33 +106,18 @@ enum app_rx_kind {
 };
 
 /* Fault flags (TlmFaults, EmcyFaultFlags, 16 bits): why the firmware left RUN.
- * EMCY error codes (CiA 301 / CiA 402 numbering) and error register:
- *   ENC_STALE    0x8100 communication, generic          reg 0x11
- *   ENC_INVALID  0x7300 sensor (CiA 402)                reg 0x21
- *   WHEEL_SPEED  0x8400 velocity/speed monitoring (402) reg 0x21
- *   MOTOR_STALE  0x8250 RPDO timeout (CiA 301)          reg 0x11
- *   LAW          0x6100 internal software               reg 0x01
- *   TILT         0x8611 following error (CiA 402)       reg 0x21
- *   DRIVE_MODE   0x6320 parameter error                 reg 0x21
- *   BUS_FLOOD    0x8110 CAN overrun (CiA 301)           reg 0x11
- *   SCHEDULE     0x8200 protocol error, generic (301)   reg 0x11
- *   ID_CLASH     0x8150 CAN-ID collision (CiA 301)      reg 0x11
- * If several are detected in the same step, the EMCY carries the code of the
- * first in this list and all flags. */
-enum {
-    APP_FAULT_ENC_STALE = 1u << 0,   /* no usable encoder sample (nothing, E2E, EncSync) */
-    APP_FAULT_ENC_INVALID = 1u << 1, /* encoder samples arrive but are implausible */
-    APP_FAULT_WHEEL_SPEED = 1u << 2, /* |WheelSpeed| >= wheel_speed_max */
-    APP_FAULT_MOTOR_STALE = 1u << 3, /* no valid SIM_MotorStatus for > mot_timeout periods */
-    APP_FAULT_LAW = 1u << 4,         /* law command non-finite or absurd */
-    APP_FAULT_TILT = 1u << 5,        /* |Theta1| beyond the abort angle */
-    APP_FAULT_DRIVE_MODE = 1u << 6,  /* the drive reports another mode than the calibration's */
-    APP_FAULT_BUS_FLOOD = 1u << 7,   /* more than APP_RX_MAX_PER_PERIOD frames for the firmware
-                                      * in each of two periods in a row (a babbling node) */
-    APP_FAULT_SCHEDULE = 0x100u,     /* (1 << 8) the step schedule broke: a SYNC refused, SYNCs
-                                      * missing, or the port's watchdog (app_watchdog) */
-    APP_FAULT_ID_CLASH = 0x200u      /* (1 << 9) another node sends the firmware's own ids */
-};
+ * One table, app_faults.h, gives each its bit, EMCY error code (CiA 301 /
+ * CiA 402 numbering), error register and description; if several are
+ * detected in the same step, the EMCY carries the code of the first in that
+ * table and all flags. APP_FAULT_ENC_STALE = 1 << 0 ... APP_FAULT_ID_CLASH =
+ * 1 << 9. */
+#define APP_FAULT_ENUM(name, bit, emcy, reg, text) APP_FAULT_##name = APP_FAULT_BIT(bit),
+enum { APP_FAULT_TABLE(APP_FAULT_ENUM) };
+
+/* The EMCY of the flag set why: its error code and register, and the flag
+ * that gives them (the first of app_faults.h's table that is set; a set with
+ * none: APP_EMCY_GENERIC, APP_EMCY_GENERIC_REG, *cause = why). */
+void app_emcy_lookup(uint16_t why, uint16_t *code, uint8_t *reg, uint16_t *cause);
 
 /* A SYNC may advance by at most this much on the last one accepted (lost
  * SYNC frames); TOOL_FwControl's FwCtlSync may be this many periods old. */
@@ -209,6 +208,10 @@ typedef struct {
     uint32_t id_clash;          /* frames received with the firmware's own ids */
     uint32_t fwctl_refused;     /* TOOL_FwControl refused: E2E or stale FwCtlSync */
     uint32_t watchdog;          /* app_watchdog calls */
+#if IWIP_BUS_STATE
+    uint32_t bus_off;           /* steps that found the port newly in bus-off */
+    uint32_t bus_passive;       /* ... newly error-passive */
+#endif
 } app_counters_t;
 
 typedef struct {
@@ -256,6 +259,10 @@ typedef struct {
     int64_t safe_state_step;   /* 0-based step index of the last FAULT entry; -1 never */
     uint16_t fault_cause;      /* the flag that caused it (0 never); kept across a reset */
     app_counters_t n;
+#if IWIP_BUS_STATE
+    can_port_bus_t bus;        /* the port's bus state at the last step (can_port_get_state;
+                                * error-active with a port that does not know it) */
+#endif
 } app_t;
 
 /* Start the app with its configuration, a bound control law (law_f32_init,

@@ -8,6 +8,7 @@
 #include "../../firmware/app/law_q31.h"
 #include "../../firmware/core/ctrl_q31_cfg.h"
 #include "../../firmware/core/iwip_err.h"
+#include "../../firmware/port/linux-socketcan/can_socketcan.h"
 #include "../../firmware/port/loopback/can_loopback.h"
 #include "../../firmware/protocol/e2e.h"
 #include "../../firmware/protocol/gen/iwip.h"
@@ -1071,7 +1072,7 @@ START_TEST(test_loopback_full_queue)
     }
     ck_assert_int_eq(can_port_send(&a, &f), IWIP_EAGAIN);
     can_port_stats_t st;
-    a.ops->get_stats(a.ctx, &st);
+    ck_assert_int_eq(can_port_get_stats(&a, &st), IWIP_OK);
     ck_assert_uint_eq(st.tx_dropped, 1u);
     can_frame_t g2;
     unsigned n = 0;
@@ -1081,6 +1082,164 @@ START_TEST(test_loopback_full_queue)
     ck_assert_uint_eq(n, CAN_LOOPBACK_DEPTH);
     const can_frame_t bad = {0x100u, 9u, {0}};
     ck_assert_int_eq(can_port_send(&a, &bad), IWIP_EINVAL);
+}
+END_TEST
+
+/* The HAL wrappers (hal/can_port.h): an optional op a port lacks is
+ * IWIP_ENOSYS, not a call through NULL; set_filters' bounds are checked before
+ * the port sees them. A recording port stands in for one with filters. */
+static unsigned g_flt_calls, g_flt_n;
+static uint32_t g_flt_ids[CAN_PORT_MAX_FILTERS];
+static int rec_filters(void *ctx, const uint32_t *ids, unsigned n)
+{
+    (void)ctx;
+    g_flt_calls++;
+    g_flt_n = n;
+    memcpy(g_flt_ids, ids, n * sizeof ids[0]);
+    return IWIP_OK;
+}
+START_TEST(test_port_wrappers)
+{
+    can_loopback_t lb;
+    can_loopback_init(&lb);
+    const can_port_t a = can_loopback_port(&lb.a);
+    const uint32_t ids[CAN_PORT_MAX_FILTERS + 1u] = {0x080u, 0x181u, 0x7FFu};
+    /* the loopback has no filters */
+    ck_assert_int_eq(can_port_set_filters(&a, ids, 3u), IWIP_ENOSYS);
+    /* a port with only the mandatory ops: every optional wrapper says so */
+    const can_port_ops_t *lops = a.ops;
+    const can_port_ops_t bare = {lops->send, lops->recv, NULL, NULL, NULL};
+    const can_port_t pb = {&bare, &lb.a};
+    can_port_stats_t st;
+    memset(&st, 0xA5, sizeof st);
+    ck_assert_int_eq(can_port_get_stats(&pb, &st), IWIP_ENOSYS);
+    ck_assert_uint_eq(st.tx_frames + st.rx_frames + st.tx_dropped + st.rx_dropped +
+                          st.rx_malformed, 0u);
+    can_port_bus_t bus = {0xEEu, 1u, 2u};
+    ck_assert_int_eq(can_port_get_state(&pb, &bus), IWIP_ENOSYS);
+    ck_assert_uint_eq(bus.state, 0xEEu); /* untouched */
+    ck_assert_int_eq(can_port_set_filters(&pb, ids, 3u), IWIP_ENOSYS);
+    const can_port_t none = {NULL, NULL};
+    ck_assert_int_eq(can_port_get_state(&none, &bus), IWIP_ENOSYS);
+    ck_assert_int_eq(can_port_set_filters(&none, ids, 1u), IWIP_ENOSYS);
+    /* bounds: n 0 or above CAN_PORT_MAX_FILTERS, NULL, an id beyond 11 bits */
+    const can_port_ops_t fops = {lops->send, lops->recv, rec_filters, NULL, NULL};
+    const can_port_t pf = {&fops, &lb.a};
+    g_flt_calls = 0u;
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, 0u), IWIP_EINVAL);
+    ck_assert_int_eq(can_port_set_filters(&pf, NULL, 1u), IWIP_EINVAL);
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, CAN_PORT_MAX_FILTERS + 1u), IWIP_EINVAL);
+    const uint32_t wide[2] = {0x080u, 0x800u};
+    ck_assert_int_eq(can_port_set_filters(&pf, wide, 2u), IWIP_EINVAL);
+    ck_assert_uint_eq(g_flt_calls, 0u); /* none reached the port */
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, 3u), IWIP_OK);
+    ck_assert_int_eq(can_port_set_filters(&pf, ids, CAN_PORT_MAX_FILTERS), IWIP_OK);
+    ck_assert_uint_eq(g_flt_calls, 2u);
+    ck_assert_uint_eq(g_flt_n, CAN_PORT_MAX_FILTERS);
+    ck_assert_uint_eq(g_flt_ids[2], 0x7FFu);
+    /* the loopback's bus state: error-active, then what a test sets; in
+     * bus-off it sends nothing */
+    ck_assert_int_eq(can_port_get_state(&a, &bus), IWIP_OK);
+    ck_assert_uint_eq(bus.state, CAN_PORT_ERROR_ACTIVE);
+    ck_assert_uint_eq(bus.tx_err, 0u);
+    can_loopback_set_state(&lb.a, CAN_PORT_ERROR_PASSIVE, 130u, 7u);
+    ck_assert_int_eq(can_port_get_state(&a, &bus), IWIP_OK);
+    ck_assert_uint_eq(bus.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(bus.tx_err, 130u);
+    ck_assert_uint_eq(bus.rx_err, 7u);
+    const can_frame_t f = {0x100u, 1u, {7}};
+    ck_assert_int_eq(can_port_send(&a, &f), IWIP_OK);
+    can_loopback_set_state(&lb.a, CAN_PORT_BUS_OFF, 255u, 0u);
+    ck_assert_int_eq(can_port_send(&a, &f), IWIP_EIO);
+    ck_assert_int_eq(can_port_get_stats(&a, &st), IWIP_OK);
+    ck_assert_uint_eq(st.tx_frames, 1u);
+    ck_assert_uint_eq(st.tx_dropped, 1u);
+}
+END_TEST
+
+/* The SocketCAN port's bus state from the kernel's error frames (values of
+ * linux/can/error.h written out: CAN_ERR_FLAG 0x20000000, CRTL 0x4, BUSOFF
+ * 0x40, RESTARTED 0x100, CNT 0x200; data[1] RX/TX_WARNING 0x04/0x08,
+ * RX/TX_PASSIVE 0x10/0x20, ACTIVE 0x40). */
+START_TEST(test_socketcan_error_frames)
+{
+    can_port_bus_t b = {CAN_PORT_ERROR_ACTIVE, 0u, 0u};
+    uint8_t d[8] = {0};
+    d[1] = 0x08u; /* TX warning */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_WARNING);
+    d[1] = 0x10u; /* RX passive */
+    d[6] = 131u;
+    d[7] = 5u;
+    can_socketcan_err_state(&b, 0x20000204u, d); /* with the counters */
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(b.tx_err, 131u);
+    ck_assert_uint_eq(b.rx_err, 5u);
+    memset(d, 0, sizeof d);
+    can_socketcan_err_state(&b, 0x20000040u, d); /* bus-off */
+    ck_assert_uint_eq(b.state, CAN_PORT_BUS_OFF);
+    ck_assert_uint_eq(b.tx_err, 131u);           /* no CAN_ERR_CNT: kept */
+    d[1] = 0x01u;                                /* RX overflow: no state */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_BUS_OFF);
+    can_socketcan_err_state(&b, 0x20000100u, d); /* restarted */
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_ACTIVE);
+    d[1] = 0x20u;
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_PASSIVE);
+    d[1] = 0x40u; /* back to error-active */
+    can_socketcan_err_state(&b, 0x20000004u, d);
+    ck_assert_uint_eq(b.state, CAN_PORT_ERROR_ACTIVE);
+}
+END_TEST
+
+/* The bus state in the app (app.h): each step reads it into app.bus and
+ * counts the entries into error-passive and bus-off; neither is a fault.
+ * In bus-off the period's frames are refused (tx_errors); the loop runs on
+ * while samples arrive, and resumes sending on recovery. */
+START_TEST(test_bus_state_counted_not_a_fault)
+{
+    rig_init();
+    run_to_run(0.02f);
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_ACTIVE);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_PASSIVE, 128u, 0u);
+    uint8_t st = 0u;
+    for (int i = 0; i < 3; i++) {
+        (void)period(1, 0.02f, &st);
+        ck_assert_uint_eq(st, APP_RUN);
+    }
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_PASSIVE);
+    ck_assert_uint_eq(g.app.bus.tx_err, 128u);
+    ck_assert_uint_eq(g.app.n.bus_passive, 1u); /* entries, not periods */
+    ck_assert_uint_eq(g.app.n.bus_off, 0u);
+    ck_assert_uint_eq(g.app.n.tx_errors, 0u);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_BUS_OFF, 255u, 0u);
+    const can_frame_t e = encoder_frame(0.02f);
+    send(&e);
+    sync_frame();
+    ck_assert_uint_eq(app_poll(&g.app), 1u);
+    app_step(&g.app);
+    g.k++;
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_BUS_OFF);
+    ck_assert_uint_eq(g.app.n.bus_off, 1u);
+    ck_assert_uint_eq(g.app.n.tx_errors, 1u + IWIP_TLM_FRAMES); /* command and telemetry */
+    ck_assert_uint_eq(g.app.state, APP_RUN);
+    ck_assert_uint_eq(g.app.faults, 0u);
+    can_frame_t f;
+    ck_assert_int_eq(can_port_recv(&g.sim, &f), IWIP_EAGAIN); /* nothing reached the bus */
+    /* recovered: error-active, the commands flow again */
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_ACTIVE, 0u, 0u);
+    const unsigned txe = g.app.n.tx_errors;
+    const struct iwip_fw_motor_cmd_t c = period(1, 0.02f, &st);
+    ck_assert_uint_eq(st, APP_RUN);
+    ck_assert_uint_eq(c.cmd_mode, 1u);
+    ck_assert_uint_eq(g.app.n.tx_errors, txe);
+    ck_assert_uint_eq(g.app.bus.state, CAN_PORT_ERROR_ACTIVE);
+    can_loopback_set_state(&g.bus.b, CAN_PORT_ERROR_PASSIVE, 140u, 0u);
+    (void)period(1, 0.02f, &st);
+    ck_assert_uint_eq(g.app.n.bus_passive, 2u);
+    ck_assert_uint_eq(g.app.n.bus_off, 1u);
+    ck_assert_uint_eq(g.app.n.fault_entries, 0u);
 }
 END_TEST
 
@@ -1680,11 +1839,49 @@ START_TEST(test_sync_gap_bounds_and_a_new_sequence)
 }
 END_TEST
 
+/* The fault table (app_faults.h): each flag's bit, and its EMCY code and error
+ * register as CiA 301 / CiA 402 number them (written out here, not taken from
+ * the table); the first flag of the table wins; a set no row names is the
+ * generic error. */
+START_TEST(test_emcy_table)
+{
+    static const struct {
+        uint16_t flag, bit, code;
+        uint8_t reg;
+    } k[] = {{APP_FAULT_ENC_STALE, 0u, 0x8100u, 0x11u},  {APP_FAULT_ENC_INVALID, 1u, 0x7300u, 0x21u},
+             {APP_FAULT_WHEEL_SPEED, 2u, 0x8400u, 0x21u}, {APP_FAULT_MOTOR_STALE, 3u, 0x8250u, 0x11u},
+             {APP_FAULT_LAW, 4u, 0x6100u, 0x01u},          {APP_FAULT_TILT, 5u, 0x8611u, 0x21u},
+             {APP_FAULT_DRIVE_MODE, 6u, 0x6320u, 0x21u},   {APP_FAULT_BUS_FLOOD, 7u, 0x8110u, 0x11u},
+             {APP_FAULT_SCHEDULE, 8u, 0x8200u, 0x11u},     {APP_FAULT_ID_CLASH, 9u, 0x8150u, 0x11u}};
+    uint16_t code, cause;
+    uint8_t reg;
+    for (unsigned i = 0; i < sizeof k / sizeof k[0]; i++) {
+        ck_assert_uint_eq(k[i].flag, 1u << k[i].bit);
+        app_emcy_lookup(k[i].flag, &code, &reg, &cause);
+        ck_assert_uint_eq(code, k[i].code);
+        ck_assert_uint_eq(reg, k[i].reg);
+        ck_assert_uint_eq(cause, k[i].flag);
+        /* with every later flag also set, this one still gives the code */
+        const uint16_t later = (uint16_t)(0x3FFu & ~((2u << k[i].bit) - 1u));
+        app_emcy_lookup((uint16_t)(k[i].flag | later), &code, &reg, &cause);
+        ck_assert_uint_eq(code, k[i].code);
+        ck_assert_uint_eq(cause, k[i].flag);
+    }
+    app_emcy_lookup(0x8000u, &code, &reg, &cause); /* no row */
+    ck_assert_uint_eq(code, 0x1000u);
+    ck_assert_uint_eq(reg, 0x01u);
+    ck_assert_uint_eq(cause, 0x8000u);
+    app_emcy_lookup((uint16_t)(0x8000u | APP_FAULT_TILT), &code, &reg, &cause);
+    ck_assert_uint_eq(code, 0x8611u);
+}
+END_TEST
+
 Suite *app_suite(void)
 {
     Suite *s = suite_create("app");
     TCase *tc = tcase_create("loopback");
     tcase_add_test(tc, test_state_machine_and_one_command_per_step);
+    tcase_add_test(tc, test_emcy_table);
     tcase_add_test(tc, test_encoder_silence_faults_after_three_periods);
     tcase_add_loop_test(tc, test_gap_n_minus_1_n_n_plus_1, 0, 6);
     tcase_add_test(tc, test_heartbeat_stopped_then_periodic);
@@ -1709,6 +1906,9 @@ Suite *app_suite(void)
     tcase_add_test(tc, test_law_fault_real_cores);
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_loopback_full_queue);
+    tcase_add_test(tc, test_port_wrappers);
+    tcase_add_test(tc, test_socketcan_error_frames);
+    tcase_add_test(tc, test_bus_state_counted_not_a_fault);
     tcase_add_loop_test(tc, test_engage_angle, 0, 2);
     tcase_add_loop_test(tc, test_abort_angle_tilt_and_reset, 0, 2);
     tcase_add_test(tc, test_abort_off_by_default);

@@ -51,13 +51,16 @@ CROSS_AR      = $(CROSS_PREFIX)gcc-ar
 # (the app sends at most 12, the stand-in 3); a CAN controller has fewer.
 # (Only can_loopback.h reads it: the PIL objects are the same with it.)
 FW_BUS_DEPTH := -DCAN_LOOPBACK_DEPTH=16u
+# ... and no bus state on the M0 (its ring never leaves error-active): 144 B
+# of its flash (firmware/hal/can_port.h, IWIP_BUS_STATE)
+FW_M0_BUS    := -DIWIP_BUS_STATE=0
 
 # --- objects: one variant per core (and the powf maths), LTO objects in archives
 # (gcc-ar: the archive index of GIMPLE objects); the images link with the
 # variant's flags, so the link-time optimiser sees the options it always saw
 CM_M4F_CFLAGS  = $(M4F_CFLAGS) $(FW_BUS_DEPTH)
 CM_POWF_CFLAGS = $(M4F_CFLAGS) -include firmware/core/variants/fmath_f32_powf.h
-CM_M0_CFLAGS   = $(M0_CFLAGS) $(FW_BUS_DEPTH)
+CM_M0_CFLAGS   = $(M0_CFLAGS) $(FW_BUS_DEPTH) $(FW_M0_BUS)
 $(eval $(call iwip-variant,m4f,CROSS_CC,CM_M4F_CFLAGS,CROSS_AR))
 $(eval $(call iwip-variant,m4f-powf,CROSS_CC,CM_POWF_CFLAGS,CROSS_AR))
 $(eval $(call iwip-variant,m0,CROSS_CC,CM_M0_CFLAGS,CROSS_AR))
