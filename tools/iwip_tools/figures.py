@@ -103,7 +103,10 @@ def _tracking(ax, d):
 
 
 def _te(d) -> float:
-    return float(d["t"][1] - d["t"][0]) if len(d) > 1 else 0.005
+    if len(d) > 1:
+        return float(d["t"][1] - d["t"][0])
+    from . import common  # the DBC's control period, read only when a trace has one row
+    return float(common.TE)
 
 
 def _limited_spans(d):
