@@ -28,6 +28,8 @@ SHELL      := /bin/bash
 CC         ?= cc
 PYTHON     ?= python3
 BUILD      ?= build
+# compile_commands.json (its rule is at the end); defined before any rule names it
+CDB        := $(BUILD)/compile_commands.json
 SCENARIO   ?= paper_sine
 SCN_NAME    = $(basename $(notdir $(SCENARIO)))
 TRACE      ?= $(BUILD)/traces/$(SCN_NAME).csv
@@ -220,7 +222,7 @@ clean:
 # --- compile_commands.json: every object's command, from the variables above --
 # (the plain host variant first: a tool that takes a file's first entry gets
 # the host view; tools/lint/lint.py picks a Cortex-M entry for target code)
-CDB          := $(BUILD)/compile_commands.json
+# (CDB itself is defined at the top: rules above name it as a prerequisite)
 comma        := ,
 cdb-json      = $(subst \,\\,$(subst ",\",$(1)))
 cdb-variant   = $(firstword $(subst /, ,$(patsubst $(IWIP_OBJ)/%,%,$(1))))

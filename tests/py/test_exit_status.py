@@ -125,8 +125,15 @@ def test_the_table_lists_every_tool():
     with_main |= {f"iwip_tools.{os.path.basename(os.path.dirname(f))}"  # packages (python -m)
                   for f in glob.glob(os.path.join(ROOT, "tools", "iwip_tools", "*", "__main__.py"))}
     assert run and run <= with_main
+    # a launcher in tools/ (tools/vcan runs iwip_tools.vcan) documents its package
+    launched = set()
+    for f in glob.glob(os.path.join(ROOT, "tools", "*")):
+        if os.path.isfile(f) and f"tools/{os.path.basename(f)}" in names:
+            with open(f, encoding="utf-8", errors="replace") as fh:
+                launched |= {f"iwip_tools.{m}" for m in re.findall(r"from iwip_tools\.(\w+)", fh.read())}
     for mod in sorted(run | with_main):
-        assert mod in script_modules or f"python -m {mod}" in names, f"{mod} not in {DOC}"
+        assert mod in script_modules or mod in launched or f"python -m {mod}" in names, \
+            f"{mod} not in {DOC}"
 
 
 @pytest.mark.parametrize("name", sorted(TABLE))
