@@ -162,6 +162,7 @@ include tools/faults.mk
 include tests/fuzz/fuzz.mk
 include tools/lint/lint.mk
 include tools/results.mk
+include fmu/fmu.mk
 
 # --- tests ------------------------------------------------------------------
 # the build phase first, in parallel (TEST_JOBS; unless make already runs with

@@ -89,11 +89,14 @@ static const char *moved_hint(const char *section)
     return NULL;
 }
 
-static int load_file(scenario_t *s, const char *path, char err[SCENARIO_ERR_LEN])
+/* The file (text == NULL) or the text named path. */
+static int load_file(scenario_t *s, const char *path, const char *text,
+                     char err[SCENARIO_ERR_LEN])
 {
     ini_keys_t t;
     bind(&t, s);
-    const int rc = ini_keys_load(&t, path, err);
+    const int rc = (text != NULL) ? ini_keys_load_text(&t, text, path, err)
+                                  : ini_keys_load(&t, path, err);
     if (rc == -2) {
         /* "... unknown section [controller]": say where it went */
         const char *p = strstr(err, ": unknown section [");
@@ -351,7 +354,7 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
     if (ini_keys_resolve(arg, dir, NULL, "scenario", s->path, sizeof s->path, err) != 0) {
         return -1;
     }
-    int rc = load_file(s, s->path, err);
+    int rc = load_file(s, s->path, NULL, err);
     if (rc != 0) {
         return rc;
     }
@@ -365,6 +368,44 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
         return rc;
     }
     return finish(s, err);
+}
+
+int scenario_open_text(scenario_t *s, const char *text, const char *name,
+                       const scenario_text_t *calibs, const char *const *sets, int nsets,
+                       char err[SCENARIO_ERR_LEN])
+{
+    memset(s, 0, sizeof *s);
+    keys_defaults(&s->k);
+    err[0] = '\0';
+    (void)snprintf(s->path, sizeof s->path, "%s", name);
+    int rc = load_file(s, s->path, text, err);
+    if (rc != 0) {
+        return rc;
+    }
+    for (int i = 0; i < nsets; i++) {
+        if (!calib_ini_is_override(sets[i]) && apply_set(s, sets[i], err) != 0) {
+            return -2;
+        }
+    }
+    if (!given(s, SCENARIO_IDX_calibration)) {
+        return ini_keys_errorf(err, "%s: [firmware] calibration: required key is missing", name);
+    }
+    const scenario_text_t *c = calibs;
+    while (c->name != NULL && strcmp(c->name, s->k.calibration) != 0) {
+        c++;
+    }
+    if (c->name == NULL) {
+        (void)ini_keys_errorf(err, "%s: [firmware] calibration: %.80s: no such calibration "
+                              "(one of the built-in names)", name, s->k.calibration);
+        return -2;
+    }
+    rc = calib_ini_load_text(&s->calib, c->text, c->name, err);
+    for (int i = 0; rc == 0 && i < nsets; i++) {
+        if (calib_ini_is_override(sets[i])) {
+            rc = calib_ini_set(&s->calib, sets[i], "--set", err);
+        }
+    }
+    return rc != 0 ? -2 : finish(s, err);
 }
 
 void scenario_plant_truth(const scenario_t *s, plant_truth_t *t)

@@ -159,6 +159,17 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
                   const char *calib_dir, const char *const *sets, int nsets,
                   char err[SCENARIO_ERR_LEN]);
 
+/* The same from a text in memory named `name`: its [firmware] calibration is
+ * one of `calibs` by name (an array ended by a NULL name), not a file.
+ * @retval 0  @retval -2 a bad value or an unknown calibration */
+typedef struct {
+    const char *name;
+    const char *text;
+} scenario_text_t;
+int scenario_open_text(scenario_t *s, const char *text, const char *name,
+                       const scenario_text_t *calibs, const char *const *sets, int nsets,
+                       char err[SCENARIO_ERR_LEN]);
+
 /* Every key of the scenario in canonical form (the overrides applied);
  * [firmware] calibration is `calibration` if not NULL (e.g. the absolute path
  * of the file loaded), else the text given. Reading it back gives the same

@@ -7,6 +7,7 @@
 #include "../firmware/config/json_out.h"
 #include "../firmware/protocol/gen/iwip.h"
 #include "../firmware/protocol/gen/iwip_scale.h"
+#include "simframes.h"
 
 /* double -> raw, rounded and saturated (NaN -> 0) */
 static int64_t qd(double v, double scale, int64_t lo, int64_t hi)
@@ -81,29 +82,17 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
     default: s->stuck_value = y; break;
     }
     {
-        struct iwip_sim_encoder_t m = {Q32(y, IWIP_SIM_ENCODER_THETA1_SCALE), sync, 1u, 0u, 0u};
-        s->y = (double)m.theta1 * IWIP_SIM_ENCODER_THETA1_SCALE;
+        can_frame_t enc;
+        uint8_t alive = s->enc_alive; /* counted when sent */
+        s->y = simframe_encoder(&enc, y, sync, &alive);
         if (enc_valid) {
-            can_frame_t *f = &out[n++];
-            f->id = IWIP_SIM_ENCODER_FRAME_ID;
-            f->dlc = (uint8_t)iwip_sim_encoder_pack(f->data, &m, 8u);
-            e2e_protect(f->data, IWIP_SIM_ENCODER_FRAME_ID, &s->enc_alive);
+            out[n++] = enc;
+            s->enc_alive = alive;
         }
     }
-    {
-        struct iwip_sim_motor_status_t m;
-        memset(&m, 0, sizeof m);
-        m.wheel_speed =
-            (int32_t)qd(s->wheel_meas, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608, 8388607);
-        m.motor_current = (int16_t)qd(s->acc.end.i, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE,
-                                      INT16_MIN, INT16_MAX);
-        m.motor_status_bits = s->drive_bits;
-        m.drive_mode = (uint8_t)(s->sc->actuator + 1); /* = the CmdMode it accepts */
-        can_frame_t *f = &out[n++];
-        f->id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;
-        f->dlc = (uint8_t)iwip_sim_motor_status_pack(f->data, &m, 8u);
-        e2e_protect(f->data, IWIP_SIM_MOTOR_STATUS_FRAME_ID, &s->mot_alive);
-    }
+    simframe_motor_status(&out[n++], s->wheel_meas, s->acc.end.i, s->drive_bits,
+                          (uint8_t)(s->sc->actuator + 1), /* = the CmdMode it accepts */
+                          &s->mot_alive);
     {
         struct iwip_sim_truth_t m = {Q32(s->x.th1, IWIP_SIM_TRUTH_TRUTH_THETA1_SCALE),
                                      Q32(s->x.th1d, IWIP_SIM_TRUTH_TRUTH_THETA1_DOT_SCALE)};
@@ -158,22 +147,32 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         f->id = IWIP_SIM_PLANT_INFO_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_plant_info_pack(f->data, &m, 8u);
     }
-    {
-        struct iwip_sync_t m = {sync};
-        can_frame_t *f = &out[n++];
-        f->id = IWIP_SYNC_FRAME_ID;
-        f->dlc = (uint8_t)iwip_sync_pack(f->data, &m, 8u);
-    }
+    simframe_sync(&out[n++], sync);
     s->got_cmd = 0u;
     s->got_state = 0u;
     s->got_dist = 0u;
     return n;
 }
 
+/* the drive takes the command of its own mode (and "off") only */
+static int mode_accepted(const simnode_t *s, unsigned mode)
+{
+    return mode == 0u || mode == (unsigned)s->sc->actuator + 1u;
+}
+
+/* a valid command: the drive applies it from now on, its watchdog fed */
+static void apply_cmd(simnode_t *s, unsigned mode, double value)
+{
+    s->cmd.on = (mode != 0u) ? 1 : 0;
+    s->cmd.value = value;
+    s->cmd_age = 0u;
+    s->n.cmd++;
+}
+
 static void rx_cmd(simnode_t *s, const can_frame_t *f)
 {
-    struct iwip_fw_motor_cmd_t m;
-    if (f->dlc != IWIP_FW_MOTOR_CMD_LENGTH || iwip_fw_motor_cmd_unpack(&m, f->data, f->dlc) != 0) {
+    fw_cmd_t m;
+    if (simframe_cmd(&m, f) != 0) {
         s->n.bad_dlc++;
         s->n.cmd_bad_dlc++;
         s->cmd_rejected = 1u;
@@ -192,7 +191,7 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
      * two ticks between two SYNCs, counts on by one: its latest command). A
      * byte-identical copy of the last frame is a duplicate, not a commander */
     const int differs = s->have_cmd_sync && memcmp(f->data, s->last_cmd_data, 8u) != 0;
-    const int same_step = s->have_cmd_sync && m.cmd_sync == s->last_cmd_sync;
+    const int same_step = s->have_cmd_sync && m.sync == s->last_cmd_sync;
     if (differs && (verdict == E2E_REPEATED || (same_step && verdict != E2E_OK))) {
         s->n.cmd_conflict++;
         s->cmd_rejected = 1u;
@@ -209,19 +208,19 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
     default: break;
     }
     /* the drive takes the command of its own mode (and "off") only */
-    if (m.cmd_mode != 0u && m.cmd_mode != (uint8_t)(s->sc->actuator + 1)) {
+    if (!mode_accepted(s, m.mode)) {
         s->n.cmd_wrong_mode++;
         s->cmd_rejected = 1u;
         return;
     }
     /* the step it answers: this one, or one off (real time: late by a step) */
-    const uint16_t off = (uint16_t)((m.cmd_sync - s->k) & 0x0FFFu);
+    const uint16_t off = (uint16_t)((m.sync - s->k) & 0x0FFFu);
     if ((off != 0u) && (off != 1u) && (off != 0x0FFFu)) {
         s->n.stale_cmd++;
         s->cmd_rejected = 1u;
         return;
     }
-    s->last_cmd_sync = m.cmd_sync;
+    s->last_cmd_sync = m.sync;
     memcpy(s->last_cmd_data, f->data, 8u);
     s->have_cmd_sync = 1u;
     if (off != 0u) {
@@ -229,77 +228,45 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
     } else {
         s->got_cmd = 1u;
     }
-    s->cmd.on = (m.cmd_mode != 0u) ? 1 : 0;
-    switch (m.cmd_mode) {
-    case 1u: s->cmd.value = (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE; break;
-    case 2u: s->cmd.value = (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE; break;
-    case 3u: s->cmd.value = (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE; break;
-    default: s->cmd.value = 0.0; break;
+    apply_cmd(s, m.mode, m.value);
+}
+
+int simnode_command(simnode_t *s, unsigned mode, double value)
+{
+    if (!mode_accepted(s, mode)) {
+        s->n.cmd_wrong_mode++;
+        s->cmd_rejected = 1u;
+        return -1;
     }
-    s->cmd_age = 0u;
-    s->n.cmd++;
+    apply_cmd(s, mode, mode != 0u ? value : 0.0);
+    s->got_cmd = 1u;
+    return 0;
 }
 
 void simnode_rx(simnode_t *s, const can_frame_t *f)
 {
     uint8_t buf[8];
     memcpy(buf, f->data, 8u);
-    switch (f->id) {
-    case IWIP_FW_MOTOR_CMD_FRAME_ID:
-        rx_cmd(s, f);
-        return;
-    case IWIP_FW_TLM_REF_FRAME_ID: {
-        struct iwip_fw_tlm_ref_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_ref_unpack(&m, buf, 8u) != 0) break;
-        s->ref = m.tlm_ref * IWIP_FW_TLM_REF_TLM_REF_SCALE;
-        s->ref_dot = m.tlm_ref_dot * IWIP_FW_TLM_REF_TLM_REF_DOT_SCALE;
-        s->n.tlm++;
-        return;
-    }
-    case IWIP_FW_TLM_Z01_FRAME_ID: {
-        struct iwip_fw_tlm_z01_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_z01_unpack(&m, buf, 8u) != 0) break;
-        s->z[0] = m.tlm_z0 * IWIP_FW_TLM_Z01_TLM_Z0_SCALE;
-        s->z[1] = m.tlm_z1 * IWIP_FW_TLM_Z01_TLM_Z1_SCALE;
-        s->n.tlm++;
-        return;
-    }
-    case IWIP_FW_TLM_Z2_U_FRAME_ID: {
-        struct iwip_fw_tlm_z2_u_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_z2_u_unpack(&m, buf, 8u) != 0) break;
-        s->z[2] = m.tlm_z2 * IWIP_FW_TLM_Z2_U_TLM_Z2_SCALE;
-        s->u = m.tlm_u * IWIP_FW_TLM_Z2_U_TLM_U_SCALE;
-        s->n.tlm++;
-        return;
-    }
-    case IWIP_FW_TLM_SIGMA_FRAME_ID: {
-        struct iwip_fw_tlm_sigma_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_sigma_unpack(&m, buf, 8u) != 0) break;
-        s->sigma[0] = m.tlm_sigma * IWIP_FW_TLM_SIGMA_TLM_SIGMA_SCALE;
-        s->sigma[1] = m.tlm_sigma_dot * IWIP_FW_TLM_SIGMA_TLM_SIGMA_DOT_SCALE;
-        s->n.tlm++;
-        return;
-    }
-    case IWIP_FW_TLM_SIGMA2_FRAME_ID: {
-        struct iwip_fw_tlm_sigma2_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_sigma2_unpack(&m, buf, 8u) != 0) break;
-        s->sigma[2] = m.tlm_sigma_ddot * IWIP_FW_TLM_SIGMA2_TLM_SIGMA_DDOT_SCALE;
-        s->zeta_hat = m.tlm_zeta_hat * IWIP_FW_TLM_SIGMA2_TLM_ZETA_HAT_SCALE;
-        s->n.tlm++;
-        return;
-    }
-    case IWIP_FW_TLM_STATE_FRAME_ID: {
-        struct iwip_fw_tlm_state_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_state_unpack(&m, buf, 8u) != 0) break;
-        s->psi = m.tlm_psi * IWIP_FW_TLM_STATE_TLM_PSI_SCALE; /* 2^-15: exact */
-        s->fw_state = m.tlm_fw_state;
-        s->fw_sat = m.tlm_sat;
-        if (m.tlm_sync == (uint16_t)(s->k & 0xFFFFu)) {
+    switch (simframe_tlm(&s->tlm, f)) {
+    case SIMFRAME_TLM_STATE:
+        if (s->tlm.sync == (uint16_t)(s->k & 0xFFFFu)) {
             s->got_state = 1u;
         }
         s->n.tlm++;
         return;
+    case SIMFRAME_TLM:
+        s->n.tlm++;
+        return;
+    case SIMFRAME_TLM_BAD:
+        s->n.bad_dlc++;
+        return;
+    default:
+        break;
     }
+    switch (f->id) {
+    case IWIP_FW_MOTOR_CMD_FRAME_ID:
+        rx_cmd(s, f);
+        return;
     case IWIP_TOOL_DISTURBANCE_FRAME_ID: {
         struct iwip_tool_disturbance_t m;
         if (f->dlc != 8u || iwip_tool_disturbance_unpack(&m, buf, 8u) != 0) break;
@@ -346,14 +313,6 @@ void simnode_rx(simnode_t *s, const can_frame_t *f)
         s->n.other++;
         return;
     }
-    case IWIP_FW_TLM_WHEEL_FRAME_ID: {
-        struct iwip_fw_tlm_wheel_t m;
-        if (f->dlc != 8u || iwip_fw_tlm_wheel_unpack(&m, buf, 8u) != 0) break;
-        s->lean = m.tlm_lean * IWIP_FW_TLM_WHEEL_TLM_LEAN_SCALE;
-        s->wheel_err = m.tlm_wheel_err * IWIP_FW_TLM_WHEEL_TLM_WHEEL_ERR_SCALE;
-        s->n.tlm++;
-        return;
-    }
     case IWIP_SYNC_FRAME_ID: case IWIP_SIM_ENCODER_FRAME_ID: case IWIP_SIM_MOTOR_STATUS_FRAME_ID:
     case IWIP_SIM_TRUTH_FRAME_ID: case IWIP_SIM_TRUTH2_FRAME_ID: case IWIP_SIM_HEARTBEAT_FRAME_ID:
     case IWIP_FW_HEARTBEAT_FRAME_ID: case IWIP_FW_EMCY_FRAME_ID: case IWIP_TOOL_FW_CONTROL_FRAME_ID:
@@ -374,8 +333,12 @@ int simnode_step_done(const simnode_t *s)
 
 void simnode_advance(simnode_t *s)
 {
+    simnode_advance_span(s, (double)s->k * s->sc->te, s->sc->te, s->sc->substeps);
+}
+
+void simnode_advance_span(simnode_t *s, double t, double te, unsigned substeps)
+{
     const scenario_t *sc = s->sc;
-    const double t = (double)s->k * sc->te;
     if (s->c1_has_pending && (uint16_t)(s->k & 0xFFFFu) == s->c1_apply_at) {
         s->c1_bus = s->c1_pending;
         s->c1_has_pending = 0u;
@@ -417,19 +380,19 @@ void simnode_advance(simnode_t *s)
     s->c1_last = c1;
     const plant_state_t x0 = s->x;
     const double sat0 = s->acc.sat_time;
-    plant_step_drive(&s->truth.p, &s->x, t, sc->te, sc->substeps, &sc->pert, s->c1_bus, &applied,
+    plant_step_drive(&s->truth.p, &s->x, t, te, substeps, &sc->pert, s->c1_bus, &applied,
                      &s->acc);
     bits |= s->acc.i_limit ? SIM_BIT_CURRENT_LIMIT : 0u;
     bits |= s->acc.v_limit ? SIM_BIT_VOLTAGE_LIMIT : 0u;
     /* a clipped duty is at the voltage limit over the whole period */
-    const double sat = clipped ? sc->te : s->acc.sat_time - sat0;
+    const double sat = clipped ? te : s->acc.sat_time - sat0;
     s->n.current_limited += (bits & SIM_BIT_CURRENT_LIMIT) ? 1u : 0u;
     s->n.voltage_limited += (bits & SIM_BIT_VOLTAGE_LIMIT) ? 1u : 0u;
     /* the motor's sensor over the period just integrated */
     if (sc->wheel_cpr > 0u) {
         const double per_rad = (double)sc->wheel_cpr / (2.0 * M_PI);
         const int64_t count = (int64_t)floor(s->x.th2 * per_rad);
-        s->wheel_meas = (double)(count - s->wheel_count) / (per_rad * sc->te);
+        s->wheel_meas = (double)(count - s->wheel_count) / (per_rad * te);
         s->wheel_count = count;
     } else {
         s->wheel_meas = s->x.th2d;
@@ -437,17 +400,17 @@ void simnode_advance(simnode_t *s)
     if (s->tr != NULL) {
         trace_row_t row = {
             .t = t, .theta1 = x0.th1, .theta1_dot = x0.th1d, .theta2_dot = x0.th2d,
-            .ref = s->ref, .ref_dot = s->ref_dot, .y = s->y,
-            .z = {s->z[0], s->z[1], s->z[2]}, .sigma = {s->sigma[0], s->sigma[1], s->sigma[2]},
-            .psi = s->psi, .u = s->u, .zeta = c1 / s->truth.p.inertia, .zeta_hat = s->zeta_hat,
+            .ref = s->tlm.ref, .ref_dot = s->tlm.ref_dot, .y = s->y,
+            .z = {s->tlm.z[0], s->tlm.z[1], s->tlm.z[2]}, .sigma = {s->tlm.sigma[0], s->tlm.sigma[1], s->tlm.sigma[2]},
+            .psi = s->tlm.psi, .u = s->tlm.u, .zeta = c1 / s->truth.p.inertia, .zeta_hat = s->tlm.zeta_hat,
             .c1 = c1, .c2 = s->acc.c2_mean, .i_motor = s->acc.end.i, .v_motor = s->acc.end.v,
-            .t_motor = s->acc.end.tm, .drive_bits = bits, .lean = s->lean,
-            .wheel_err = s->wheel_err};
+            .t_motor = s->acc.end.tm, .drive_bits = bits, .lean = s->tlm.lean,
+            .wheel_err = s->tlm.wheel_err};
         trace_write(s->tr, &row);
     }
-    metrics_add(&s->m, t, x0.th1, s->ref, x0.th2d, s->u);
+    metrics_add(&s->m, t, x0.th1, s->tlm.ref, x0.th2d, s->tlm.u);
     /* the law's own view: its torque at the actuator's bound (TlmSat bit0/1) */
-    s->m.law_sat_time += (s->fw_sat & 3u) ? sc->te : 0.0;
+    s->m.law_sat_time += (s->tlm.sat & 3u) ? te : 0.0;
     metrics_add_drive(&s->m, (applied.kind == ACT_IDEAL) ? s->acc.c2_mean : s->acc.max_abs_tm,
                       s->acc.max_abs_i, sat, s->x.th2d);
     s->drive_bits = bits;

@@ -73,6 +73,7 @@
 #include "plant.h"
 #include "rng.h"
 #include "scenario.h"
+#include "simframes.h"
 #include "trace.h"
 
 #define SIMNODE_MAX_OUT 8u
@@ -137,10 +138,7 @@ typedef struct {
     /* sensor fault injection */
     uint8_t sensor_fault;
     double sensor_value, stuck_value;
-    /* decoded firmware telemetry (the last received) */
-    double ref, ref_dot, z[3], u, sigma[3], zeta_hat, psi, lean, wheel_err;
-    uint8_t fw_state;
-    uint8_t fw_sat;             /* TlmSat of the last FW_TlmState */
+    fw_tlm_t tlm;               /* decoded firmware telemetry (the last received) */
     uint8_t stop_requested;
     /* what the firmware says it runs (FW_CalibInfo entry 0) */
     uint32_t fw_cvn;
@@ -161,6 +159,15 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT]);
 void simnode_rx(simnode_t *s, const can_frame_t *f);
 int simnode_step_done(const simnode_t *s);
 void simnode_advance(simnode_t *s);
+/* simnode_advance over [t, t + te) in `substeps` RK4 sub-steps instead of the
+ * scenario's period (simnode_advance is this with t = k Te, Te, its
+ * sub-steps): the plant FMU, whose communication step is the master's. */
+void simnode_advance_span(simnode_t *s, double t, double te, unsigned substeps);
+/* A command given as a signal, not a frame (the plant FMU): mode 0 off, 1
+ * torque [N m], 2 current [A], 3 duty; the drive applies the command of its
+ * own mode from now on and rejects another (counted, bit 5). 0, or -1
+ * rejected. */
+int simnode_command(simnode_t *s, unsigned mode, double value);
 /* Commands rejected by the E2E check (bad CRC + repeated + wrong sequence). */
 uint32_t simnode_cmd_bad_e2e(const simnode_t *s);
 /* The drive's counters as JSON members ("drive_...": n, ...), no braces, each

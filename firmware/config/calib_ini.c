@@ -11,18 +11,31 @@ static void bind(ini_keys_t *t, calib_file_t *f)
     calib_keys_bind(t, &f->c, f->line);
 }
 
-int calib_ini_load(calib_file_t *f, const char *path, char err[INI_KEYS_ERR_LEN])
+/* defaults, then the file (path) or the text (text != NULL, named path) */
+static int load(calib_file_t *f, const char *path, const char *text, char err[INI_KEYS_ERR_LEN])
 {
     memset(f, 0, sizeof *f);
     calib_defaults(&f->c);
     (void)snprintf(f->path, sizeof f->path, "%s", path);
     ini_keys_t t;
     bind(&t, f);
-    const int rc = ini_keys_load(&t, path, err);
+    const int rc = (text != NULL) ? ini_keys_load_text(&t, text, path, err)
+                                  : ini_keys_load(&t, path, err);
     if (rc != 0) {
         return rc;
     }
     return ini_keys_require(&t, path, err);
+}
+
+int calib_ini_load(calib_file_t *f, const char *path, char err[INI_KEYS_ERR_LEN])
+{
+    return load(f, path, NULL, err);
+}
+
+int calib_ini_load_text(calib_file_t *f, const char *text, const char *name,
+                        char err[INI_KEYS_ERR_LEN])
+{
+    return load(f, name, text, err);
 }
 
 int calib_ini_is_override(const char *assignment)

@@ -25,6 +25,11 @@ typedef struct {
  * @retval 0  @retval -1 cannot open or read  @retval -2 bad content */
 int calib_ini_load(calib_file_t *f, const char *path, char err[INI_KEYS_ERR_LEN]);
 
+/* The same from a text in memory named `name` (its path in messages).
+ * @retval 0  @retval -2 bad content */
+int calib_ini_load_text(calib_file_t *f, const char *text, const char *name,
+                        char err[INI_KEYS_ERR_LEN]);
+
 /* One override "calib.KEY=VALUE" (or "KEY=VALUE"): the key alone, any
  * section. origin names it in messages ("--set").
  * @retval 0  @retval -2 unknown key or bad value */

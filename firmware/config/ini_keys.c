@@ -14,7 +14,9 @@ typedef struct {
     ini_keys_t *t;
     const char *origin;
     char *err;
-    FILE *f;
+    FILE *f;           /* the file, or NULL: */
+    const char *text;  /* the text (ini_keys_load_text), read from text[pos] */
+    size_t pos;
     unsigned line;     /* lines handed to inih so far */
     unsigned long bytes;
     int err_line;      /* line of the recorded error */
@@ -377,6 +379,20 @@ static int line_ok(parse_t *p, const char *str, unsigned n)
 
 /* inih's reader: one line per call, bounded, leading blanks removed; stops
  * (returns NULL, which inih takes as the end) after the first error. */
+/* the next character of the file or the text, EOF at its end */
+static int next_char(parse_t *p)
+{
+    if (p->f != NULL) {
+        return getc(p->f);
+    }
+    return p->text[p->pos] != '\0' ? (unsigned char)p->text[p->pos++] : EOF;
+}
+
+static int read_error(const parse_t *p)
+{
+    return p->f != NULL && ferror(p->f);
+}
+
 static char *reader(char *str, int num, void *stream)
 {
     parse_t *p = stream;
@@ -390,7 +406,7 @@ static char *reader(char *str, int num, void *stream)
     }
     unsigned n = 0, len = 0;
     int c, lead = 1, cr = 0;
-    while ((c = getc(p->f)) != EOF) {
+    while ((c = next_char(p)) != EOF) {
         if (++p->bytes > INI_KEYS_MAX_BYTES) {
             (void)fail(p->err, p->origin, (int)p->line + 1, NULL, NULL, NULL,
                        "file larger than %u bytes", INI_KEYS_MAX_BYTES);
@@ -426,8 +442,8 @@ static char *reader(char *str, int num, void *stream)
         lead = 0;
         str[n++] = (char)c;
     }
-    if (c == EOF && (ferror(p->f) || (n == 0u && len == 0u))) {
-        if (ferror(p->f)) {
+    if (c == EOF && (read_error(p) || (n == 0u && len == 0u))) {
+        if (read_error(p)) {
             (void)reader_fail(p, "read error: %s", strerror(errno));
         }
         return NULL;
@@ -503,6 +519,19 @@ int ini_keys_resolve(const char *arg, const char *dir, const char *base, const c
     return 0;
 }
 
+/* inih over p (a file or a text), then the verdict */
+static int load(parse_t *p, char err[INI_KEYS_ERR_LEN])
+{
+    const int line = ini_parse_stream(reader, p, handler, p);
+    if (line != 0 && (!p->stop || line < p->err_line)) {
+        /* inih's own (syntax) error came first */
+        (void)fail(err, p->origin, line, NULL, NULL, NULL,
+                   "syntax error (expected [section] or key = value)");
+        return ini_keys_one_line(-2, err);
+    }
+    return ini_keys_one_line(p->stop ? -2 : 0, err);
+}
+
 int ini_keys_load(ini_keys_t *t, const char *path, char err[INI_KEYS_ERR_LEN])
 {
     err[0] = '\0';
@@ -519,15 +548,22 @@ int ini_keys_load(ini_keys_t *t, const char *path, char err[INI_KEYS_ERR_LEN])
         (void)snprintf(err, INI_KEYS_ERR_LEN, "%s: cannot open: %s", path, strerror(errno));
         return ini_keys_one_line(-1, err);
     }
-    const int line = ini_parse_stream(reader, &p, handler, &p);
+    const int rc = load(&p, err);
     (void)fclose(p.f);
-    if (line != 0 && (!p.stop || line < p.err_line)) {
-        /* inih's own (syntax) error came first */
-        (void)fail(err, path, line, NULL, NULL, NULL,
-                   "syntax error (expected [section] or key = value)");
-        return ini_keys_one_line(-2, err);
-    }
-    return ini_keys_one_line(p.stop ? -2 : 0, err);
+    return rc;
+}
+
+int ini_keys_load_text(ini_keys_t *t, const char *text, const char *origin,
+                       char err[INI_KEYS_ERR_LEN])
+{
+    err[0] = '\0';
+    parse_t p;
+    memset(&p, 0, sizeof p);
+    p.t = t;
+    p.origin = origin;
+    p.err = err;
+    p.text = text;
+    return load(&p, err);
 }
 
 int ini_keys_set(ini_keys_t *t, int idx, const char *value, const char *origin,

@@ -106,6 +106,11 @@ int ini_keys_find(const ini_keys_t *t, const char *section, const char *key);
  * @retval 0  @retval -1 cannot open/read (err says why)  @retval -2 bad content */
 int ini_keys_load(ini_keys_t *t, const char *path, char err[INI_KEYS_ERR_LEN]);
 
+/* The same from a text in memory (a file compiled in: the FMUs' defaults);
+ * `origin` names it in messages. @retval 0  @retval -2 bad content */
+int ini_keys_load_text(ini_keys_t *t, const char *text, const char *origin,
+                       char err[INI_KEYS_ERR_LEN]);
+
 /* Set key `idx` from text, as the file would (same checks), marking it as an
  * override. `origin` names the source in the message (e.g. "--set calib.alpha").
  * @retval 0  @retval -2 */

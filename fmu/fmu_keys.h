@@ -1,0 +1,21 @@
+/* fmu_keys.h - a key of a field list (ini_keys.h) as an FMI variable: its
+ * base type (IK_ENUM an enumeration, items 1..n in the order of its names;
+ * IK_UINT and IK_U64 an Integer, IK_U64 within 0..2^31-1), its range, its
+ * value, and an FMI value as the key's text (what an override is made of). */
+#ifndef FMU_KEYS_H
+#define FMU_KEYS_H
+
+#include "fmu_model.h"
+
+fmu_type_t fmu_key_type(const ini_key_t *k);
+int fmu_key_nnames(const ini_key_t *k);
+/* the FMI min/max (lo == hi: none) */
+void fmu_key_range(const ini_key_t *k, double *lo, double *hi);
+/* key idx's current value; a String points into the table's target */
+void fmu_key_get(const ini_keys_t *t, int idx, fmu_value_t *v);
+/* the text an override of k by v is (ini_keys_set checks its range); 0, or
+ * -2 with a one-line err (not finite, negative, no such item) */
+int fmu_key_text(const ini_key_t *k, const fmu_value_t *v, char *out, size_t len,
+                 char err[INI_KEYS_ERR_LEN]);
+
+#endif /* FMU_KEYS_H */

@@ -1,0 +1,306 @@
+"""iwip-fmu: run the two FMUs of `make fmu` against each other with fmpy,
+wired as MIL is, and write the run's trace and summary.
+
+    iwip-fmu [--build DIR] [-o TRACE.csv] [-j SUMMARY.json] SCENARIO
+
+SCENARIO is resolved by ``build/mil SCENARIO --dump`` (and ``--dump-calib``):
+every key it prints becomes a parameter of the plant FMU, every calibration
+key one of the controller FMU, so the FMUs run exactly the scenario MIL runs.
+Each control period k (t = k Te) the master
+
+    1. reads the plant's outputs at t (its sensors sampled at t),
+    2. sets them as the controller's inputs and reads its command (the
+       firmware's step of t runs there: direct feedthrough),
+    3. sets the command, and the firmware's reference and u for the plant's
+       summary, as the plant's inputs,
+    4. steps the controller, then the plant, over Te.
+
+This is the order of MIL (host_sim/mil.c), so the trace is MIL's bit for bit
+(tests/py/test_fmu.py). Exit status: 0 ran, 2 bad arguments or an FMU
+refused them, 3 I/O error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import configparser
+import json
+import math
+import os
+import subprocess
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+PROG = "iwip-fmu"
+
+# the trace's columns and their formats, as host_sim/trace.c writes them
+TRACE_COLUMNS = (
+    "t,theta1,theta1_dot,theta2_dot,theta1_ref,theta1_ref_dot,y,z0,z1,z2,"
+    "sigma,sigma_dot,sigma_ddot,psi,u,zeta,zeta_hat,c1,c2,i_motor,v_motor,t_motor,drive_bits,"
+    "lean,wheel_err"
+)
+_FMT = (
+    "%.6f,%.12g,%.12g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
+    "%.12g,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%u,%.9g,%.9g"
+)
+
+# controller input <- plant output, at each communication point
+SENSORS = {
+    "theta1_meas": "theta1_meas",
+    "wheel_speed_meas": "wheel_speed_meas",
+    "motor_current": "motor_current",
+    "drive_status": "drive_status",
+    "drive_mode": "drive_mode",
+}
+# plant input <- controller output
+COMMANDS = {
+    "cmd_mode": "cmd_mode",
+    "torque_cmd": "torque_cmd",
+    "current_cmd": "current_cmd",
+    "duty_cmd": "duty_cmd",
+    "ref": "ref",
+    "u": "u",
+}
+
+
+class FmuError(Exception):
+    """An FMU refused a value or a call (the message says which)."""
+
+
+def _ini(text: str) -> configparser.ConfigParser:
+    cp = configparser.ConfigParser(inline_comment_prefixes=(";",), interpolation=None)
+    cp.optionxform = str  # type: ignore[assignment,method-assign]
+    cp.read_string(text)
+    return cp
+
+
+def typed(md: Any, values: Mapping[str, str]) -> dict[str, Any]:
+    """INI texts by variable name -> start values of the FMI type each
+    variable has (an enumeration's item name -> its value)."""
+    by_name = {v.name: v for v in md.modelVariables}
+    types = {t.name: t for t in md.typeDefinitions}
+    out: dict[str, Any] = {}
+    for name, text in values.items():
+        v = by_name.get(name)
+        if v is None:
+            raise FmuError(f"{name}: not a variable of {md.modelName}")
+        if v.type == "Real":
+            out[name] = float(text)
+        elif v.type == "Enumeration":
+            items = {i.name: int(i.value) for i in types[v.declaredType.name].items}
+            if text not in items:
+                raise FmuError(f"{name} = {text}: not one of {', '.join(items)}")
+            out[name] = items[text]
+        elif v.type == "Integer":
+            out[name] = int(text)
+        elif v.type == "Boolean":
+            out[name] = text.strip().lower() in ("true", "yes", "1")
+        else:
+            out[name] = text
+    return out
+
+
+def scenario_parameters(mil: str, scenario: str, sets: list[str]) -> tuple[dict, dict, float]:
+    """(plant parameters, controller parameters, duration) of a scenario, from
+    `mil --dump` and `--dump-calib` (as INI texts by "section.key")."""
+    args = [mil, scenario] + [a for s in sets for a in ("--set", s)]
+    runs = []
+    for flag in ("--dump", "--dump-calib"):
+        p = subprocess.run(args + [flag], capture_output=True, text=True)
+        if p.returncode != 0:
+            raise FmuError(p.stderr.strip() or f"{mil} {flag} failed ({p.returncode})")
+        runs.append(_ini(p.stdout))
+    sc, cal = runs
+    plant: dict[str, str] = {}
+    for sec in sc.sections():
+        for key, val in sc[sec].items():
+            if (sec, key) == ("run", "duration_s"):
+                continue
+            if (sec, key) == ("firmware", "calibration"):
+                val = Path(val).stem  # one of the FMU's built-in calibrations, by name
+            plant[f"{sec}.{key}"] = val
+    ctl = {f"{sec}.{key}": val for sec in cal.sections() for key, val in cal[sec].items()}
+    return plant, ctl, float(sc["run"]["duration_s"])
+
+
+class Slave:
+    """An FMU instance through fmpy, by variable names."""
+
+    def __init__(self, path: str, name: str, start: Mapping[str, Any], log: list[str]):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.kind = {v.name: v.type for v in self.md.modelVariables}
+        self._dir = extract(path)
+        self._log = log
+
+        def logger(_env: Any, _inst: Any, status: int, _cat: Any, msg: bytes) -> None:
+            self._log.append(f"{name}: {msg.decode(errors='replace')}")
+
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=self._dir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        from ctypes import byref
+
+        from fmpy.fmi2 import (
+            calloc,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            free,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        # as fmpy.simulate_fmu(logger=...) does: the proxy formats the varargs
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))
+        self._cb = cb  # kept alive as long as the instance
+        self.fmu.instantiate(callbacks=cb, loggingOn=False)
+        self.fmu.setupExperiment(startTime=0.0)
+        self.set(typed(self.md, {k: str(v) for k, v in start.items()}) if start else {})
+        self.fmu.enterInitializationMode()
+
+    def set(self, values: Mapping[str, Any]) -> None:
+        for name, val in values.items():
+            vr = [self.vr[name]]
+            kind = self.kind[name]
+            if kind == "Real":
+                self.fmu.setReal(vr, [float(val)])
+            elif kind in ("Integer", "Enumeration"):
+                self.fmu.setInteger(vr, [int(val)])
+            elif kind == "Boolean":
+                self.fmu.setBoolean(vr, [bool(val)])
+            else:
+                self.fmu.setString(vr, [str(val)])
+
+    def get(self, names: list[str]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for name in names:
+            vr = [self.vr[name]]
+            kind = self.kind[name]
+            if kind == "Real":
+                out[name] = self.fmu.getReal(vr)[0]
+            elif kind in ("Integer", "Enumeration"):
+                out[name] = self.fmu.getInteger(vr)[0]
+            elif kind == "Boolean":
+                out[name] = bool(self.fmu.getBoolean(vr)[0])
+            else:
+                out[name] = self.fmu.getString(vr)[0]
+        return out
+
+    def close(self) -> None:
+        import shutil
+
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+
+PLANT_STATE = ["theta1", "theta1_dot", "theta2_dot", "theta1_meas"]
+PLANT_PERIOD = ["c1", "zeta", "c2", "motor_current", "motor_voltage", "motor_torque", "drive_status"]
+CTL_TLM = ["ref", "ref_dot", "z0", "z1", "z2", "sigma", "sigma_dot", "sigma_ddot", "psi", "u",
+           "zeta_hat", "lean", "wheel_err"]
+SUMMARY = ["rms_err_rad", "max_err_rad", "rms_err_pct", "fell", "fall_time_s",
+           "max_abs_wheel_speed_rad_s", "max_abs_torque_nm", "max_abs_current_a", "steps"]
+
+
+def cosim(controller: str, plant: str, plant_params: Mapping[str, str],
+          ctl_params: Mapping[str, str], duration: float, te: float) -> tuple[list[str], dict]:
+    """Run the loop; (trace rows as MIL writes them, summary)."""
+    log: list[str] = []
+    from fmpy.fmi1 import FMICallException
+
+    c = p = None
+    try:
+        c = Slave(controller, "controller", ctl_params, log)
+        p = Slave(plant, "plant", plant_params, log)
+        c.fmu.exitInitializationMode()
+        p.fmu.exitInitializationMode()
+        rows: list[str] = []
+        n = round(duration / te)
+        for k in range(n):
+            t = k * te
+            sens = p.get(list(SENSORS.values()) + PLANT_STATE)
+            c.set({ci: sens[po] for ci, po in SENSORS.items()})
+            out = c.get(list(COMMANDS.values()) + CTL_TLM)
+            p.set({pi: out[co] for pi, co in COMMANDS.items()})
+            c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=te)
+            p.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=te)
+            per = p.get(PLANT_PERIOD)
+            rows.append(_FMT % (
+                t, sens["theta1"], sens["theta1_dot"], sens["theta2_dot"], out["ref"],
+                out["ref_dot"], sens["theta1_meas"], out["z0"], out["z1"], out["z2"],
+                out["sigma"], out["sigma_dot"], out["sigma_ddot"], out["psi"], out["u"],
+                per["zeta"], out["zeta_hat"], per["c1"], per["c2"], per["motor_current"],
+                per["motor_voltage"], per["motor_torque"], per["drive_status"], out["lean"],
+                out["wheel_err"]))
+        summary = p.get(SUMMARY)
+        return rows, summary
+    except FMICallException as e:
+        raise FmuError("; ".join(log) or str(e)) from None
+    finally:
+        for s in (c, p):
+            if s is not None:
+                s.close()
+
+
+def _json_num(x: Any) -> Any:
+    return None if isinstance(x, float) and math.isnan(x) else x
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scenario", help="a scenario name or path (as build/mil takes it)")
+    ap.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"),
+                    help="the build directory: its mil and fmu/*.fmu (default: $IWIP_BUILD or build)")
+    ap.add_argument("-S", "--set", action="append", default=[], metavar="SEC.KEY=VAL",
+                    help="a scenario or calib.KEY override, as build/mil --set")
+    ap.add_argument("-o", "--trace", help="write the trace CSV (MIL's columns) to FILE")
+    ap.add_argument("-j", "--json", help="write the summary as JSON to FILE")
+    a = ap.parse_args(argv)
+    b = Path(a.build)
+    fmus = [b / "fmu" / "iwip_controller.fmu", b / "fmu" / "iwip_plant.fmu"]
+    for f in fmus + [b / "mil"]:
+        if not f.exists():
+            print(f"{PROG}: {f}: missing (run make fmu)", file=sys.stderr)
+            return 2
+    try:
+        plant, ctl, duration = scenario_parameters(str(b / "mil"), a.scenario, a.set)
+        te = float(ctl["law.te_s"])
+        rows, summary = cosim(str(fmus[0]), str(fmus[1]), plant, ctl, duration, te)
+    except FmuError as e:
+        print(f"{PROG}: {e}", file=sys.stderr)
+        return 2
+    try:
+        if a.trace:
+            Path(a.trace).write_text(TRACE_COLUMNS + "\n" + "\n".join(rows) + "\n")
+        if a.json:
+            Path(a.json).write_text(json.dumps({k: _json_num(v) for k, v in summary.items()},
+                                               indent=2) + "\n")
+    except OSError as e:
+        print(f"{PROG}: {e.filename}: {e.strerror}", file=sys.stderr)
+        return 3
+    fell = "yes at %.3f s" % summary["fall_time_s"] if summary["fell"] else "no"
+    print(f"rms error t>=3s  {summary['rms_err_rad']:.9g} rad  ({summary['rms_err_pct']:.3f} %)")
+    print(f"max error t>=3s  {summary['max_err_rad']:.9g} rad")
+    print(f"fell              {fell}")
+    print(f"steps             {summary['steps']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
