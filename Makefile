@@ -68,7 +68,7 @@ HOST_MAINS := host_sim/mil.c host_sim/sim_main.c
 HOST_SRC   := $(filter-out $(HOST_MAINS),$(wildcard host_sim/*.c))
 TEST_SRC   := $(wildcard tests/c/*.c)
 
-.PHONY: all deps demo mil sil figures design-figures docs-tables table sweep compare test test-c test-py test-sil test-pil \
+.PHONY: all deps demo mil sil fmu figures design-figures docs-tables table sweep compare test test-c test-py test-sil test-pil \
         test-fuzz test-build bench clean help
 
 all: $(BUILD)/mil $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/compile_commands.json
@@ -171,7 +171,7 @@ TEST_JOBS  ?= 2
 TEST_BUILD  = $(BUILD)/check_all $(BUILD)/asan/check_all $(BUILD)/mil $(BUILD)/asan/mil \
               $(BUILD)/iwip-fw $(BUILD)/iwip-sim $(BUILD)/asan/iwip-fw $(BUILD)/asan/iwip-sim \
               $(GEN_CALIB) $(CROSS_ELFS) $(PIL_HOST) $(STM32_DIR)/test_bxcan_timing \
-              $(FUZZ_REPLAY) $(FUZZ_BINS) $(CDB)
+              $(FUZZ_REPLAY) $(FUZZ_BINS) $(CDB) $(FMUS)
 test-build: $(TEST_BUILD) hil-fw
 
 test: deps

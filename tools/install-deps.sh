@@ -46,7 +46,7 @@ fi
 
 if ! "$PYTHON" - <<'PY' 2>/dev/null
 import numpy, matplotlib, pytest, can, cantools, dask, distributed, pyarrow, control
-import crccheck, setuptools, wheel
+import crccheck, setuptools, wheel, fmpy
 from importlib.metadata import version
 assert cantools.__version__ == "45.1.0", "pinned: the committed codec is compared"
 assert tuple(int(x) for x in can.__version__.split(".")[:2]) >= (4, 5)

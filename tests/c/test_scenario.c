@@ -745,6 +745,59 @@ START_TEST(test_set_b_motor_catalogue)
 }
 END_TEST
 
+/* read a file whole (for the text loaders) */
+static char *slurp(const char *path)
+{
+    static char buf[3][65536];
+    static int turn;
+    char *b = buf[turn++ % 3];
+    FILE *f = fopen(path, "rb");
+    ck_assert_ptr_nonnull(f);
+    const size_t n = fread(b, 1, sizeof buf[0] - 1u, f);
+    fclose(f);
+    b[n] = '\0';
+    return b;
+}
+
+/* A scenario and its calibration compiled in (the FMUs) load exactly as the
+ * files do, overrides and checks included; errors name the text's name; a
+ * calibration not among the texts is an error, not a file lookup. */
+START_TEST(test_text_loads_as_the_file)
+{
+    static scenario_t f, t;
+    char err[SCENARIO_ERR_LEN];
+    const char *sets[] = {"noise.seed=7", "calib.alpha=700", "plant.mlg_scale=1.1"};
+    ck_assert_int_eq(scenario_open(&f, "paper_sine", "scenarios", NULL, "firmware/config", sets,
+                                   3, err), 0);
+    const scenario_text_t calibs[] = {{"paper", slurp("firmware/config/paper.ini")},
+                                      {"cubli", slurp("firmware/config/cubli.ini")},
+                                      {NULL, NULL}};
+    ck_assert_int_eq(scenario_open_text(&t, slurp("scenarios/paper_sine.ini"), "paper_sine",
+                                        calibs, sets, 3, err), 0);
+    ck_assert_int_eq(memcmp(&t.k, &f.k, sizeof t.k), 0);
+    ck_assert_int_eq(memcmp(&t.calib.c, &f.calib.c, sizeof t.calib.c), 0);
+    ck_assert_double_eq(t.te, f.te);
+    ck_assert_double_eq(t.noise_std, f.noise_std);
+    ck_assert_double_eq(t.plant.mlg, f.plant.mlg);
+    ck_assert_uint_eq((unsigned)t.seed, 7u);
+    ck_assert_double_eq(t.calib.c.alpha, 700.0);
+    /* a bad value in the text names it, with its line */
+    ck_assert_int_eq(scenario_open_text(&t, "[run]\nduration_s = -1\n", "built-in", calibs, NULL,
+                                        0, err), -2);
+    ck_assert_msg(strstr(err, "built-in:2") != NULL, "%s", err);
+    /* an unknown calibration name */
+    const char *other[] = {"firmware.calibration=nope"};
+    ck_assert_int_eq(scenario_open_text(&t, slurp("scenarios/paper_sine.ini"), "paper_sine",
+                                        calibs, other, 1, err), -2);
+    ck_assert_msg(strstr(err, "nope: no such calibration") != NULL, "%s", err);
+    /* the limits of a file hold for a text: a NUL-free line too long */
+    static char longline[400];
+    memset(longline, 'x', sizeof longline - 1u);
+    ck_assert_int_eq(scenario_open_text(&t, longline, "long", calibs, NULL, 0, err), -2);
+    ck_assert_msg(strstr(err, "longer than") != NULL, "%s", err);
+}
+END_TEST
+
 Suite *scenario_suite(void)
 {
     Suite *s = suite_create("scenario");
@@ -770,6 +823,7 @@ Suite *scenario_suite(void)
     tcase_add_test(tc, test_sensor_keys);
     tcase_add_test(tc, test_motor_tolerance_draws);
     tcase_add_test(tc, test_set_b_motor_catalogue);
+    tcase_add_test(tc, test_text_loads_as_the_file);
     suite_add_tcase(s, tc);
     return s;
 }

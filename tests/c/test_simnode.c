@@ -555,6 +555,37 @@ START_TEST(test_initial_status_and_bad_dlc)
 }
 END_TEST
 
+/* The plant FMU's way in: a command given as a signal (simnode_command) is
+ * the same command as its FW_MotorCmd frame, and simnode_advance_span over
+ * the period with its sub-steps is simnode_advance: the same state, bit for
+ * bit. A wrong mode is rejected as a frame's would be. */
+START_TEST(test_command_signal_equals_frame)
+{
+    static simnode_t a;
+    node("current", "", "");
+    a = g_sn;
+    for (int k = 0; k < 20; k++) {
+        const int32_t raw = 500000 + 10000 * k; /* 0.5 A + ... (CurrentCmd 1e-6 A) */
+        (void)publish();
+        can_frame_t f = cmd_frame(2u, raw);
+        simnode_rx(&g_sn, &f);
+        simnode_advance(&g_sn);
+        can_frame_t out[SIMNODE_MAX_OUT];
+        (void)simnode_publish(&a, out);
+        ck_assert_int_eq(simnode_command(&a, 2u, (double)raw * 1e-6), 0);
+        simnode_advance_span(&a, (double)a.k * TE, TE, g_sc.substeps);
+    }
+    ck_assert_int_eq(memcmp(&a.x, &g_sn.x, sizeof a.x), 0);
+    ck_assert_uint_eq(a.n.cmd, g_sn.n.cmd);
+    ck_assert_uint_eq(a.drive_bits, g_sn.drive_bits);
+    ck_assert_int_eq(simnode_command(&a, 1u, 0.01), -1); /* torque to a current drive */
+    ck_assert_uint_eq(a.n.cmd_wrong_mode, 1u);
+    ck_assert_int_eq(simnode_command(&a, 0u, 5.0), 0);   /* off: the value is ignored */
+    ck_assert_int_eq(a.cmd.on, 0);
+    ck_assert_double_eq(a.cmd.value, 0.0);
+}
+END_TEST
+
 Suite *simnode_suite(void)
 {
     Suite *s = suite_create("simnode");
@@ -571,6 +602,7 @@ Suite *simnode_suite(void)
     tcase_add_test(tc, test_second_commander_is_a_drive_fault);
     tcase_add_test(tc, test_second_commander_every_counter_offset);
     tcase_add_test(tc, test_sim_control_protected);
+    tcase_add_test(tc, test_command_signal_equals_frame);
     suite_add_tcase(s, tc);
     return s;
 }

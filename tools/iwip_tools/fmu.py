@@ -257,6 +257,82 @@ def cosim(controller: str, plant: str, plant_params: Mapping[str, str],
                 s.close()
 
 
+# what the container exposes: (its name, component, the component's variable)
+CONTAINER_OUTPUTS = [
+    ("theta1", "plant", "theta1"), ("theta1_ref", "controller", "ref"),
+    ("u", "controller", "u"), ("torque_cmd", "controller", "torque_cmd"),
+    ("current_cmd", "controller", "current_cmd"), ("cmd_mode", "controller", "cmd_mode"),
+    ("fw_state", "controller", "fw_state"),
+] + [(n, "plant", n) for n in SUMMARY]
+
+
+def container(controller: str, plant: str, out: str, work: str) -> None:
+    """The loop as one FMU, by fmpy's own container (fmpy.container_fmu):
+    the plant's sensors connected to the controller's inputs first, then
+    the command back (so that each fixed step is MIL's order), a fixed step
+    of the control period, the default experiment the plant's."""
+    import shutil
+
+    from attrs import evolve
+    from fmpy import read_model_description
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import (
+        CoSimulation,
+        DefaultExperiment,
+        ModelDescription,
+        ModelVariable,
+        Unknown,
+    )
+
+    mds = {"controller": read_model_description(controller), "plant": read_model_description(plant)}
+    comps = {n: Component(name=n, filename=Path(f), modelDescription=mds[n])
+             for n, f in (("controller", controller), ("plant", plant))}
+    var = {n: {v.name: v for v in md.modelVariables} for n, md in mds.items()}
+    # fmpy 0.3.32 writes an FMI 2 variable's type ("Real") into container.json,
+    # whose reader takes FMI 3 names only
+    fmi3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+    def conn(src: str, sv: str, dst: str, dv: str) -> Connection:
+        a, b = var[src][sv], var[dst][dv]
+        return Connection(comps[src], [evolve(a, type=fmi3[a.type])], comps[dst],
+                          [evolve(b, type=fmi3[b.type])])
+
+    connections = ([conn("plant", po, "controller", ci) for ci, po in SENSORS.items()] +
+                   [conn("controller", co, "plant", pi) for pi, co in COMMANDS.items()])
+    te = float(mds["plant"].defaultExperiment.stepSize)
+    # the container numbers its variables by position, and 0 is no variable
+    variables = [ModelVariable(name="time", type="Real", causality="independent",
+                               variability="continuous", valueReference=0)]
+    mappings = {}
+    for name, comp, cv in CONTAINER_OUTPUTS:
+        t = var[comp][cv].type
+        v = ModelVariable(name=name, type=t, causality="output",
+                          variability="continuous" if t == "Real" else "discrete",
+                          initial="calculated", valueReference=0,
+                          description=f"{comp}.{cv}")
+        variables.append(v)
+        mappings[v] = [(comps[comp], var[comp][cv])]
+    de = mds["plant"].defaultExperiment
+    md = ModelDescription(
+        fmiVersion="2.0", modelName="iwip_loop", generationTool="iwip-fmu (fmpy.container_fmu)",
+        instantiationToken="{" + mds["controller"].guid.strip("{}")[:8] + "-0000-4000-8000-" +
+        mds["plant"].guid.strip("{}")[-12:] + "}",
+        defaultExperiment=DefaultExperiment(startTime="0", stopTime=de.stopTime, stepSize=de.stepSize),
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=te),
+        modelVariables=variables)
+    md.outputs = [Unknown(variable=v) for v in variables[1:]]
+    md.initialUnknowns = [Unknown(variable=v) for v in variables[1:]]
+    config = Configuration(parallelDoStep=False, modelDescription=md,
+                           components=[comps["controller"], comps["plant"]],
+                           connections=connections, variableMappings=mappings)
+    w = Path(work)  # create_container_fmu removes it first
+    w.mkdir(parents=True, exist_ok=True)
+    tmp = Path(work + ".fmu")
+    create_container_fmu(config, w, tmp)
+    shutil.move(str(tmp), out)
+
+
 def _json_num(x: Any) -> Any:
     return None if isinstance(x, float) and math.isnan(x) else x
 
@@ -264,7 +340,11 @@ def _json_num(x: Any) -> Any:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scenario", help="a scenario name or path (as build/mil takes it)")
+    ap.add_argument("scenario", nargs="?",
+                    help="a scenario name or path (as build/mil takes it)")
+    ap.add_argument("--container", metavar="OUT.fmu",
+                    help="instead, write the loop as one FMU (fmpy's container of the two, "
+                    "paper_sine by default: fmpy.simulate_fmu(OUT.fmu) runs it)")
     ap.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"),
                     help="the build directory: its mil and fmu/*.fmu (default: $IWIP_BUILD or build)")
     ap.add_argument("-S", "--set", action="append", default=[], metavar="SEC.KEY=VAL",
@@ -278,6 +358,20 @@ def main(argv: list[str] | None = None) -> int:
         if not f.exists():
             print(f"{PROG}: {f}: missing (run make fmu)", file=sys.stderr)
             return 2
+    if (a.container is None) == (a.scenario is None):
+        print(f"{PROG}: give a SCENARIO or --container OUT.fmu (try --help)", file=sys.stderr)
+        return 2
+    if a.container is not None:
+        import tempfile
+
+        try:
+            with tempfile.TemporaryDirectory() as work:
+                container(str(fmus[0]), str(fmus[1]), a.container, str(Path(work) / "c"))
+        except OSError as e:
+            print(f"{PROG}: {a.container}: {e.strerror or e}", file=sys.stderr)
+            return 3
+        print(f"{PROG}: {a.container}")
+        return 0
     try:
         plant, ctl, duration = scenario_parameters(str(b / "mil"), a.scenario, a.set)
         te = float(ctl["law.te_s"])
@@ -294,7 +388,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"{PROG}: {e.filename}: {e.strerror}", file=sys.stderr)
         return 3
-    fell = "yes at %.3f s" % summary["fall_time_s"] if summary["fell"] else "no"
+    fell = f"yes at {summary['fall_time_s']:.3f} s" if summary["fell"] else "no"
     print(f"rms error t>=3s  {summary['rms_err_rad']:.9g} rad  ({summary['rms_err_pct']:.3f} %)")
     print(f"max error t>=3s  {summary['max_err_rad']:.9g} rad")
     print(f"fell              {fell}")

@@ -208,7 +208,7 @@ def write_baseline(path, counts):
 
 
 LAYER_INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^">]*)[">]')
-LAYER_OUTSIDE = ("host_sim/", "tests/")
+LAYER_OUTSIDE = ("host_sim/", "tests/", "fmu/")
 
 
 def layering(top):
