@@ -328,3 +328,13 @@ def test_the_plant_takes_any_step_size_and_stays_close_to_the_period_run():
     for h in (0.0025, 0.01):
         assert finals[h]["theta1"] == pytest.approx(finals[0.005]["theta1"], rel=1e-6)
         assert finals[h]["theta2_dot"] == pytest.approx(finals[0.005]["theta2_dot"], rel=1e-6)
+
+
+@pytest.mark.parametrize("block,path", [("fmu-controller", CTL), ("fmu-plant", PLANT)])
+def test_docs_signal_tables_are_the_fmus(block, path):
+    doc = open(os.path.join(ROOT, "docs", "fmu.md")).read()
+    m = re.search(rf"<!-- BEGIN generated: {block} -->\n(.*?)<!-- END generated: {block} -->",
+                  doc, re.S)
+    assert m, block
+    assert m.group(1) == cosim.describe(path), (
+        f"docs/fmu.md {block} is stale: iwip-fmu --describe {path}")

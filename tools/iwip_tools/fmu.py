@@ -333,18 +333,44 @@ def container(controller: str, plant: str, out: str, work: str) -> None:
     shutil.move(str(tmp), out)
 
 
+def describe(path: str) -> str:
+    """An FMU's inputs and outputs as a Markdown table (docs/fmu.md), and
+    the count of its parameters, from its modelDescription.xml."""
+    from fmpy import read_model_description
+
+    md = read_model_description(path)
+    params = [v for v in md.modelVariables if v.causality == "parameter"]
+    lines = [f"`{md.modelName}`: {len(params)} parameters, fmiVersion {md.fmiVersion}, "
+             f"default experiment 0 .. {md.defaultExperiment.stopTime} s, step "
+             f"{md.defaultExperiment.stepSize} s.", "",
+             "| signal | causality | type | unit | start | meaning |", "|---|---|---|---|---|---|"]
+    for v in md.modelVariables:
+        if v.causality in ("input", "output"):
+            start = "" if v.start is None else str(v.start)
+            lines.append(f"| `{v.name}` | {v.causality} | {v.type} | {v.unit or ''} | {start} | "
+                         f"{v.description} |")
+    return "\n".join(lines) + "\n"
+
+
 def _json_num(x: Any) -> Any:
     return None if isinstance(x, float) and math.isnan(x) else x
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example: iwip-fmu paper_sine -o fmu.csv (docs/fmu.md)\n\n"
+               "exit status (docs/exit-status.md): 0 ran, 2 bad arguments, a scenario build/mil\n"
+               "refuses, an FMU missing or refusing a value (its message), 3 I/O error (the\n"
+               "trace, the JSON or the container not written).")
     ap.add_argument("scenario", nargs="?",
                     help="a scenario name or path (as build/mil takes it)")
     ap.add_argument("--container", metavar="OUT.fmu",
                     help="instead, write the loop as one FMU (fmpy's container of the two, "
                     "paper_sine by default: fmpy.simulate_fmu(OUT.fmu) runs it)")
+    ap.add_argument("--describe", metavar="FMU",
+                    help="instead, print an FMU's signals as a Markdown table (docs/fmu.md)")
     ap.add_argument("--build", default=os.environ.get("IWIP_BUILD", "build"),
                     help="the build directory: its mil and fmu/*.fmu (default: $IWIP_BUILD or build)")
     ap.add_argument("-S", "--set", action="append", default=[], metavar="SEC.KEY=VAL",
@@ -352,6 +378,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-o", "--trace", help="write the trace CSV (MIL's columns) to FILE")
     ap.add_argument("-j", "--json", help="write the summary as JSON to FILE")
     a = ap.parse_args(argv)
+    if a.describe is not None:
+        try:
+            sys.stdout.write(describe(a.describe))
+        except Exception as e:  # fmpy: not a zip, no modelDescription.xml, bad XML
+            print(f"{PROG}: {a.describe}: not an FMU ({e})", file=sys.stderr)
+            return 2
+        return 0
     b = Path(a.build)
     fmus = [b / "fmu" / "iwip_controller.fmu", b / "fmu" / "iwip_plant.fmu"]
     for f in fmus + [b / "mil"]:
@@ -370,6 +403,9 @@ def main(argv: list[str] | None = None) -> int:
         except OSError as e:
             print(f"{PROG}: {a.container}: {e.strerror or e}", file=sys.stderr)
             return 3
+        except Exception as e:  # fmpy's container builder: a bad FMU
+            print(f"{PROG}: {fmus[0]}, {fmus[1]}: the container failed: {e}", file=sys.stderr)
+            return 2
         print(f"{PROG}: {a.container}")
         return 0
     try:
