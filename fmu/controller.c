@@ -42,6 +42,7 @@
 #include "../host_sim/simframes.h"
 #include "fmu_data.h"
 #include "fmu_guid.h"
+#include "fmu_keys.h"
 #include "fmu_model.h"
 
 enum { IN_THETA1, IN_WHEEL, IN_CURRENT, IN_STATUS, IN_MODE, IN_ENC_VALID, IN_MOT_VALID, N_IN };
@@ -109,29 +110,12 @@ typedef struct {
     int stepped;               /* the firmware's step of this point ran */
 } ctl_t;
 
-#define NPARAMS ((unsigned)CALIB_NKEYS)
+
+static const fmu_vars_t vars = {calib_keys, CALIB_NKEYS, -1, inputs, N_IN, outputs, N_OUT};
 
 static void var(unsigned i, fmu_var_t *v)
 {
-    memset(v, 0, sizeof *v);
-    if (i < NPARAMS) {
-        v->causality = FMU_PARAMETER;
-        v->key = &calib_keys[i];
-        v->index = (int)i;
-        switch (calib_keys[i].type) {
-        case IK_REAL: v->type = FMU_REAL; break;
-        case IK_BOOL: v->type = FMU_BOOLEAN; break;
-        case IK_TEXT: v->type = FMU_STRING; break;
-        default: v->type = FMU_INTEGER; break;
-        }
-        return;
-    }
-    i -= NPARAMS;
-    const int is_in = i < N_IN;
-    v->causality = is_in ? FMU_INPUT : FMU_OUTPUT;
-    v->signal = is_in ? &inputs[i] : &outputs[i - N_IN];
-    v->index = is_in ? (int)i : (int)(i - N_IN);
-    v->type = v->signal->type;
+    fmu_vars_get(&vars, i, v);
 }
 
 static int init(void *p, fmu_log_t *log)
@@ -145,10 +129,7 @@ static int init(void *p, fmu_log_t *log)
         return -1;
     }
     m->cal = m->sc0.calib;
-    for (int i = 0; i < N_IN; i++) {
-        m->in[i].r = inputs[i].start;
-        m->in[i].i = (int)inputs[i].start;
-    }
+    fmu_vars_start(&vars, m->in);
     return 0;
 }
 
@@ -341,5 +322,5 @@ const fmu_model_t fmu_model = {
     "iwip_controller", FMU_GUID_CONTROLLER,
     "The IWIP firmware (app and control law, calibration as parameters), stepped at its control "
     "period",
-    sizeof(ctl_t), NPARAMS + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
+    sizeof(ctl_t), (unsigned)CALIB_NKEYS + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
     get_input, get_output, step, experiment, 1};

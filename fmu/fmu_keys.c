@@ -102,3 +102,38 @@ int fmu_key_text(const ini_key_t *k, const fmu_value_t *v, char *out, size_t len
     }
     return 0;
 }
+
+unsigned fmu_vars_count(const fmu_vars_t *d)
+{
+    return (unsigned)(d->nkeys - (d->skip >= 0 ? 1 : 0) + d->nin + d->nout);
+}
+
+void fmu_vars_get(const fmu_vars_t *d, unsigned i, fmu_var_t *v)
+{
+    memset(v, 0, sizeof *v);
+    const int np = d->nkeys - (d->skip >= 0 ? 1 : 0);
+    int j = (int)i;
+    if (j < np) {
+        const int k = (d->skip >= 0 && j >= d->skip) ? j + 1 : j;
+        v->causality = FMU_PARAMETER;
+        v->key = &d->keys[k];
+        v->index = k;
+        v->type = fmu_key_type(v->key);
+        return;
+    }
+    j -= np;
+    const int is_in = j < d->nin;
+    v->causality = is_in ? FMU_INPUT : FMU_OUTPUT;
+    v->index = is_in ? j : j - d->nin;
+    v->signal = is_in ? &d->in[v->index] : &d->out[v->index];
+    v->type = v->signal->type;
+}
+
+void fmu_vars_start(const fmu_vars_t *d, fmu_value_t *in)
+{
+    for (int i = 0; i < d->nin; i++) {
+        memset(&in[i], 0, sizeof in[i]);
+        in[i].r = d->in[i].start;
+        in[i].i = (int)d->in[i].start;
+    }
+}

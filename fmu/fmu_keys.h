@@ -18,4 +18,20 @@ void fmu_key_get(const ini_keys_t *t, int idx, fmu_value_t *v);
 int fmu_key_text(const ini_key_t *k, const fmu_value_t *v, char *out, size_t len,
                  char err[INI_KEYS_ERR_LEN]);
 
+/* A model's variables in order: its parameters (the keys of a table, but
+ * for the one at index `skip`, -1 none), its inputs, its outputs. */
+typedef struct {
+    const ini_key_t *keys;
+    int nkeys;
+    int skip;
+    const fmu_signal_t *in;
+    int nin;
+    const fmu_signal_t *out;
+    int nout;
+} fmu_vars_t;
+unsigned fmu_vars_count(const fmu_vars_t *d);
+void fmu_vars_get(const fmu_vars_t *d, unsigned i, fmu_var_t *v);
+/* the inputs' start values */
+void fmu_vars_start(const fmu_vars_t *d, fmu_value_t *in);
+
 #endif /* FMU_KEYS_H */

@@ -32,6 +32,7 @@
 #include "../host_sim/simnode.h"
 #include "fmu_data.h"
 #include "fmu_guid.h"
+#include "fmu_keys.h"
 #include "fmu_model.h"
 
 enum { IN_CMD_MODE, IN_TORQUE, IN_CURRENT, IN_DUTY, IN_C1_EXT, IN_REF, IN_U, N_IN };
@@ -100,35 +101,12 @@ typedef struct {
     double t_sum;      /* the time the summary covers */
 } plant_t;
 
-/* every key but [run] duration_s */
-#define NPARAMS ((unsigned)SCENARIO_NKEYS - 1u)
-static int key_of(unsigned i)
-{
-    return (int)i + ((int)i >= SCENARIO_IDX_duration_s ? 1 : 0);
-}
+
+static const fmu_vars_t vars = {scenario_keys, SCENARIO_NKEYS, SCENARIO_IDX_duration_s, inputs, N_IN, outputs, N_OUT};
 
 static void var(unsigned i, fmu_var_t *v)
 {
-    memset(v, 0, sizeof *v);
-    if (i < NPARAMS) {
-        const int k = key_of(i);
-        v->causality = FMU_PARAMETER;
-        v->key = &scenario_keys[k];
-        v->index = k;
-        switch (scenario_keys[k].type) {
-        case IK_REAL: v->type = FMU_REAL; break;
-        case IK_BOOL: v->type = FMU_BOOLEAN; break;
-        case IK_TEXT: v->type = FMU_STRING; break;
-        default: v->type = FMU_INTEGER; break;
-        }
-        return;
-    }
-    i -= NPARAMS;
-    const int is_in = i < N_IN;
-    v->causality = is_in ? FMU_INPUT : FMU_OUTPUT;
-    v->signal = is_in ? &inputs[i] : &outputs[i - N_IN];
-    v->index = is_in ? (int)i : (int)(i - N_IN);
-    v->type = v->signal->type;
+    fmu_vars_get(&vars, i, v);
 }
 
 static int init(void *p, fmu_log_t *log)
@@ -140,10 +118,7 @@ static int init(void *p, fmu_log_t *log)
         fmu_logf(log, FMU_LOG_ERROR, "fmi2Instantiate: the built-in scenario: %s", err);
         return -1;
     }
-    for (int i = 0; i < N_IN; i++) {
-        m->in[i].r = inputs[i].start;
-        m->in[i].i = (int)inputs[i].start;
-    }
+    fmu_vars_start(&vars, m->in);
     return 0;
 }
 
@@ -307,5 +282,5 @@ static void experiment(void *p, double *stop, double *stepsize)
 const fmu_model_t fmu_model = {
     "iwip_plant", FMU_GUID_PLANT,
     "The inertia wheel inverted pendulum with its motor, drive and sensors (a scenario's plant)",
-    sizeof(plant_t), NPARAMS + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
+    sizeof(plant_t), (unsigned)SCENARIO_NKEYS - 1u + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
     get_input, get_output, step, experiment, 0};

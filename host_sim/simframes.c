@@ -8,8 +8,7 @@
 #include "../firmware/protocol/gen/iwip.h"
 #include "../firmware/protocol/gen/iwip_scale.h"
 
-/* double -> raw, rounded and saturated (NaN -> 0) */
-static int64_t qd(double v, double scale, int64_t lo, int64_t hi)
+int64_t simframe_raw(double v, double scale, int64_t lo, int64_t hi)
 {
     const double x = v / scale;
     if (!(x == x)) {
@@ -26,7 +25,7 @@ static int64_t qd(double v, double scale, int64_t lo, int64_t hi)
 
 double simframe_encoder(can_frame_t *f, double y, uint16_t sync, uint8_t *alive)
 {
-    struct iwip_sim_encoder_t m = {(int32_t)qd(y, IWIP_SIM_ENCODER_THETA1_SCALE, INT32_MIN,
+    struct iwip_sim_encoder_t m = {(int32_t)simframe_raw(y, IWIP_SIM_ENCODER_THETA1_SCALE, INT32_MIN,
                                                INT32_MAX), sync, 1u, 0u, 0u};
     f->id = IWIP_SIM_ENCODER_FRAME_ID;
     f->dlc = (uint8_t)iwip_sim_encoder_pack(f->data, &m, 8u);
@@ -39,9 +38,9 @@ void simframe_motor_status(can_frame_t *f, double wheel, double current, uint8_t
 {
     struct iwip_sim_motor_status_t m;
     memset(&m, 0, sizeof m);
-    m.wheel_speed = (int32_t)qd(wheel, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608, 8388607);
+    m.wheel_speed = (int32_t)simframe_raw(wheel, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608, 8388607);
     m.motor_current =
-        (int16_t)qd(current, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE, INT16_MIN, INT16_MAX);
+        (int16_t)simframe_raw(current, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE, INT16_MIN, INT16_MAX);
     m.motor_status_bits = bits;
     m.drive_mode = drive_mode;
     f->id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;

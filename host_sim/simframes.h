@@ -10,6 +10,9 @@
 
 #include "../firmware/hal/can_port.h"
 
+/* v / scale as a signal's raw value: rounded, saturated to [lo, hi], NaN -> 0 */
+int64_t simframe_raw(double v, double scale, int64_t lo, int64_t hi);
+
 /* SIM_Encoder: the angle y [rad] of step `sync`, E2E protected with the
  * counter *alive. Returns y as encoded (what the firmware reads). */
 double simframe_encoder(can_frame_t *f, double y, uint16_t sync, uint8_t *alive);

@@ -9,22 +9,7 @@
 #include "../firmware/protocol/gen/iwip_scale.h"
 #include "simframes.h"
 
-/* double -> raw, rounded and saturated (NaN -> 0) */
-static int64_t qd(double v, double scale, int64_t lo, int64_t hi)
-{
-    const double x = v / scale;
-    if (!(x == x)) {
-        return 0;
-    }
-    if (x >= (double)hi) {
-        return hi;
-    }
-    if (x <= (double)lo) {
-        return lo;
-    }
-    return (int64_t)llround(x);
-}
-#define Q32(v, s) ((int32_t)qd((v), (s), INT32_MIN, INT32_MAX))
+#define Q32(v, s) ((int32_t)simframe_raw((v), (s), INT32_MIN, INT32_MAX))
 
 void simnode_init(simnode_t *s, const scenario_t *sc, trace_t *tr)
 {
@@ -113,9 +98,9 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         /* the drive over the period that just ended */
         struct iwip_sim_truth3_t m = {
             Q32(s->acc.c2_mean, IWIP_SIM_TRUTH3_TRUTH_C2_SCALE),
-            (int16_t)qd(s->acc.end.tm, IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_SCALE, INT16_MIN,
+            (int16_t)simframe_raw(s->acc.end.tm, IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_SCALE, INT16_MIN,
                         INT16_MAX),
-            (int16_t)qd(s->acc.end.v, IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_SCALE, INT16_MIN,
+            (int16_t)simframe_raw(s->acc.end.v, IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_SCALE, INT16_MIN,
                         INT16_MAX)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH3_FRAME_ID;
