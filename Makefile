@@ -21,6 +21,7 @@
 #   make design-figures           why the observer form and the discretisation (PNGs)
 #   make docs-tables              rewrite the key tables of docs/calibration.md, scenarios/README.md
 #   make results                  rewrite docs/results.md's generated tables (MIL, PIL and host instruction counts, footprint)
+#   make fmu                      FMI 2.0 co-simulation FMUs of the firmware and the plant (build/fmu/*.fmu, docs/fmu.md)
 # Every target that needs packages first runs tools/install-deps.sh, which
 # installs only what is missing (apt-get as root, pip for Python packages).
 
