@@ -144,9 +144,9 @@ def test_cantools_monitor_decodes_a_running_sil(tmp_path):
 
 
 def test_cantools_plot_draws_signals_from_a_sil_bus_log(tmp_path):
-    log = _sil(tmp_path, "--duration", "2")  # 400 periods: cantools plot is slow under emulation
+    log = _sil(tmp_path, "--duration", "1")  # 200 periods: cantools plot is slow under emulation
     lines = log.read_text().splitlines()
-    assert len(lines) > 4000 and re.match(r"\(\d+\.\d+\) \S+ [0-9A-F]{3}#[0-9A-F]*", lines[0])
+    assert len(lines) > 2000 and re.match(r"\(\d+\.\d+\) \S+ [0-9A-F]{3}#[0-9A-F]*", lines[0])
     png = tmp_path / "theta.png"
     with open(log) as f:
         r = subprocess.run([sys.executable, "-m", "cantools", "plot", DBC,

@@ -217,6 +217,18 @@ def test_simulator_reports_a_killed_firmware(tmp_path):
     assert len(rows) > 10 and not os.path.exists(trace)
 
 
+def rows_equal_mils(rows, scenario, mil_csv):
+    """The data rows of an interrupted run's TRACE.part are the first rows of
+    MIL's trace, whole. MIL runs only as long as they cover (a 600 s MIL run
+    costs ~20 s in the emulated guest); its record lines, which state that
+    duration, are compared by test_lockstep_trace_identical_to_mil."""
+    data = [r for r in rows if not r.startswith("#")]
+    assert rows[:len(rows) - len(data)] == [r for r in rows if r.startswith("#")]
+    mil(scenario, "--trace", str(mil_csv), "--duration", f"{(len(data) + 1) * 0.005:.3f}")
+    ref = [r for r in open(mil_csv).read().splitlines() if not r.startswith("#")]
+    return data == ref[:len(data)] and len(ref) >= len(data)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_simulator_signal_keeps_the_rows_written(sig, tmp_path):
     """SIGTERM/SIGINT mid-run: iwip-sim exits 128+sig, leaves no trace claiming
@@ -232,10 +244,8 @@ def test_simulator_signal_keeps_the_rows_written(sig, tmp_path):
     assert sim.returncode == 128 + sig, err
     assert not os.path.exists(trace)
     rows = open(str(trace) + ".part").read().splitlines()
-    mil("paper_sine", "--trace", str(mil_csv), "--duration", "600")
-    ref = open(mil_csv).read().splitlines()
     assert len(rows) > 50, len(rows)
-    assert rows == ref[:len(rows)]
+    assert rows_equal_mils(rows, "paper_sine", mil_csv)
 
 
 def test_simcontrol_stop_is_an_incomplete_run(tmp_path):
@@ -266,9 +276,7 @@ def test_simcontrol_stop_is_an_incomplete_run(tmp_path):
     summary = load_json(js)
     assert summary["complete"] is False
     assert 50 < summary["steps"] < 120000, summary["steps"]
-    mil_csv = tmp_path / "mil.csv"
-    mil("paper_sine", "--trace", str(mil_csv), "--duration", "600")
-    assert rows == open(mil_csv).read().splitlines()[:len(rows)]
+    assert rows_equal_mils(rows, "paper_sine", tmp_path / "mil.csv")
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
