@@ -15,7 +15,7 @@ from conftest import BUILD, ROOT
 
 # what make needs to read the Makefile and build the host programs
 TREE = ("Makefile", "firmware", "host_sim", "tests/c", "tests/pil/pil.mk", "tests/fuzz/fuzz.mk",
-        "tools/faults.mk", "tools/lint/lint.mk", "tools/results.mk")
+        "tools/faults.mk", "tools/lint/lint.mk", "tools/results.mk", "fmu")
 HEADER = "firmware/core/red_q31.h"
 # every host object of firmware/ and host_sim/ is in one of them
 PROGRAMS = ("build/mil", "build/iwip-fw", "build/iwip-sim")
