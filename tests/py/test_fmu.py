@@ -171,6 +171,17 @@ def test_iwip_fmu_cli_writes_the_trace_and_the_summary(tmp_path):
                          capture_output=True, text=True, cwd=ROOT,
                          env={**os.environ, "PYTHONPATH": os.path.join(ROOT, "tools")})
     assert bad.returncode == 2 and "no_such" in bad.stderr
+    # a calibration that is not built in: the plant FMU refuses it, one line, exit 2
+    cal = tmp_path / "mine.ini"
+    cal.write_text(open(os.path.join(ROOT, "firmware", "config", "cubli.ini")).read())
+    sc = tmp_path / "s.ini"
+    sc.write_text(f"[firmware]\ncalibration = {cal}\n[run]\nduration_s = 0.1\n[plant]\n"
+                  "params = B\nactuator = current\n[perturbation]\nkind = none\n")
+    r = subprocess.run([sys.executable, "-m", "iwip_tools.fmu", str(sc), "--build", BUILD],
+                       capture_output=True, text=True, cwd=ROOT,
+                       env={**os.environ, "PYTHONPATH": os.path.join(ROOT, "tools")})
+    assert r.returncode == 2 and "mine: no such calibration" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
 
 
 # --- a third party: fmpy's simulate_fmu with its default settings -----------------

@@ -167,9 +167,13 @@ class Slave:
         addLoggerProxy(byref(cb))
         self._cb = cb  # kept alive as long as the instance
         self.fmu.instantiate(callbacks=cb, loggingOn=False)
-        self.fmu.setupExperiment(startTime=0.0)
-        self.set(typed(self.md, {k: str(v) for k, v in start.items()}) if start else {})
-        self.fmu.enterInitializationMode()
+        try:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.set(typed(self.md, {k: str(v) for k, v in start.items()}) if start else {})
+            self.fmu.enterInitializationMode()
+        except BaseException:
+            self.close()
+            raise
 
     def set(self, values: Mapping[str, Any]) -> None:
         for name, val in values.items():
@@ -200,10 +204,15 @@ class Slave:
         return out
 
     def close(self) -> None:
+        """Terminate (when it can: an instance in the error state cannot) and free."""
         import shutil
+
+        from fmpy.fmi1 import FMICallException
 
         try:
             self.fmu.terminate()
+        except FMICallException:
+            pass  # the error that put it there was reported already
         finally:
             self.fmu.freeInstance()
             shutil.rmtree(self._dir, ignore_errors=True)
