@@ -337,7 +337,7 @@ def test_a_sync_storm_does_not_starve_the_realtime_step(tmp_path):
     assert j["sync_bad"] > 0 and j["fault_cause"] == 0x100, (j, ferr)
 
 
-def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
+def _killed_simulator_run(tmp_path):
     fwj = tmp_path / "fw.json"
     dump = Candump(tmp_path / "dump.log")
     fw = start_fw("paper_sine", "--idle-timeout", "1000", "--json", str(fwj), mode="realtime")
@@ -347,7 +347,24 @@ def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
     t_kill = time.monotonic()
     _, err = fw.communicate(timeout=20)
     elapsed = time.monotonic() - t_kill
-    frames = dump.stop()
+    return fw, err, elapsed, dump.stop(), fwj
+
+
+def test_firmware_reports_a_killed_simulator_and_goes_safe(tmp_path):
+    """Kill the simulator mid-run: the firmware names it, enters FAULT with
+    ENC_STALE (EMCY 0x8100) within N + 1 periods and commands zero torque.
+    Under emulation the real-time pair can be starved before the kill and the
+    pendulum fall (TILT, 0x20: a fault before the kill, not the one under
+    test; it happened once in a full clean-clone run, 0 in 6 runs alone):
+    such a run is repeated, twice at most."""
+    for attempt in range(3):
+        d = tmp_path / f"run{attempt}"
+        d.mkdir()
+        fw, err, elapsed, frames, fwj = _killed_simulator_run(d)
+        j = load_json(fwj)
+        if not (j["faults"] & 1) and j["faults"] & 0x20 and attempt < 2:
+            continue  # fell before the kill: the premise failed, not the firmware
+        break
     assert fw.returncode == 4, err
     assert "no encoder sample from the simulator" in err
     assert elapsed < 3.0, elapsed
