@@ -70,9 +70,9 @@ enum {
 };
 static const fmu_signal_t outputs[N_OUT] = {
     {"cmd_mode", FMU_INTEGER, "", 0.0, "FW_MotorCmd.CmdMode: 0 off, 1 torque, 2 current, 3 duty"},
-    {"torque_cmd", FMU_REAL, "N m", 0.0, "FW_MotorCmd.TorqueCmd (cmd_mode 1)"},
-    {"current_cmd", FMU_REAL, "A", 0.0, "FW_MotorCmd.CurrentCmd (cmd_mode 2)"},
-    {"duty_cmd", FMU_REAL, "", 0.0, "FW_MotorCmd.DutyCmd (cmd_mode 3)"},
+    {"torque_cmd", FMU_REAL, "N m", 0.0, "FW_MotorCmd.TorqueCmd when cmd_mode is 1, else 0"},
+    {"current_cmd", FMU_REAL, "A", 0.0, "FW_MotorCmd.CurrentCmd when cmd_mode is 2, else 0"},
+    {"duty_cmd", FMU_REAL, "", 0.0, "FW_MotorCmd.DutyCmd when cmd_mode is 3, else 0"},
     {"ref", FMU_REAL, "rad", 0.0, "the reference theta1_ref (FW_TlmRef)"},
     {"ref_dot", FMU_REAL, "rad/s", 0.0, "its rate"},
     {"z0", FMU_REAL, "rad", 0.0, "the differentiator's theta1 estimate"},
@@ -323,4 +323,4 @@ const fmu_model_t fmu_model = {
     "The IWIP firmware (app and control law, calibration as parameters), stepped at its control "
     "period",
     sizeof(ctl_t), (unsigned)CALIB_NKEYS + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
-    get_input, get_output, step, experiment, 1};
+    get_input, get_output, step, experiment, NULL, 1};

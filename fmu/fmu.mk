@@ -83,7 +83,7 @@ $(FMU_DIR)/$(1).fmu: $(FMU_DIR)/$(1)/modelDescription.xml $(FMU_DIR)/$(1)/binari
 	@cp $(FMU_GEN)/fmu_data.c $(FMU_GEN)/fmu_guid.h $(FMU_DIR)/$(1)/sources/fmu/
 	@printf '%s\n' "$(1): FMI 2.0 co-simulation sources (C99, POSIX; inih: libinih-dev)." \
 	  "Build the shared library from this folder:" \
-	  "  cc -std=c99 -D_DEFAULT_SOURCE -O2 -fPIC -shared -fvisibility=hidden \\" \
+	  "  cc -std=c99 -D_DEFAULT_SOURCE -O2 -fPIC -shared -fvisibility=hidden -Wl,-z,defs \\" \
 	  "     -Ifirmware/core -Ifirmware/config -Ifmu $$(FMU_SRC_LIST_$(1)) -linih -lm -o $(1).so" \
 	  > $(FMU_DIR)/$(1)/sources/README.txt
 	@rm -f $$@.tmp && cd $(FMU_DIR)/$(1) && $(PYTHON) -m zipfile -c ../$(1).fmu.tmp \
@@ -91,9 +91,9 @@ $(FMU_DIR)/$(1).fmu: $(FMU_DIR)/$(1)/modelDescription.xml $(FMU_DIR)/$(1)/binari
 	@mv $$@.tmp $$@ && echo "fmu: $$@"
 endef
 # the C files of sources/, as its <SourceFiles> name them
-FMU_SRC_LIST_iwip_controller = $(filter %.c,$(FMU_SRC_FILES) fmu/fmu_data.c)
-FMU_SRC_LIST_iwip_plant      = $(filter-out fmu/controller.c,$(FMU_SRC_LIST_iwip_controller))
-FMU_SRC_LIST_iwip_controller := $(filter-out fmu/plant.c,$(FMU_SRC_LIST_iwip_controller))
+FMU_SRC_ALL                  := $(filter %.c,$(FMU_SRC_FILES) fmu/fmu_data.c)
+FMU_SRC_LIST_iwip_controller := $(filter-out fmu/plant.c,$(FMU_SRC_ALL))
+FMU_SRC_LIST_iwip_plant      := $(filter-out fmu/controller.c,$(FMU_SRC_ALL))
 $(foreach m,$(FMU_MODELS),$(eval $(call fmu-model,$(m))))
 
 FMUS := $(foreach m,$(FMU_MODELS),$(FMU_DIR)/$(m).fmu)

@@ -79,6 +79,9 @@ typedef struct {
     int (*step)(void *m, double t, double h, fmu_log_t *log);
     /* the DefaultExperiment: stop time and step size of the defaults */
     void (*experiment)(void *m, double *stop, double *step);
+    /* a parameter's text where the key's own does not fit an FMU (NULL: the
+     * key's); may itself be NULL */
+    const char *(*param_doc)(int idx);
     /* outputs that depend on inputs at the same communication point */
     int feedthrough;
 } fmu_model_t;

@@ -59,9 +59,38 @@ static void var_name(const fmu_var_t *v, char *out, size_t len)
     }
 }
 
-static const char *unit_of(const fmu_var_t *v)
+/* The variable's unit as FMI (and Modelica) importers spell one: the docs'
+ * "kg m²", "N m s/rad", "rad/s³" as "kg.m2", "N.m.s/rad", "rad/s3"; a unit
+ * that has no such spelling ("rad^½/s^3/2") is left out (its text says it). */
+static const char *unit_of(const fmu_var_t *v, char *out, size_t len)
 {
-    return v->causality == FMU_PARAMETER ? v->key->unit : v->signal->unit;
+    const char *u = v->causality == FMU_PARAMETER ? v->key->unit : v->signal->unit;
+    size_t n = 0;
+    for (const char *p = u; *p != '\0'; p++) {
+        const char *rep = NULL;
+        char one[2] = {*p, '\0'};
+        if (strncmp(p, "\xc2\xb2", 2) == 0) { /* superscript 2 */
+            rep = "2";
+            p++;
+        } else if (strncmp(p, "\xc2\xb3", 2) == 0) { /* superscript 3 */
+            rep = "3";
+            p++;
+        } else if (*p == ' ') {
+            rep = ".";
+        } else if (*p == '^' || (unsigned char)*p >= 0x80u) {
+            return ""; /* a fractional power, or another character */
+        } else {
+            rep = one;
+        }
+        const size_t k = strlen(rep);
+        if (n + k >= len) {
+            return "";
+        }
+        memcpy(out + n, rep, k);
+        n += k;
+    }
+    out[n] = '\0';
+    return out;
 }
 
 static void real_str(char *out, size_t len, double x)
@@ -107,12 +136,13 @@ static void units(FILE *f)
     for (unsigned i = 0; i < fmu_model.nvars; i++) {
         fmu_var_t v;
         fmu_model.var(i, &v);
-        const char *u = unit_of(&v);
+        char ub[64], wb[64];
+        const char *u = unit_of(&v, ub, sizeof ub);
         int seen = u[0] == '\0';
         for (unsigned j = 0; j < i && !seen; j++) {
             fmu_var_t w;
             fmu_model.var(j, &w);
-            seen = strcmp(unit_of(&w), u) == 0;
+            seen = strcmp(unit_of(&w, wb, sizeof wb), u) == 0;
         }
         if (!seen) {
             fputs("    <Unit name=\"", f);
@@ -153,6 +183,19 @@ static int variable(FILE *f, fmi2Component c, unsigned i)
     char name[160], start[INI_KEYS_TEXT_LEN + 8];
     var_name(&v, name, sizeof name);
     const char *doc = v.causality == FMU_PARAMETER ? v.key->doc : v.signal->doc;
+    char pdoc[600];
+    if (v.causality == FMU_PARAMETER) {
+        if (start_of(c, i, &v, start, sizeof start) != 0) {
+            return -1;
+        }
+        if (fmu_model.param_doc != NULL && fmu_model.param_doc(v.index) != NULL) {
+            doc = fmu_model.param_doc(v.index);
+        } else if ((v.key->flags & IK_DERIVED) && strcmp(start, "0") == 0) {
+            /* a key derived when not given: its 0 is "not given", not a value */
+            (void)snprintf(pdoc, sizeof pdoc, "0 = not given: derived; %s", doc);
+            doc = pdoc;
+        }
+    }
     fprintf(f, "    <!-- %u --><ScalarVariable name=\"%s\" valueReference=\"%u\" ", i + 1u, name,
             i + 1u);
     switch (v.causality) {
@@ -177,9 +220,6 @@ static int variable(FILE *f, fmi2Component c, unsigned i)
         fprintf(f, " declaredType=\"%s.%s\"", v.key->section, v.key->key);
     }
     if (v.causality == FMU_PARAMETER) {
-        if (start_of(c, i, &v, start, sizeof start) != 0) {
-            return -1;
-        }
         fputs(" start=\"", f);
         xml(f, start);
         fputc('"', f);
@@ -207,7 +247,8 @@ static int variable(FILE *f, fmi2Component c, unsigned i)
             fprintf(f, " start=\"%s\"", start);
         }
     }
-    const char *u = unit_of(&v);
+    char ub[64];
+    const char *u = unit_of(&v, ub, sizeof ub);
     if (v.type == FMU_REAL && u[0] != '\0') {
         fputs(" unit=\"", f);
         xml(f, u);

@@ -279,8 +279,27 @@ static void experiment(void *p, double *stop, double *stepsize)
     *stepsize = m->sc.te;
 }
 
+/* [firmware] calibration names a file in a scenario; here a built-in name */
+static const char *param_doc(int idx)
+{
+    static char doc[400];
+    if (idx != SCENARIO_IDX_calibration) {
+        return NULL;
+    }
+    int n = snprintf(doc, sizeof doc, "the firmware's calibration, one of the built-in:");
+    for (const scenario_text_t *c = fmu_calibs; c->name != NULL && n > 0 && (size_t)n < sizeof doc;
+         c++) {
+        n += snprintf(doc + n, sizeof doc - (size_t)n, " %s", c->name);
+    }
+    if (n > 0 && (size_t)n < sizeof doc) {
+        (void)snprintf(doc + n, sizeof doc - (size_t)n, " (firmware/config/NAME.ini); the plant "
+                       "takes its period and reference amplitude from it");
+    }
+    return doc;
+}
+
 const fmu_model_t fmu_model = {
     "iwip_plant", FMU_GUID_PLANT,
     "The inertia wheel inverted pendulum with its motor, drive and sensors (a scenario's plant)",
     sizeof(plant_t), (unsigned)SCENARIO_NKEYS - 1u + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
-    get_input, get_output, step, experiment, 0};
+    get_input, get_output, step, experiment, param_doc, 0};

@@ -125,14 +125,11 @@ int simframe_cmd(fw_cmd_t *c, const can_frame_t *f)
     }
     c->mode = m.cmd_mode;
     c->sync = m.cmd_sync;
-    c->torque = (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE;
-    c->current = (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE;
-    c->duty = (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE;
-    switch (m.cmd_mode) {
-    case 1u: c->value = c->torque; break;
-    case 2u: c->value = c->current; break;
-    case 3u: c->value = c->duty; break;
-    default: c->value = 0.0; break;
-    }
+    /* the three share their bytes (multiplexed by CmdMode): the mode's own
+     * only, the others 0 */
+    c->torque = m.cmd_mode == 1u ? (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE : 0.0;
+    c->current = m.cmd_mode == 2u ? (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE : 0.0;
+    c->duty = m.cmd_mode == 3u ? (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE : 0.0;
+    c->value = m.cmd_mode == 1u ? c->torque : m.cmd_mode == 2u ? c->current : c->duty;
     return 0;
 }

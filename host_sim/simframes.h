@@ -37,7 +37,9 @@ enum { SIMFRAME_TLM_BAD = -1, SIMFRAME_NOT_TLM = 0, SIMFRAME_TLM = 1, SIMFRAME_T
 int simframe_tlm(fw_tlm_t *t, const can_frame_t *f);
 
 /* FW_MotorCmd: its CmdMode and its value in that mode's unit (torque [N m],
- * current [A], duty [1]; 0 off), and all three signals. 0, or -1 a wrong DLC. */
+ * current [A], duty [1]; 0 off), and the three signals, which share their
+ * bytes (multiplexed by CmdMode): the mode's own, the other two 0. 0, or -1
+ * a wrong DLC. */
 typedef struct {
     uint8_t mode;
     uint16_t sync;

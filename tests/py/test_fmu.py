@@ -74,19 +74,26 @@ def test_archive_holds_the_description_the_binary_and_every_source_it_names(path
     assert "sources/fmu/fmu_guid.h" in names
 
 
-def test_sources_build_a_library_that_exports_the_fmi2_api(tmp_path):
-    """sources/README.txt's command, as another platform's user runs it."""
-    zipfile.ZipFile(CTL).extractall(tmp_path)
+@pytest.mark.parametrize("path,model", [(CTL, "iwip_controller"), (PLANT, "iwip_plant")])
+def test_sources_build_a_library_that_runs(tmp_path, path, model):
+    """sources/README.txt's command, as another platform's user runs it; the
+    library it builds replaces the shipped one and the FMU runs."""
+    zipfile.ZipFile(path).extractall(tmp_path)
     src = tmp_path / "sources"
     lines = (src / "README.txt").read_text().splitlines()
     cmd = " ".join(ln.strip().rstrip("\\") for ln in lines if ln.startswith("  "))
+    assert "-Wl,-z,defs" in cmd  # a file missing from the list fails the build, not the load
     r = subprocess.run(cmd.replace("-O2", "-O0"), shell=True, cwd=src, capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    syms = subprocess.run(["nm", "-D", "--defined-only", str(src / "iwip_controller.so")],
+    built = src / f"{model}.so"
+    syms = subprocess.run(["nm", "-D", "--defined-only", str(built)],
                           capture_output=True, text=True, check=True).stdout
     exported = {ln.split()[-1] for ln in syms.splitlines() if " T " in ln}
     assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetString"} <= exported
+    os.replace(built, tmp_path / "binaries" / "linux64" / f"{model}.so")
+    res = simulate_fmu(str(tmp_path), stop_time=0.05, output_interval=0.005)
+    assert len(res) == 11 and res["time"][-1] == pytest.approx(0.05)
 
 
 def test_the_shipped_library_exports_nothing_but_fmi2():
@@ -209,6 +216,10 @@ def test_each_fmu_runs_in_simulate_fmu_with_defaults(path, stop):
     else:
         # an upright, still pendulum: the firmware engages and runs
         assert int(r["fw_state"][-1]) == 2 and int(r["fw_faults"][-1]) == 0
+        # the command's three signals share their bytes: only the mode's is output
+        assert set(r["cmd_mode"][1:]) == {2}
+        assert not r["torque_cmd"].any() and not r["duty_cmd"].any()
+        assert r["current_cmd"][1:].any()
 
 
 # --- misuse: fmi2Error and a message, never a crash -----------------------------------
