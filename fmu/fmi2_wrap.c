@@ -49,15 +49,27 @@ void fmu_logf(fmu_log_t *log, int status, const char *fmt, ...)
     if (log == NULL || log->cb.logger == NULL || (status == FMU_LOG_INFO && !log->on)) {
         return;
     }
-    char buf[768];
+    char buf[768], msg[2 * sizeof buf];
     va_list ap;
     va_start(ap, fmt);
     (void)vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
+    /* The message is formatted here and passed as the format with no
+     * arguments, its '%' doubled: a printf-style logger prints it as is, and
+     * a logger that cannot take C varargs (a Python ctypes callback) gets it
+     * whole, with no need for a formatting proxy (fmpy's keeps one global
+     * logger, which a freed callback leaves dangling). */
+    size_t n = 0;
+    for (const char *p = buf; *p != '\0' && n + 2u < sizeof msg; p++) {
+        msg[n++] = *p;
+        if (*p == '%') {
+            msg[n++] = '%';
+        }
+    }
+    msg[n] = '\0';
     const char *cat = status >= FMU_LOG_ERROR ? "logStatusError"
                       : status == FMU_LOG_WARNING ? "logStatusWarning" : "logAll";
-    /* the message as an argument: a '%' in it is not a format */
-    log->cb.logger(log->cb.componentEnvironment, log->name, (fmi2Status)status, cat, "%s", buf);
+    log->cb.logger(log->cb.componentEnvironment, log->name, (fmi2Status)status, cat, msg);
 }
 
 static fmi2Status fail(inst_t *in)

@@ -259,6 +259,8 @@ def test_a_step_from_another_time_is_refused():
     (CTL, "hosm.diff_substeps", -1, r"must not be negative"),
     (PLANT, "noise.std_rel", 2.0, r"\[noise\] std_rel: 2 is out of range"),
     (PLANT, "firmware.calibration", "nope", r"no such calibration"),
+    # a '%' in a message is text, not a format (the FMU passes it escaped)
+    (PLANT, "firmware.calibration", "a%sb%n", r"a%sb%n: no such calibration"),
 ])
 def test_an_out_of_range_parameter_is_refused_with_the_keys_message(path, name, value, match):
     log = []
@@ -360,3 +362,27 @@ def test_docs_signal_tables_are_the_fmus(block, path):
     assert m, block
     assert m.group(1) == cosim.describe(path), (
         f"docs/fmu.md {block} is stale: iwip-fmu --describe {path}")
+
+
+def test_fmpys_default_logger_after_our_slaves_were_freed():
+    """fmpy's varargs proxy keeps one global logger: a Slave that registered
+    its own and was freed would leave it dangling, and the next FMU that logs
+    through fmpy's defaults would crash (seen once in make test). Slaves no
+    longer register one; many come and go, then an error is logged through
+    fmpy's default callbacks, in a child process so that a crash is a failure
+    here, not the end of the run."""
+    code = (
+        "import gc, sys; sys.path.insert(0, %r)\n"
+        "from iwip_tools import fmu\n"
+        "from fmpy import extract, read_model_description\n"
+        "from fmpy.fmi2 import FMU2Slave\n"
+        "for i in range(20):\n"
+        "    s = fmu.Slave(%r, 'x', {}, []); s.close(); del s; gc.collect()\n"
+        "md = read_model_description(%r)\n"
+        "s = FMU2Slave(guid='{0}', unzipDirectory=extract(%r),\n"
+        "              modelIdentifier=md.coSimulation.modelIdentifier, instanceName='y')\n"
+        "try:\n    s.instantiate()\nexcept Exception as e:\n    print('refused', e)\n"
+    ) % (os.path.join(ROOT, "tools"), CTL, CTL, CTL)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "refused" in r.stdout and "is not this FMU's" in r.stdout, r.stdout

@@ -139,7 +139,9 @@ class Slave:
         self._log = log
 
         def logger(_env: Any, _inst: Any, status: int, _cat: Any, msg: bytes) -> None:
-            self._log.append(f"{name}: {msg.decode(errors='replace')}")
+            # these FMUs pass the message formatted, as a format with no
+            # arguments ('%' doubled): no varargs proxy is needed
+            self._log.append(f"{name}: {msg.decode(errors='replace').replace('%%', '%')}")
 
         self.fmu = FMU2Slave(
             guid=self.md.guid,
@@ -147,8 +149,6 @@ class Slave:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        from ctypes import byref
-
         from fmpy.fmi2 import (
             calloc,
             fmi2CallbackAllocateMemoryTYPE,
@@ -157,14 +157,14 @@ class Slave:
             fmi2CallbackLoggerTYPE,
             free,
         )
-        from fmpy.logging import addLoggerProxy
 
-        # as fmpy.simulate_fmu(logger=...) does: the proxy formats the varargs
+        # not fmpy.logging.addLoggerProxy: it keeps the last logger in one
+        # global, which a freed Slave's callback would leave dangling for every
+        # later FMU that logs (a segfault seen once in make test)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(cb))
         self._cb = cb  # kept alive as long as the instance
         self.fmu.instantiate(callbacks=cb, loggingOn=False)
         try:
