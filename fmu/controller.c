@@ -322,5 +322,5 @@ const fmu_model_t fmu_model = {
     "iwip_controller", FMU_GUID_CONTROLLER,
     "The IWIP firmware (app and control law, calibration as parameters), stepped at its control "
     "period",
-    sizeof(ctl_t), (unsigned)CALIB_NKEYS + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
-    get_input, get_output, step, experiment, NULL, 1};
+    sizeof(ctl_t), (unsigned)CALIB_NKEYS + N_IN + N_OUT, var, init, keys, set_param, build,
+    set_input, get_input, get_output, step, experiment, NULL, 1};

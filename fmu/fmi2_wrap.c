@@ -96,14 +96,8 @@ static void var_name(unsigned i, char *out, size_t len)
 {
     fmu_var_t v;
     fmu_model.var(i, &v);
-    if (v.causality == FMU_PARAMETER) {
-        (void)snprintf(out, len, "%s.%s", v.key->section, v.key->key);
-    } else {
-        (void)snprintf(out, len, "%s", v.signal->name);
-    }
+    fmu_var_name(&v, out, len);
 }
-
-static const char *const type_names[] = {"Real", "Integer", "Boolean", "String"};
 
 /* look vr up: its variable, checked against the type asked for */
 static int lookup(inst_t *in, const char *fn, fmi2ValueReference vr, fmu_type_t type,
@@ -119,7 +113,7 @@ static int lookup(inst_t *in, const char *fn, fmi2ValueReference vr, fmu_type_t 
         char name[160];
         var_name(vr - 1u, name, sizeof name);
         fmu_logf(&in->log, FMU_LOG_ERROR, "%s: %s (value reference %u) is a%s %s", fn, name,
-                 (unsigned)vr, v->type == FMU_INTEGER ? "n" : "", type_names[v->type]);
+                 (unsigned)vr, v->type == FMU_INTEGER ? "n" : "", fmu_type_names[v->type]);
         return 0;
     }
     return 1;

@@ -129,6 +129,17 @@ void fmu_vars_get(const fmu_vars_t *d, unsigned i, fmu_var_t *v)
     v->type = v->signal->type;
 }
 
+const char *const fmu_type_names[4] = {"Real", "Integer", "Boolean", "String"};
+
+void fmu_var_name(const fmu_var_t *v, char *out, size_t len)
+{
+    if (v->causality == FMU_PARAMETER) {
+        (void)snprintf(out, len, "%s.%s", v->key->section, v->key->key);
+    } else {
+        (void)snprintf(out, len, "%s", v->signal->name);
+    }
+}
+
 void fmu_vars_start(const fmu_vars_t *d, fmu_value_t *in)
 {
     for (int i = 0; i < d->nin; i++) {

@@ -31,6 +31,10 @@ typedef struct {
 } fmu_vars_t;
 unsigned fmu_vars_count(const fmu_vars_t *d);
 void fmu_vars_get(const fmu_vars_t *d, unsigned i, fmu_var_t *v);
+/* the variable's name: "section.key" for a parameter, the signal's own */
+void fmu_var_name(const fmu_var_t *v, char *out, size_t len);
+/* the FMI base types' names, by fmu_type_t */
+extern const char *const fmu_type_names[4];
 /* the inputs' start values */
 void fmu_vars_start(const fmu_vars_t *d, fmu_value_t *in);
 

@@ -50,7 +50,8 @@ typedef struct {
 /* Messages go to the importer's logger: fmu_logf(log, FMU_LOG_ERROR, ...). */
 enum { FMU_LOG_INFO = 0, FMU_LOG_WARNING = 1, FMU_LOG_ERROR = 3 };
 typedef struct fmu_log fmu_log_t;
-void fmu_logf(fmu_log_t *log, int status, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+void fmu_logf(fmu_log_t *log, int status, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 
 typedef struct {
     const char *id;          /* modelIdentifier: the shared library's name */

@@ -50,15 +50,6 @@ static void xml(FILE *f, const char *s)
     }
 }
 
-static void var_name(const fmu_var_t *v, char *out, size_t len)
-{
-    if (v->causality == FMU_PARAMETER) {
-        (void)snprintf(out, len, "%s.%s", v->key->section, v->key->key);
-    } else {
-        (void)snprintf(out, len, "%s", v->signal->name);
-    }
-}
-
 /* The variable's unit as FMI (and Modelica) importers spell one: the docs'
  * "kg m²", "N m s/rad", "rad/s³" as "kg.m2", "N.m.s/rad", "rad/s3"; a unit
  * that has no such spelling ("rad^½/s^3/2") is left out (its text says it). */
@@ -174,14 +165,12 @@ static void types(FILE *f)
     fputs("  </TypeDefinitions>\n", f);
 }
 
-static const char *const type_tags[] = {"Real", "Integer", "Boolean", "String"};
-
 static int variable(FILE *f, fmi2Component c, unsigned i)
 {
     fmu_var_t v;
     fmu_model.var(i, &v);
     char name[160], start[INI_KEYS_TEXT_LEN + 8];
-    var_name(&v, name, sizeof name);
+    fmu_var_name(&v, name, sizeof name);
     const char *doc = v.causality == FMU_PARAMETER ? v.key->doc : v.signal->doc;
     char pdoc[600];
     if (v.causality == FMU_PARAMETER) {
@@ -215,7 +204,7 @@ static int variable(FILE *f, fmi2Component c, unsigned i)
     xml(f, doc);
     fputs("\">\n      <", f);
     const int is_enum = v.causality == FMU_PARAMETER && v.key->type == IK_ENUM;
-    fputs(is_enum ? "Enumeration" : type_tags[v.type], f);
+    fputs(is_enum ? "Enumeration" : fmu_type_names[v.type], f);
     if (is_enum) {
         fprintf(f, " declaredType=\"%s.%s\"", v.key->section, v.key->key);
     }
@@ -284,13 +273,15 @@ int main(int argc, char **argv)
 {
     const fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c =
-        fmi2Instantiate("gen_md", fmi2CoSimulation, fmu_model.guid, NULL, &cb, fmi2False, fmi2False);
+        fmi2Instantiate("gen_md", fmi2CoSimulation, fmu_model.guid, NULL, &cb, fmi2False,
+                        fmi2False);
     if (c == NULL) {
         return 2;
     }
     FILE *f = stdout;
     fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-               "<!-- written by fmu/gen_md.c from the model's variables (make fmu): do not edit -->\n"
+               "<!-- written by fmu/gen_md.c from the model's variables (make fmu): do not "
+               "edit -->\n"
                "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"%s\" guid=\"%s\"\n"
                "  description=\"",
             fmu_model.id, fmu_model.guid);

@@ -102,7 +102,8 @@ typedef struct {
 } plant_t;
 
 
-static const fmu_vars_t vars = {scenario_keys, SCENARIO_NKEYS, SCENARIO_IDX_duration_s, inputs, N_IN, outputs, N_OUT};
+static const fmu_vars_t vars = {scenario_keys, SCENARIO_NKEYS, SCENARIO_IDX_duration_s,
+                                inputs,        N_IN,           outputs, N_OUT};
 
 static void var(unsigned i, fmu_var_t *v)
 {
@@ -301,5 +302,5 @@ static const char *param_doc(int idx)
 const fmu_model_t fmu_model = {
     "iwip_plant", FMU_GUID_PLANT,
     "The inertia wheel inverted pendulum with its motor, drive and sensors (a scenario's plant)",
-    sizeof(plant_t), (unsigned)SCENARIO_NKEYS - 1u + N_IN + N_OUT, var, init, keys, set_param, build, set_input,
-    get_input, get_output, step, experiment, param_doc, 0};
+    sizeof(plant_t), (unsigned)SCENARIO_NKEYS - 1u + N_IN + N_OUT, var, init, keys, set_param,
+    build, set_input, get_input, get_output, step, experiment, param_doc, 0};

@@ -150,6 +150,18 @@ static int apply_set(scenario_t *s, const char *a, char err[SCENARIO_ERR_LEN])
     return 0;
 }
 
+/* Each of `sets` that is the scenario's own (not calib.), in order. */
+static int apply_sets(scenario_t *s, const char *const *sets, int nsets,
+                      char err[SCENARIO_ERR_LEN])
+{
+    for (int i = 0; i < nsets; i++) {
+        if (!calib_ini_is_override(sets[i]) && apply_set(s, sets[i], err) != 0) {
+            return -2;
+        }
+    }
+    return 0;
+}
+
 /* A scenario's location for messages: "FILE:LINE" where the key was set in the
  * file, "--set" where an override set it, "FILE" where it was not given. */
 static void where(const scenario_t *s, int idx, char *out, size_t len)
@@ -358,10 +370,8 @@ int scenario_open(scenario_t *s, const char *arg, const char *dir, const char *c
     if (rc != 0) {
         return rc;
     }
-    for (int i = 0; i < nsets; i++) {
-        if (!calib_ini_is_override(sets[i]) && apply_set(s, sets[i], err) != 0) {
-            return -2;
-        }
+    if (apply_sets(s, sets, nsets, err) != 0) {
+        return -2;
     }
     rc = open_calibration(s, calib, calib_dir, sets, nsets, err);
     if (rc != 0) {
@@ -382,10 +392,8 @@ int scenario_open_text(scenario_t *s, const char *text, const char *name,
     if (rc != 0) {
         return rc;
     }
-    for (int i = 0; i < nsets; i++) {
-        if (!calib_ini_is_override(sets[i]) && apply_set(s, sets[i], err) != 0) {
-            return -2;
-        }
+    if (apply_sets(s, sets, nsets, err) != 0) {
+        return -2;
     }
     if (!given(s, SCENARIO_IDX_calibration)) {
         return ini_keys_errorf(err, "%s: [firmware] calibration: required key is missing", name);

@@ -25,8 +25,9 @@ int64_t simframe_raw(double v, double scale, int64_t lo, int64_t hi)
 
 double simframe_encoder(can_frame_t *f, double y, uint16_t sync, uint8_t *alive)
 {
-    struct iwip_sim_encoder_t m = {(int32_t)simframe_raw(y, IWIP_SIM_ENCODER_THETA1_SCALE, INT32_MIN,
-                                               INT32_MAX), sync, 1u, 0u, 0u};
+    const int32_t raw =
+        (int32_t)simframe_raw(y, IWIP_SIM_ENCODER_THETA1_SCALE, INT32_MIN, INT32_MAX);
+    struct iwip_sim_encoder_t m = {raw, sync, 1u, 0u, 0u};
     f->id = IWIP_SIM_ENCODER_FRAME_ID;
     f->dlc = (uint8_t)iwip_sim_encoder_pack(f->data, &m, 8u);
     e2e_protect(f->data, IWIP_SIM_ENCODER_FRAME_ID, alive);
@@ -38,9 +39,10 @@ void simframe_motor_status(can_frame_t *f, double wheel, double current, uint8_t
 {
     struct iwip_sim_motor_status_t m;
     memset(&m, 0, sizeof m);
-    m.wheel_speed = (int32_t)simframe_raw(wheel, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608, 8388607);
-    m.motor_current =
-        (int16_t)simframe_raw(current, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE, INT16_MIN, INT16_MAX);
+    m.wheel_speed = (int32_t)simframe_raw(wheel, IWIP_SIM_MOTOR_STATUS_WHEEL_SPEED_SCALE, -8388608,
+                                          8388607);
+    m.motor_current = (int16_t)simframe_raw(current, IWIP_SIM_MOTOR_STATUS_MOTOR_CURRENT_SCALE,
+                                            INT16_MIN, INT16_MAX);
     m.motor_status_bits = bits;
     m.drive_mode = drive_mode;
     f->id = IWIP_SIM_MOTOR_STATUS_FRAME_ID;
@@ -127,9 +129,12 @@ int simframe_cmd(fw_cmd_t *c, const can_frame_t *f)
     c->sync = m.cmd_sync;
     /* the three share their bytes (multiplexed by CmdMode): the mode's own
      * only, the others 0 */
-    c->torque = m.cmd_mode == 1u ? (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE : 0.0;
-    c->current = m.cmd_mode == 2u ? (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE : 0.0;
-    c->duty = m.cmd_mode == 3u ? (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE : 0.0;
+    const double torque = (double)m.torque_cmd * IWIP_FW_MOTOR_CMD_TORQUE_CMD_SCALE;
+    const double current = (double)m.current_cmd * IWIP_FW_MOTOR_CMD_CURRENT_CMD_SCALE;
+    const double duty = (double)m.duty_cmd * IWIP_FW_MOTOR_CMD_DUTY_CMD_SCALE;
+    c->torque = m.cmd_mode == 1u ? torque : 0.0;
+    c->current = m.cmd_mode == 2u ? current : 0.0;
+    c->duty = m.cmd_mode == 3u ? duty : 0.0;
     c->value = m.cmd_mode == 1u ? c->torque : m.cmd_mode == 2u ? c->current : c->duty;
     return 0;
 }

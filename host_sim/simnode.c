@@ -98,10 +98,10 @@ unsigned simnode_publish(simnode_t *s, can_frame_t out[SIMNODE_MAX_OUT])
         /* the drive over the period that just ended */
         struct iwip_sim_truth3_t m = {
             Q32(s->acc.c2_mean, IWIP_SIM_TRUTH3_TRUTH_C2_SCALE),
-            (int16_t)simframe_raw(s->acc.end.tm, IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_SCALE, INT16_MIN,
-                        INT16_MAX),
-            (int16_t)simframe_raw(s->acc.end.v, IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_SCALE, INT16_MIN,
-                        INT16_MAX)};
+            (int16_t)simframe_raw(s->acc.end.tm, IWIP_SIM_TRUTH3_TRUTH_MOTOR_TORQUE_SCALE,
+                                  INT16_MIN, INT16_MAX),
+            (int16_t)simframe_raw(s->acc.end.v, IWIP_SIM_TRUTH3_TRUTH_MOTOR_VOLTAGE_SCALE,
+                                  INT16_MIN, INT16_MAX)};
         can_frame_t *f = &out[n++];
         f->id = IWIP_SIM_TRUTH3_FRAME_ID;
         f->dlc = (uint8_t)iwip_sim_truth3_pack(f->data, &m, 8u);
@@ -192,7 +192,6 @@ static void rx_cmd(simnode_t *s, const can_frame_t *f)
     case E2E_OK_SOME_LOST: s->n.lost++; break;
     default: break;
     }
-    /* the drive takes the command of its own mode (and "off") only */
     if (!mode_accepted(s, m.mode)) {
         s->n.cmd_wrong_mode++;
         s->cmd_rejected = 1u;
@@ -386,8 +385,10 @@ void simnode_advance_span(simnode_t *s, double t, double te, unsigned substeps)
         trace_row_t row = {
             .t = t, .theta1 = x0.th1, .theta1_dot = x0.th1d, .theta2_dot = x0.th2d,
             .ref = s->tlm.ref, .ref_dot = s->tlm.ref_dot, .y = s->y,
-            .z = {s->tlm.z[0], s->tlm.z[1], s->tlm.z[2]}, .sigma = {s->tlm.sigma[0], s->tlm.sigma[1], s->tlm.sigma[2]},
-            .psi = s->tlm.psi, .u = s->tlm.u, .zeta = c1 / s->truth.p.inertia, .zeta_hat = s->tlm.zeta_hat,
+            .z = {s->tlm.z[0], s->tlm.z[1], s->tlm.z[2]},
+            .sigma = {s->tlm.sigma[0], s->tlm.sigma[1], s->tlm.sigma[2]},
+            .psi = s->tlm.psi, .u = s->tlm.u, .zeta = c1 / s->truth.p.inertia,
+            .zeta_hat = s->tlm.zeta_hat,
             .c1 = c1, .c2 = s->acc.c2_mean, .i_motor = s->acc.end.i, .v_motor = s->acc.end.v,
             .t_motor = s->acc.end.tm, .drive_bits = bits, .lean = s->tlm.lean,
             .wheel_err = s->tlm.wheel_err};

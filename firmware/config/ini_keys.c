@@ -377,8 +377,6 @@ static int line_ok(parse_t *p, const char *str, unsigned n)
     return 1;
 }
 
-/* inih's reader: one line per call, bounded, leading blanks removed; stops
- * (returns NULL, which inih takes as the end) after the first error. */
 /* the next character of the file or the text, EOF at its end */
 static int next_char(parse_t *p)
 {
@@ -393,6 +391,8 @@ static int read_error(const parse_t *p)
     return p->f != NULL && ferror(p->f);
 }
 
+/* inih's reader: one line per call, bounded, leading blanks removed; stops
+ * (returns NULL, which inih takes as the end) after the first error. */
 static char *reader(char *str, int num, void *stream)
 {
     parse_t *p = stream;

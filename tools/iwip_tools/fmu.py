@@ -46,23 +46,11 @@ _FMT = (
     "%.12g,%.9g,%.12g,%.9g,%.9g,%.9g,%.9g,%u,%.9g,%.9g"
 )
 
+# the wiring: each signal has the same name on both ends
 # controller input <- plant output, at each communication point
-SENSORS = {
-    "theta1_meas": "theta1_meas",
-    "wheel_speed_meas": "wheel_speed_meas",
-    "motor_current": "motor_current",
-    "drive_status": "drive_status",
-    "drive_mode": "drive_mode",
-}
+SENSORS = ("theta1_meas", "wheel_speed_meas", "motor_current", "drive_status", "drive_mode")
 # plant input <- controller output
-COMMANDS = {
-    "cmd_mode": "cmd_mode",
-    "torque_cmd": "torque_cmd",
-    "current_cmd": "current_cmd",
-    "duty_cmd": "duty_cmd",
-    "ref": "ref",
-    "u": "u",
-}
+COMMANDS = ("cmd_mode", "torque_cmd", "current_cmd", "duty_cmd", "ref", "u")
 
 
 class FmuError(Exception):
@@ -218,7 +206,7 @@ class Slave:
             shutil.rmtree(self._dir, ignore_errors=True)
 
 
-PLANT_STATE = ["theta1", "theta1_dot", "theta2_dot", "theta1_meas"]
+PLANT_STATE = ["theta1", "theta1_dot", "theta2_dot"]
 PLANT_PERIOD = ["c1", "zeta", "c2", "motor_current", "motor_voltage", "motor_torque", "drive_status"]
 CTL_TLM = ["ref", "ref_dot", "z0", "z1", "z2", "sigma", "sigma_dot", "sigma_ddot", "psi", "u",
            "zeta_hat", "lean", "wheel_err"]
@@ -242,10 +230,10 @@ def cosim(controller: str, plant: str, plant_params: Mapping[str, str],
         n = round(duration / te)
         for k in range(n):
             t = k * te
-            sens = p.get(list(SENSORS.values()) + PLANT_STATE)
-            c.set({ci: sens[po] for ci, po in SENSORS.items()})
-            out = c.get(list(COMMANDS.values()) + CTL_TLM)
-            p.set({pi: out[co] for pi, co in COMMANDS.items()})
+            sens = p.get(list(SENSORS) + PLANT_STATE)
+            c.set({n: sens[n] for n in SENSORS})
+            out = c.get(list(COMMANDS) + CTL_TLM)
+            p.set({n: out[n] for n in COMMANDS})
             c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=te)
             p.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=te)
             per = p.get(PLANT_PERIOD)
@@ -307,8 +295,8 @@ def container(controller: str, plant: str, out: str, work: str) -> None:
         return Connection(comps[src], [evolve(a, type=fmi3[a.type])], comps[dst],
                           [evolve(b, type=fmi3[b.type])])
 
-    connections = ([conn("plant", po, "controller", ci) for ci, po in SENSORS.items()] +
-                   [conn("controller", co, "plant", pi) for pi, co in COMMANDS.items()])
+    connections = ([conn("plant", n, "controller", n) for n in SENSORS] +
+                   [conn("controller", n, "plant", n) for n in COMMANDS])
     te = float(mds["plant"].defaultExperiment.stepSize)
     # the container numbers its variables by position, and 0 is no variable
     variables = [ModelVariable(name="time", type="Real", causality="independent",
