@@ -373,7 +373,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             const int rc = can_port_send(&g.sim, &f);
             FUZZ_CHECK((rc == IWIP_OK) == (f.dlc <= 8u && f.id <= CAN_PORT_SFF_MASK),
                        "loopback send %d for id %x dlc %u", rc, (unsigned)f.id, f.dlc);
-            const uint32_t syncs_before = g.app.n.sync - g.app.n.sync_bad;
+            const uint32_t syncs_before = g.app.n.sync, bad_before = g.app.n.sync_bad;
             const uint32_t control_before = g.app.n.control;
             const unsigned syncs = app_poll(&g.app);
             /* a reset the app accepted (a refused one does not count) */
@@ -381,8 +381,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 g.app.n.control != control_before) {
                 g.reset_seen = 1u;
             }
-            FUZZ_CHECK(syncs == (g.app.n.sync - g.app.n.sync_bad) - syncs_before,
-                       "app_poll returned %u", syncs);
+            /* every SYNC it took is counted; a refused one is a step only when
+             * it is adopted as a new sequence's first (its predecessor was
+             * refused too: app_rx.c rx_sync), so the steps lie between the
+             * SYNCs accepted outright and all the SYNCs received */
+            const uint32_t got = g.app.n.sync - syncs_before;
+            const uint32_t bad = g.app.n.sync_bad - bad_before;
+            FUZZ_CHECK(syncs >= got - bad && syncs <= got,
+                       "app_poll returned %u for %u SYNCs, %u refused", syncs, (unsigned)got,
+                       (unsigned)bad);
             break;
         }
         default:
